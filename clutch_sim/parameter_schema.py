@@ -1,0 +1,186 @@
+"""The parameter contract: every parameter's name, type, default, unit and meaning.
+
+One table serves the YAML loader, the validator, the ROS parameter descriptors and the
+documentation, so a parameter is described in exactly one place.
+"""
+
+from dataclasses import dataclass
+
+FLOAT = "float"
+BOOL = "bool"
+STRING = "string"
+ENUM = "enum"
+FLOAT_LIST = "float_list"
+
+# When a changed value takes effect in a running node.
+LIVE = "live"  # at the next step, the plant keeps its state
+ON_RESET = "on_reset"  # stored now, used from the next ~/reset
+AT_START = "at_start"  # read-only while running: restart the node
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter. `minimum`/`maximum` are bounds; `*_exclusive` says whether the bound
+    itself is refused. `choices` lists the words an enum takes."""
+
+    name: str
+    kind: str
+    default: object
+    unit: str
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    minimum_exclusive: bool = False
+    maximum_exclusive: bool = False
+    choices: tuple[str, ...] = ()
+    applies: str = LIVE
+
+    @property
+    def section(self) -> str:
+        return self.name.split(".", 1)[0]
+
+
+def _positive(name, default, unit, description, applies=LIVE):
+    return ParamSpec(name, FLOAT, default, unit, description, minimum=0.0,
+                     minimum_exclusive=True, applies=applies)
+
+
+def _non_negative(name, default, unit, description, applies=LIVE):
+    return ParamSpec(name, FLOAT, default, unit, description, minimum=0.0, applies=applies)
+
+
+def _real(name, default, unit, description, applies=LIVE):
+    return ParamSpec(name, FLOAT, default, unit, description, applies=applies)
+
+
+def _enum(name, choices, description, applies=LIVE):
+    return ParamSpec(name, ENUM, choices[0], "", description, choices=tuple(choices),
+                     applies=applies)
+
+
+def _flag(name, default, description, applies=LIVE):
+    return ParamSpec(name, BOOL, default, "", description, applies=applies)
+
+
+def _vector(name, default, unit, description, minimum, minimum_exclusive=True):
+    """A list of numbers; the bound applies to every element."""
+    return ParamSpec(name, FLOAT_LIST, tuple(default), unit, description, minimum=minimum,
+                     minimum_exclusive=minimum_exclusive)
+
+
+PARAMETERS: tuple[ParamSpec, ...] = (
+    # Geometry of the conical contact.
+    _positive("geometry.outer_diameter", 0.150, "m", "Contact surface maximum diameter do"),
+    _positive("geometry.inner_diameter", 0.100, "m",
+              "Contact surface minimum diameter di (must be below do)"),
+    ParamSpec("geometry.half_angle", FLOAT, 12.0, "deg", "Cone half angle alpha",
+              minimum=0.0, maximum=90.0, minimum_exclusive=True, maximum_exclusive=True),
+    _enum("geometry.shift_linkage_control", ("physical_signal", "conserving_port"),
+          "physical_signal: normal_force is the command; conserving_port: shift_force drives "
+          "the linkage body", applies=ON_RESET),
+    # Shift linkage body (conserving_port mode only).
+    _positive("shift_linkage.mass", 0.5, "kg", "Mass of the shift linkage body"),
+    _non_negative("shift_linkage.clearance", 0.002, "m",
+                  "Ring-hub clearance when disengaged: travel before contact"),
+    _positive("shift_linkage.stop_stiffness", 1.0e6, "N/m", "Ring stop contact stiffness"),
+    _non_negative("shift_linkage.stop_damping", 1.0e3, "N*s/m", "Ring stop contact damping"),
+    _flag("shift_linkage.back_stop", True,
+          "Hard stop at the back: the linkage cannot travel past its disengaged rest "
+          "position (same stiffness and damping as the ring stop)"),
+    _non_negative("shift_linkage.viscous_friction", 100.0, "N*s/m",
+                  "Viscous friction coefficient opposing linkage motion"),
+    _enum("shift_linkage.disengage_direction", ("negative", "positive"),
+          "Linkage travel direction that disengages the clutch"),
+    # Friction.
+    _enum("friction.model", ("fixed", "velocity", "temperature", "temperature_velocity"),
+          "fixed kK; kK(|w|); kK(T) and kS(T); kK(T, |w|) and kS(T)"),
+    _positive("friction.static_coefficient", 0.35, "1",
+              "Static (peak) friction coefficient kS, models fixed and velocity"),
+    _positive("friction.kinetic_coefficient", 0.30, "1",
+              "Kinetic friction coefficient kK, model fixed"),
+    _vector("friction.relative_velocity_vector", (0.0, 100.0, 200.0), "rad/s",
+            "Slip speed breakpoints |w|, strictly increasing", minimum=0.0,
+            minimum_exclusive=False),
+    _vector("friction.temperature_vector", (273.15, 373.15, 473.15), "K",
+            "Temperature breakpoints, strictly increasing", minimum=0.0),
+    _vector("friction.kinetic_coefficient_vector", (0.30, 0.28, 0.25), "1",
+            "kK at each relative velocity (model velocity) or temperature (model temperature)",
+            minimum=0.0),
+    _vector("friction.static_coefficient_vector", (0.35, 0.33, 0.30), "1",
+            "kS at each temperature (models temperature and temperature_velocity)", minimum=0.0),
+    _vector("friction.kinetic_coefficient_matrix",
+            (0.30, 0.29, 0.28, 0.28, 0.27, 0.26, 0.25, 0.24, 0.23), "1",
+            "kK(T, |w|), row-major: one row per temperature, one column per relative velocity",
+            minimum=0.0),
+    _enum("friction.interpolation", ("linear", "smooth"),
+          "Table interpolation: linear, or smooth (modified Akima)"),
+    _enum("friction.extrapolation", ("linear", "nearest", "error"),
+          "Outside the breakpoints: continue the edge slope, hold the edge value, or stop"),
+    _positive("friction.velocity_tolerance", 0.001, "rad/s",
+              "Slip speed below which an engaged clutch can lock"),
+    _non_negative("friction.threshold_force", 1.0, "N",
+                  "Normal force at or below which no friction torque is applied"),
+    _non_negative("friction.viscous_drag_coefficient", 0.0, "N*m*s/rad",
+                  "Viscous drag torque coefficient between the shafts"),
+    # Thermal mass of the clutch.
+    _positive("thermal.mass", 50.0, "J/K", "Thermal mass of the clutch"),
+    _positive("thermal.initial_temperature", 300.0, "K", "Clutch temperature at start",
+              applies=ON_RESET),
+    _positive("thermal.ambient_temperature", 300.0, "K", "Ambient temperature"),
+    _non_negative("thermal.ambient_conductance", 0.0, "W/K",
+                  "Thermal conductance to ambient; 0 is an insulated mass"),
+    # The two shafts around the clutch.
+    _positive("plant.base_inertia", 0.1, "kg*m^2", "Base (drive) shaft inertia J_B"),
+    _positive("plant.follower_inertia", 0.2, "kg*m^2", "Follower (driven) shaft inertia J_F"),
+    _non_negative("plant.base_damping", 0.0, "N*m*s/rad", "Viscous damping of the base shaft"),
+    _non_negative("plant.follower_damping", 0.0, "N*m*s/rad",
+                  "Viscous damping of the follower shaft"),
+    _real("plant.drive_torque", 0.0, "N*m",
+          "Drive torque on the base shaft when no command is received"),
+    _real("plant.load_torque", 0.0, "N*m",
+          "Resisting load torque on the follower shaft when no command is received"),
+    # Initial state.
+    _flag("initial.locked", False, "Clutch locked at start (needs equal speeds)",
+          applies=ON_RESET),
+    _real("initial.base_speed", 0.0, "rad/s", "Base shaft speed at start", applies=ON_RESET),
+    _real("initial.follower_speed", 0.0, "rad/s", "Follower shaft speed at start",
+          applies=ON_RESET),
+    # Faults.
+    _flag("faults.enabled", False, "Model a fault", applies=ON_RESET),
+    _enum("faults.behavior", ("cannot_transmit_power", "cannot_unlock"),
+          "What the faulted clutch does", applies=ON_RESET),
+    _enum("faults.trigger", ("time", "temperature", "external"),
+          "time: at faults.trigger_time; temperature: when the clutch rises above "
+          "faults.trigger_temperature; external: only on request", applies=ON_RESET),
+    _non_negative("faults.trigger_time", 1.0, "s", "Simulated time of a time-triggered fault",
+                  applies=ON_RESET),
+    _positive("faults.trigger_temperature", 400.0, "K",
+              "Clutch temperature above which a temperature-triggered fault fires",
+              applies=ON_RESET),
+    # Stepping.
+    _positive("sim.step_rate", 10000.0, "Hz",
+              "Internal integration step rate (an integer multiple of sim.publish_rate)",
+              applies=AT_START),
+    _positive("sim.publish_rate", 1000.0, "Hz", "Output (publish / CSV row) rate",
+              applies=AT_START),
+    # Node only: ignored by the headless model.
+    _enum("sim.mode", ("realtime", "lockstep"),
+          "realtime: advance with the wall clock; lockstep: advance one publish period per "
+          "~/step call", applies=AT_START),
+    _non_negative("sim.command_timeout", 0.0, "s",
+                  "Age after which a command falls back to its default (force 0, torques to "
+                  "plant.*_torque); 0 disables"),
+    _flag("sim.publish_clock", False, "Publish /clock with the simulated time",
+          applies=AT_START),
+    ParamSpec("joints.base_name", STRING, "base_shaft", "",
+              "JointState name of the base shaft", applies=AT_START),
+    ParamSpec("joints.follower_name", STRING, "follower_shaft", "",
+              "JointState name of the follower shaft", applies=AT_START),
+)
+
+PARAMETERS_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in PARAMETERS}
+
+
+def defaults() -> dict[str, object]:
+    """The default value of every parameter, keyed by its dotted name."""
+    return {spec.name: spec.default for spec in PARAMETERS}

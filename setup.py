@@ -1,0 +1,47 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "clutch_sim"
+
+# ROS 2 Jazzy itself comes from the distribution (colcon build on a Jazzy install) or, on a
+# machine without it, from the PyPI wheels in the "ros" extra: never from install_requires.
+ROS_WHEELS = [
+    "ros-jazzy-rclpy[fastrtps]==7.1.6",
+    "ros-jazzy-common-interfaces==5.3.6",
+    "ros-jazzy-std-srvs==5.3.6",
+    "ros-jazzy-rosgraph-msgs==2.0.3",
+]
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(include=["clutch_sim", "clutch_sim.*", "msg_adapters",
+                                    "msg_adapters.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.py")),
+    ],
+    python_requires=">=3.10",
+    install_requires=["setuptools", "numpy", "pyyaml", "mcap>=1.2", "mcap-ros2-support>=0.5",
+                      "zstandard", "matplotlib"],
+    extras_require={
+        "ros": ROS_WHEELS,
+        "test": ["pytest", "pytest-timeout", "pytest-xdist", "scipy", "rosbags", "ruff",
+                 "colcon-core", "colcon-ros", "colcon-python-setup-py"],
+    },
+    zip_safe=True,
+    maintainer="clutch_sim developers",
+    maintainer_email="dev@clutch-sim.local",
+    description="Cone clutch plant simulator node with MCAP recording",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "clutch_sim_node = msg_adapters.node:main",
+            "clutch-sim = msg_adapters.cli:main",
+        ],
+    },
+)

@@ -1,0 +1,25 @@
+"""Shared helpers: running the project's console commands as real processes."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "config"
+
+
+def run_cli(*args: str, timeout_s: float = 120.0, cwd: Path | None = None,
+            env: dict | None = None) -> subprocess.CompletedProcess:
+    """`clutch-sim ARGS` in a fresh interpreter, with a hard timeout."""
+    return subprocess.run([sys.executable, "-m", "msg_adapters.cli", *args], cwd=cwd or ROOT,
+                          capture_output=True, text=True, timeout=timeout_s,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), **(env or {})},
+                          check=False)
+
+
+@pytest.fixture
+def cli():
+    return run_cli
