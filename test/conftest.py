@@ -23,3 +23,26 @@ def run_cli(*args: str, timeout_s: float = 120.0, cwd: Path | None = None,
 @pytest.fixture
 def cli():
     return run_cli
+
+
+@pytest.fixture
+def lockstep_node():
+    """Factory: start a lockstep node in namespace /clutch with extra ROS args, return a
+    ready Controller. Everything is stopped at the end of the test."""
+    from node_harness import Controller, NodeProcess, unique_domain_id
+
+    started = []
+
+    def start(*ros_args: str, namespace: str = "/clutch", mode: str = "lockstep"):
+        domain_id = unique_domain_id()
+        process = NodeProcess(domain_id, ["-r", f"__ns:={namespace}", "-p",
+                                          f"sim.mode:={mode}", *ros_args])
+        controller = Controller(domain_id, namespace)
+        started.append((process, controller))
+        controller.wait_ready(process)
+        return controller, process
+
+    yield start
+    for process, controller in started:
+        controller.close()
+        process.stop()

@@ -1,0 +1,69 @@
+"""The node's /diagnostics: clutch state, fault, input health and loop health."""
+
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from clutch_sim.commands import CommandHealth
+
+
+@dataclass
+class LoopHealth:
+    """Real-time loop statistics since start: ticks, overruns, lateness (ns)."""
+
+    ticks: int = 0
+    overruns: int = 0
+    worst_lateness_ns: int = 0
+    _window_ticks: int = 0
+
+    def record_tick(self, lateness_ns: int, missed_periods: int) -> None:
+        self.ticks += 1
+        self._window_ticks += 1
+        self.overruns += missed_periods
+        self.worst_lateness_ns = max(self.worst_lateness_ns, lateness_ns)
+
+    def take_window_ticks(self) -> int:
+        """Ticks since the previous call (the achieved rate over a 1 s diagnostics period)."""
+        ticks, self._window_ticks = self._window_ticks, 0
+        return ticks
+
+
+def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticStatus:
+    return DiagnosticStatus(level=level, name=name, message=message, hardware_id="clutch_sim",
+                            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+
+
+def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth, mode: str,
+                        stopped_reason: str) -> DiagnosticArray:
+    prefix = f"{node.get_fully_qualified_name()}: "
+    ok, warn, error = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+    if stopped_reason:
+        clutch_level, clutch_message = error, stopped_reason
+    elif sample.faulted:
+        clutch_level, clutch_message = warn, "faulted"
+    else:
+        clutch_level, clutch_message = ok, "locked" if sample.locked else "unlocked"
+    clutch = _status(prefix + "clutch", clutch_level, clutch_message, {
+        "time_s": sample.time_s, "locked": sample.locked, "engaged": sample.engaged,
+        "faulted": sample.faulted, "temperature_k": sample.temperature_k,
+        "slip_rad_s": sample.slip_rad_s, "heat_j": sample.heat_j})
+    rejected = sum(commands.rejected.values())
+    if commands.timed_out_now:
+        input_level = warn
+        input_message = "timed out, using defaults: " + ", ".join(sorted(commands.timed_out_now))
+    elif rejected:
+        input_level, input_message = warn, f"{rejected} non-finite commands rejected"
+    else:
+        input_level, input_message = ok, "ok"
+    inputs = _status(prefix + "inputs", input_level, input_message, {
+        **{f"rejected.{k}": v for k, v in sorted(commands.rejected.items())},
+        **{f"timeouts.{k}": v for k, v in sorted(commands.timeouts.items())}})
+    loop_level = warn if loop.overruns else ok
+    loop_status = _status(prefix + "loop", loop_level,
+                          f"{mode}, {loop.overruns} overruns", {
+                              "mode": mode, "achieved_rate_hz": loop.take_window_ticks(),
+                              "ticks": loop.ticks, "overruns": loop.overruns,
+                              "worst_lateness_us": loop.worst_lateness_ns / 1000.0})
+    message = DiagnosticArray(status=[clutch, inputs, loop_status])
+    message.header.stamp = node.get_clock().now().to_msg()
+    return message

@@ -1,0 +1,230 @@
+"""The clutch_sim node: the plant on ROS 2 topics, in real time or in lockstep.
+
+A thin shell: the model (clutch_sim) does the physics, msg_adapters.state_messages builds the
+messages; this module wires subscriptions, publishers, services, parameters and the loop.
+"""
+
+import signal
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock as ClockMessage
+from sensor_msgs.msg import JointState, Temperature
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import Trigger
+
+import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy loads)
+from clutch_sim.commands import CommandInputs
+from clutch_sim.parameter_schema import LIVE, PARAMETERS_BY_NAME
+from clutch_sim.parameters import ParameterError, validate
+from clutch_sim.stepping import PeriodStepper
+from clutch_sim.tables import TableRangeError
+from msg_adapters import state_messages
+from msg_adapters.diagnostics import LoopHealth, diagnostics_message
+from msg_adapters.ros_parameters import current_values, declare_all, plain_value
+
+NODE_NAME = "clutch_sim"
+COMMAND_NAMES = ("normal_force", "shift_force", "drive_torque", "load_torque")
+
+
+class ClutchSimNode(Node):
+    """Raises ParameterError from the constructor when the parameters break a rule."""
+
+    def __init__(self, **node_options):
+        super().__init__(NODE_NAME, **node_options)
+        declare_all(self)
+        self.params = validate(current_values(self))
+        self.mode = self.params["sim.mode"]
+        self.stepper = PeriodStepper(self.params)
+        self.commands = self._new_commands()
+        self.loop_health = LoopHealth()
+        self.stopped_reason = ""  # set when the plant cannot go on (table range error)
+        self._joint_names = (self.params["joints.base_name"], self.params["joints.follower_name"])
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        for name in COMMAND_NAMES:
+            self.create_subscription(Float64, name, self._command_callback(name), reliable)
+        self._joint_publisher = self.create_publisher(JointState, "joint_states", reliable)
+        self._float_publishers = {
+            topic: (self.create_publisher(Float64, topic, reliable), field)
+            for topic, field in state_messages.FLOAT_TOPICS.items()}
+        self._bool_publishers = {
+            topic: (self.create_publisher(Bool, topic, reliable), field)
+            for topic, field in state_messages.BOOL_TOPICS.items()}
+        self._temperature_publisher = self.create_publisher(Temperature, "temperature", reliable)
+        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics",
+                                                            reliable)
+        self._clock_publisher = (self.create_publisher(ClockMessage, "/clock", reliable)
+                                 if self.params["sim.publish_clock"] else None)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(Trigger, "~/trigger_fault", self._on_trigger_fault)
+        self.create_service(Trigger, "~/step", self._on_step)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_timer(1.0, self._publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.last_sample = self.stepper.apply_and_sample(self.commands.inputs(0.0))
+        # A lockstep node publishes only in answer to ~/step and ~/reset, so every message a
+        # controller receives belongs to a call it made.
+        if self.mode == "realtime":
+            self._publish(self.last_sample)
+
+    def _new_commands(self) -> CommandInputs:
+        return CommandInputs(self.params["plant.drive_torque"], self.params["plant.load_torque"],
+                             self.params["sim.command_timeout"])
+
+    # Inputs -------------------------------------------------------------------------------
+    def _command_callback(self, name: str):
+        def on_command(message: Float64) -> None:
+            if not self.commands.receive(name, message.data, self.stepper.time_s):
+                self.get_logger().warning(
+                    f"rejected non-finite {name} command {message.data}; keeping the last "
+                    "good value", throttle_duration_sec=1.0)
+        return on_command
+
+    # Stepping -----------------------------------------------------------------------------
+    def tick(self, periods: int = 1) -> None:
+        """Advance `periods` publish periods, apply the latest commands, publish once."""
+        if self.stopped_reason:
+            return
+        try:
+            for _ in range(periods):
+                self.stepper.advance_period()
+            sample = self.stepper.apply_and_sample(self.commands.inputs(self.stepper.time_s))
+        except TableRangeError as error:
+            self.stopped_reason = f"plant stopped at t = {self.stepper.time_s:.4f} s: {error}"
+            self.get_logger().error(self.stopped_reason)
+            return
+        self._publish(sample)
+
+    def _publish(self, sample) -> None:
+        stamp = state_messages.stamp(sample.time_s)
+        self._joint_publisher.publish(
+            state_messages.joint_state(sample, *self._joint_names, stamp))
+        for publisher, field in self._float_publishers.values():
+            publisher.publish(state_messages.float_message(getattr(sample, field)))
+        for publisher, field in self._bool_publishers.values():
+            publisher.publish(state_messages.bool_message(getattr(sample, field)))
+        self._temperature_publisher.publish(
+            state_messages.temperature(sample, self.get_name(), stamp))
+        if self._clock_publisher is not None:
+            self._clock_publisher.publish(ClockMessage(clock=stamp))
+        self.last_sample = sample
+
+    # Services -----------------------------------------------------------------------------
+    def _on_step(self, request, response):
+        if self.mode != "lockstep":
+            response.success = False
+            response.message = "sim.mode is realtime: ~/step only advances a lockstep node"
+            return response
+        self.tick()
+        response.success = not self.stopped_reason
+        response.message = self.stopped_reason or repr(self.stepper.time_s)
+        return response
+
+    def _on_reset(self, request, response):
+        self.stepper.reset(self.params)
+        self.commands = self._new_commands()
+        self.stopped_reason = ""
+        self._publish(self.stepper.apply_and_sample(self.commands.inputs(0.0)))
+        response.success = True
+        response.message = "reset to the initial state at t = 0; faults cleared"
+        return response
+
+    def _on_trigger_fault(self, request, response):
+        refusal = self.stepper.plant.trigger_fault()
+        response.success = not refusal
+        response.message = refusal or f"fault triggered at t = {self.stepper.time_s!r} s"
+        return response
+
+    # Parameters ---------------------------------------------------------------------------
+    def _on_set_parameters(self, changes) -> SetParametersResult:
+        """Validate the whole set with the changes; refuse with the validator's text."""
+        values = {change.name: plain_value(change.value) for change in changes
+                  if change.name in PARAMETERS_BY_NAME}
+        try:
+            new_params = self.params.replace(values)
+        except ParameterError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        self.params = new_params
+        if any(PARAMETERS_BY_NAME[name].applies == LIVE for name in values):
+            self.stepper.plant.apply_live_parameters(new_params)
+            self.commands.defaults.update(drive_torque=new_params["plant.drive_torque"],
+                                          load_torque=new_params["plant.load_torque"])
+            self.commands.timeout_s = new_params["sim.command_timeout"]
+        return SetParametersResult(successful=True)
+
+    # Diagnostics --------------------------------------------------------------------------
+    def _publish_diagnostics(self) -> None:
+        self._diagnostics_publisher.publish(diagnostics_message(
+            self, self.last_sample, self.commands.health, self.loop_health, self.mode,
+            self.stopped_reason))
+
+
+class RealtimeLoop:
+    """Ticks the node every publish period on the steady clock, serving callbacks between
+    ticks. Sleeps in the executor until shortly before the deadline, then spins without
+    blocking to hit it; a deadline missed by a whole period or more is an overrun, and the
+    plant catches up so simulated time stays with wall time."""
+
+    WAKE_EARLY_NS = 150_000  # hand over from blocking waits to polling this long before
+
+    def __init__(self, node: ClutchSimNode, executor):
+        self.node, self.executor = node, executor
+        self.period_ns = round(node.stepper.period_s * 1e9)
+
+    def run(self, keep_running) -> None:
+        deadline = time.monotonic_ns() + self.period_ns
+        health = self.node.loop_health
+        while keep_running():
+            remaining = deadline - time.monotonic_ns()
+            if remaining > self.WAKE_EARLY_NS:
+                self.executor.spin_once(timeout_sec=(remaining - self.WAKE_EARLY_NS) * 1e-9)
+                continue
+            if remaining > 0:
+                self.executor.spin_once(timeout_sec=0.0)
+                continue
+            late_periods = -remaining // self.period_ns
+            self.node.tick(1 + late_periods)
+            health.record_tick(-remaining, late_periods)
+            deadline += (1 + late_periods) * self.period_ns
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv if argv is None else argv
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append("SIGINT"))
+    signal.signal(signal.SIGTERM, lambda *_: stop.append("SIGTERM"))
+    try:
+        node = ClutchSimNode()
+    except ParameterError as error:
+        print(f"clutch_sim_node: invalid parameters: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = EventsExecutor()
+    executor.add_node(node)
+    node.get_logger().info(
+        f"running in {node.mode} mode: step {node.params['sim.step_rate']:g} Hz, publish "
+        f"{node.params['sim.publish_rate']:g} Hz")
+    try:
+        if node.mode == "realtime":
+            RealtimeLoop(node, executor).run(lambda: not stop)
+        else:
+            while not stop:
+                executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown(timeout_sec=0.5)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

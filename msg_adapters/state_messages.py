@@ -1,0 +1,53 @@
+"""Model samples to ROS messages, built once per publish period."""
+
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState, Temperature
+from std_msgs.msg import Bool, Float64
+
+from clutch_sim.plant import Sample
+
+KELVIN_AT_ZERO_CELSIUS = 273.15
+
+# Scalar state topics: topic name -> the Sample field it carries
+FLOAT_TOPICS = {
+    "clutch_torque": "clutch_torque_nm",
+    "slip": "slip_rad_s",
+    "applied_normal_force": "normal_force_n",
+    "power": "power_w",
+    "shift_position": "shift_position_m",
+}
+BOOL_TOPICS = {"locked": "locked", "engaged": "engaged", "faulted": "faulted"}
+
+
+def stamp(time_s: float) -> Time:
+    """Simulated time as a ROS stamp (exact for any whole number of nanoseconds)."""
+    nanoseconds = round(time_s * 1e9)
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def joint_state(sample: Sample, base_name: str, follower_name: str, time: Time) -> JointState:
+    """Both shafts; effort is the clutch torque acting on that shaft (-tau_c on the base)."""
+    message = JointState()
+    message.header.stamp = time
+    message.name = [base_name, follower_name]
+    message.position = [sample.base_angle_rad, sample.follower_angle_rad]
+    message.velocity = [sample.base_speed_rad_s, sample.follower_speed_rad_s]
+    message.effort = [-sample.clutch_torque_nm, sample.clutch_torque_nm]
+    return message
+
+
+def temperature(sample: Sample, frame_id: str, time: Time) -> Temperature:
+    message = Temperature()
+    message.header.stamp = time
+    message.header.frame_id = frame_id
+    message.temperature = sample.temperature_k - KELVIN_AT_ZERO_CELSIUS
+    message.variance = 0.0
+    return message
+
+
+def float_message(value: float) -> Float64:
+    return Float64(data=float(value))
+
+
+def bool_message(value: bool) -> Bool:
+    return Bool(data=bool(value))

@@ -1,0 +1,176 @@
+"""A real clutch_sim node process and a controller-like client talking to it over topics.
+
+Each harness gets its own ROS domain id, so tests run in parallel without cross-talk. Every
+wait has a timeout and every process a hard kill, so nothing hangs CI.
+"""
+
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import Parameter, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState, Temperature
+from std_msgs.msg import Bool, Float64
+from std_srvs.srv import Trigger
+
+import msg_adapters.ros_env  # noqa: F401
+
+ROOT = Path(__file__).resolve().parents[1]
+STATE_TOPICS = {"joint_states": JointState, "clutch_torque": Float64, "slip": Float64,
+                "applied_normal_force": Float64, "power": Float64, "shift_position": Float64,
+                "locked": Bool, "engaged": Bool, "faulted": Bool, "temperature": Temperature}
+_domain_counter = itertools.count()
+
+
+def unique_domain_id() -> int:
+    """Distinct per xdist worker and per harness: 100-159 for worker 0, 160-219 for gw1."""
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:] or 0)
+    return 100 + 60 * (worker % 2) + next(_domain_counter) % 60
+
+
+def node_command(*ros_args: str) -> list[str]:
+    return [sys.executable, "-m", "msg_adapters.node", "--ros-args", *ros_args]
+
+
+class NodeProcess:
+    """The node under test as its own process."""
+
+    def __init__(self, domain_id: int, ros_args: list[str]):
+        self.process = subprocess.Popen(
+            node_command(*ros_args), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True, env={**os.environ, "ROS_DOMAIN_ID": str(domain_id),
+                            "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1"})
+
+    def stop(self, sig: int = signal.SIGTERM, timeout_s: float = 5.0) -> tuple[int, float]:
+        """Send `sig`; returns (exit code, seconds until it exited). Kills after timeout."""
+        start = time.monotonic()
+        if self.process.poll() is None:
+            self.process.send_signal(sig)
+        try:
+            code = self.process.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            code = self.process.wait(timeout=5)
+        return code, time.monotonic() - start
+
+    def output(self) -> tuple[str, str]:
+        out, err = self.process.communicate(timeout=5)
+        return out, err
+
+
+class Controller:
+    """Plays the controller under test: publishes commands, calls services, collects state."""
+
+    def __init__(self, domain_id: int, namespace: str = "/clutch",
+                 node_name: str = "clutch_sim"):
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node("controller_under_test", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.ns = namespace.rstrip("/")
+        self.service_prefix = f"{self.ns}/{node_name}"
+        reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.received: dict[str, list] = {topic: [] for topic in STATE_TOPICS}
+        for topic, kind in STATE_TOPICS.items():
+            self.node.create_subscription(kind, f"{self.ns}/{topic}",
+                                          self.received[topic].append, reliable)
+        self.diagnostics: list[DiagnosticArray] = []
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append,
+                                      reliable)
+        self.publishers: dict[str, object] = {}
+        self.clients = {name: self.node.create_client(Trigger, f"{self.service_prefix}/{name}")
+                        for name in ("step", "reset", "trigger_fault")}
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def spin_until(self, predicate, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"timed out after {timeout_s} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def wait_ready(self, node_process: NodeProcess | None = None, timeout_s: float = 30.0):
+        """Until the node's services answer and its publishers and our subscriptions match."""
+        def ready():
+            if node_process is not None and node_process.process.poll() is not None:
+                raise RuntimeError("node exited: " + node_process.output()[1])
+            return (all(c.service_is_ready() for c in self.clients.values())
+                    and all(self.node.count_publishers(f"{self.ns}/{t}") for t in STATE_TOPICS))
+        self.spin_until(ready, timeout_s, "the node's services and topics")
+
+    def publish(self, name: str, value: float, topic: str | None = None) -> None:
+        """Publish a command and wait until the node has acknowledged it (reliable QoS), so
+        a following ~/step surely sees it."""
+        topic = topic or f"{self.ns}/{name}"
+        if topic not in self.publishers:
+            publisher = self.node.create_publisher(
+                Float64, topic, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            self.publishers[topic] = publisher
+            self.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0,
+                            f"a subscriber on {topic}")
+        publisher = self.publishers[topic]
+        publisher.publish(Float64(data=value))
+        if not publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=10)):
+            raise TimeoutError(f"{topic} was not acknowledged")
+
+    def call(self, service: str, timeout_s: float = 20.0) -> Trigger.Response:
+        future = self.clients[service].call_async(Trigger.Request())
+        self.spin_until(future.done, timeout_s, f"~/{service}")
+        return future.result()
+
+    def _call_and_collect(self, service: str) -> tuple[Trigger.Response, dict]:
+        counts = {t: len(v) for t, v in self.received.items()}
+        response = self.call(service)
+        self.spin_until(lambda: all(len(v) > counts[t] for t, v in self.received.items()),
+                        20.0, f"the state published by ~/{service}")
+        return response, {t: v[-1] for t, v in self.received.items()}
+
+    def step(self, periods: int = 1) -> dict:
+        """Advance `periods` lockstep periods; the state messages of the last one."""
+        for _ in range(periods):
+            response, state = self._call_and_collect("step")
+            assert response.success, response.message
+        return state
+
+    def reset(self) -> dict:
+        return self._call_and_collect("reset")[1]
+
+    def set_parameter(self, name: str, value: ParameterValue):
+        client = self.node.create_client(SetParameters, f"{self.service_prefix}/set_parameters")
+        self.spin_until(client.service_is_ready, 20.0, "set_parameters")
+        future = client.call_async(SetParameters.Request(
+            parameters=[Parameter(name=name, value=value)]))
+        self.spin_until(future.done, 20.0, "set_parameters answer")
+        return future.result().results[0]
+
+    def get_parameter(self, name: str) -> ParameterValue:
+        client = self.node.create_client(GetParameters, f"{self.service_prefix}/get_parameters")
+        self.spin_until(client.service_is_ready, 20.0, "get_parameters")
+        future = client.call_async(GetParameters.Request(names=[name]))
+        self.spin_until(future.done, 20.0, "get_parameters answer")
+        return future.result().values[0]
+
+
+def speeds(state: dict) -> tuple[float, float]:
+    joint = state["joint_states"]
+    return joint.velocity[0], joint.velocity[1]
+
+
+def sim_time(state: dict) -> float:
+    stamp = state["joint_states"].header.stamp
+    return stamp.sec + stamp.nanosec * 1e-9

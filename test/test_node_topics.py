@@ -1,0 +1,230 @@
+"""The node as its own process, driven only through topics and services like a controller."""
+
+import math
+import signal
+import time
+
+import pytest
+from node_harness import NodeProcess, sim_time, speeds, unique_domain_id
+from rcl_interfaces.msg import ParameterType, ParameterValue
+
+from clutch_sim.geometry import effective_radius_m
+
+RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
+PERIOD_S = 0.001
+
+
+def test_engagement_locks_at_the_closed_form_time_and_speed(lockstep_node):
+    controller, _ = lockstep_node("-p", "initial.base_speed:=200.0")
+    controller.publish("normal_force", 1500.0)
+    state = controller.step()
+    assert state["applied_normal_force"].data == 1500.0
+    assert state["engaged"].data and not state["locked"].data
+    # Joint efforts: the clutch torque on each shaft, kK FN r_eff, the base braked.
+    kinetic_nm = 0.3 * 1500.0 * RADIUS_M
+    assert state["joint_states"].effort.tolist() == pytest.approx([-kinetic_nm, kinetic_nm])
+    assert state["clutch_torque"].data == pytest.approx(kinetic_nm)
+    lock_time = None
+    for _ in range(200):
+        state = controller.step()
+        if state["locked"].data:
+            lock_time = sim_time(state)
+            break
+    # Force applied from t = 1 ms; |w| falls at kK FN r (1/JB + 1/JF).
+    expected = PERIOD_S + 200.0 / (kinetic_nm * (1 / 0.1 + 1 / 0.2))
+    assert lock_time == pytest.approx(expected, abs=PERIOD_S)
+    base, follower = speeds(state)
+    assert base == follower == pytest.approx(200.0 * 0.1 / 0.3, rel=1e-12)
+    assert state["temperature"].temperature == pytest.approx(
+        300.0 - 273.15 + 0.5 * (0.1 * 0.2 / 0.3) * 200.0**2 / 50.0, rel=1e-9)
+    assert state["power"].data == 0.0 and state["slip"].data == 0.0
+
+
+def test_drive_torque_above_the_static_limit_unlocks(lockstep_node):
+    controller, _ = lockstep_node("-p", "initial.locked:=true")
+    controller.publish("normal_force", 500.0)
+    static_nm = 0.35 * 500.0 * RADIUS_M
+    # Locked, tau_c = JF tau_drive / (JB + JF): just below and just above the limit.
+    controller.publish("drive_torque", 0.99 * static_nm * 1.5)
+    assert controller.step(5)["locked"].data
+    controller.publish("drive_torque", 1.01 * static_nm * 1.5)
+    controller.step()  # applied from this instant on
+    state = controller.step(2)
+    assert not state["locked"].data and state["slip"].data < 0.0
+    assert state["clutch_torque"].data == pytest.approx(0.3 * 500.0 * RADIUS_M)
+
+
+def test_trigger_fault_cannot_transmit_power(lockstep_node):
+    controller, _ = lockstep_node("-p", "initial.locked:=true", "-p", "faults.enabled:=true",
+                                  "-p", "faults.trigger:=external")
+    controller.publish("normal_force", 500.0)
+    controller.publish("drive_torque", 10.0)
+    assert controller.step(3)["locked"].data
+    response = controller.call("trigger_fault")
+    assert response.success, response.message
+    state = controller.step(2)
+    assert state["faulted"].data and not state["locked"].data and not state["engaged"].data
+    assert state["clutch_torque"].data == 0.0
+    assert not controller.call("trigger_fault").success  # already active
+
+
+def test_trigger_fault_cannot_unlock_and_reset(lockstep_node):
+    controller, _ = lockstep_node("-p", "initial.locked:=true", "-p", "faults.enabled:=true",
+                                  "-p", "faults.behavior:=cannot_unlock", "-p",
+                                  "faults.trigger:=external", "-p", "initial.base_speed:=5.0",
+                                  "-p", "initial.follower_speed:=5.0")
+    controller.publish("normal_force", 500.0)
+    controller.step(2)
+    assert controller.call("trigger_fault").success
+    controller.publish("normal_force", 0.0)
+    controller.publish("drive_torque", 50.0)
+    state = controller.step(50)
+    assert state["locked"].data and state["faulted"].data
+    base, follower = speeds(state)
+    assert base == follower > 5.0
+    state = controller.reset()
+    assert sim_time(state) == 0.0 and speeds(state) == (5.0, 5.0)
+    assert not state["faulted"].data and state["locked"].data
+    state = controller.step(3)  # no fault: without force the clutch releases
+    assert not state["locked"].data
+
+
+def test_trigger_fault_is_refused_when_faults_are_disabled(lockstep_node):
+    controller, _ = lockstep_node()
+    response = controller.call("trigger_fault")
+    assert not response.success and "faults.enabled" in response.message
+
+
+def test_lockstep_runs_are_bit_identical(lockstep_node):
+    def run() -> list:
+        controller, _ = lockstep_node("-p", "initial.base_speed:=150.0")
+        trace = []
+        for step in range(120):
+            if step % 10 == 0:
+                controller.publish("normal_force", 20.0 * step)
+            if step == 60:
+                controller.publish("drive_torque", 30.0)
+            state = controller.step()
+            trace.append((sim_time(state), *speeds(state), state["clutch_torque"].data,
+                          state["temperature"].temperature, state["locked"].data))
+        return trace
+
+    first, second = run(), run()
+    assert first == second
+    assert any(row[-1] for row in first)  # the run did lock, so the trace is not trivial
+
+
+def test_step_answers_with_the_new_simulated_time(lockstep_node):
+    controller, _ = lockstep_node()
+    assert [controller.call("step").message for _ in range(3)] == ["0.001", "0.002", "0.003"]
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_commands_are_rejected_and_reported(lockstep_node, bad):
+    controller, _ = lockstep_node("-p", "initial.base_speed:=100.0")
+    controller.publish("normal_force", 300.0)
+    controller.step()
+    controller.publish("normal_force", bad)
+    controller.publish("drive_torque", bad)
+    state = controller.step()
+    assert state["applied_normal_force"].data == 300.0  # the last good value stays
+    values = [state[t].data for t in ("clutch_torque", "slip", "power")]
+    assert all(math.isfinite(v) for v in values)
+
+    def warned():
+        for array in controller.diagnostics:
+            for status in array.status:
+                pairs = {kv.key: kv.value for kv in status.values}
+                if (status.name.endswith("inputs") and status.level == b"\x01"
+                        and pairs.get("rejected.normal_force") == "1"
+                        and pairs.get("rejected.drive_torque") == "1"):
+                    return True
+        return False
+
+    controller.spin_until(warned, 10.0, "a WARN diagnostic counting the rejected commands")
+
+
+def test_negative_normal_force_reads_as_zero(lockstep_node):
+    controller, _ = lockstep_node("-p", "initial.base_speed:=100.0")
+    controller.publish("normal_force", -400.0)
+    state = controller.step(5)
+    assert state["applied_normal_force"].data == 0.0 and not state["engaged"].data
+    assert speeds(state) == (100.0, 0.0)
+
+
+def test_command_timeout_falls_back_to_zero_force(lockstep_node):
+    controller, _ = lockstep_node("-p", "sim.command_timeout:=0.05", "-p",
+                                  "initial.base_speed:=100.0", "-p", "plant.load_torque:=2.0")
+    controller.publish("normal_force", 50.0)
+    controller.publish("load_torque", 7.0)
+    state = controller.step(40)
+    assert state["applied_normal_force"].data == 50.0
+    state = controller.step(20)  # 60 ms without a new command
+    assert state["applied_normal_force"].data == 0.0
+
+    def timed_out():
+        return any(s.name.endswith("inputs") and "timed out" in s.message
+                   and "normal_force" in s.message and "load_torque" in s.message
+                   for a in controller.diagnostics for s in a.status)
+
+    controller.spin_until(timed_out, 10.0, "diagnostics reporting the timeout")
+    controller.publish("normal_force", 50.0)
+    assert controller.step()["applied_normal_force"].data == 50.0
+
+
+def test_a_parameter_change_that_breaks_a_rule_is_refused_with_the_start_up_text(
+        lockstep_node, tmp_path):
+    controller, _ = lockstep_node("-p", "initial.base_speed:=100.0")
+    result = controller.set_parameter(
+        "geometry.inner_diameter",
+        ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.2))
+    assert not result.successful
+    expected = ("parameter 'geometry.inner_diameter' = 0.2: must be less than "
+                "geometry.outer_diameter (0.15)")
+    assert result.reason == expected
+    assert controller.get_parameter("geometry.inner_diameter").double_value == 0.1
+    controller.publish("normal_force", 100.0)
+    state = controller.step()
+    assert state["clutch_torque"].data == pytest.approx(0.3 * 100.0 * RADIUS_M)
+    # The same value at start: the same text, a non-zero exit and no traceback.
+    process = NodeProcess(unique_domain_id(), ["-p", "geometry.inner_diameter:=0.2"])
+    code = process.process.wait(timeout=30)
+    _, stderr = process.output()
+    assert code == 2 and expected in stderr and "Traceback" not in stderr
+
+
+def test_a_live_parameter_change_takes_effect_at_the_next_step(lockstep_node):
+    controller, _ = lockstep_node("-p", "initial.base_speed:=100.0")
+    controller.publish("normal_force", 100.0)
+    controller.step()
+    result = controller.set_parameter(
+        "friction.kinetic_coefficient",
+        ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=0.2))
+    assert result.successful, result.reason
+    assert controller.step()["clutch_torque"].data == pytest.approx(0.2 * 100.0 * RADIUS_M)
+
+
+def test_namespace_and_topic_remapping(lockstep_node):
+    controller, _ = lockstep_node("-r", "normal_force:=shift_cmd/force", namespace="/rig7")
+    assert controller.service_prefix == "/rig7/clutch_sim"
+    controller.publish("normal_force", 250.0, topic="/rig7/shift_cmd/force")
+    assert controller.step()["applied_normal_force"].data == 250.0
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_signals_stop_the_node_cleanly_within_a_second(lockstep_node, sig):
+    for mode in ("realtime", "lockstep"):
+        _, process = lockstep_node(mode=mode)
+        code, seconds = process.stop(sig)
+        assert code == 0 and seconds < 1.0, (mode, code, seconds)
+
+
+def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
+    controller, _ = lockstep_node(mode="realtime")
+    joint_states = controller.received["joint_states"]
+    controller.spin_until(lambda: len(joint_states) > 10, 10.0, "realtime state")
+    wall_start, sim_start = time.monotonic(), sim_time({"joint_states": joint_states[-1]})
+    controller.spin_until(lambda: time.monotonic() - wall_start > 2.0, 10.0, "two seconds")
+    sim_elapsed = sim_time({"joint_states": joint_states[-1]}) - sim_start
+    assert sim_elapsed == pytest.approx(2.0, abs=0.1)
+    assert not controller.call("step").success  # ~/step belongs to lockstep
