@@ -4,7 +4,8 @@ import csv
 import os
 from pathlib import Path
 
-from clutch_sim.plant import Inputs, Sample
+from clutch_sim.plant import Sample
+from clutch_sim.session import Tick
 
 CSV_COLUMNS = ("time", "base_speed", "follower_speed", "slip", "clutch_torque", "normal_force",
                "temperature", "power", "heat", "locked", "engaged", "faulted", "shift_position")
@@ -31,8 +32,8 @@ class CsvSink:
         self._writer = csv.writer(self._file)
         self._writer.writerow(CSV_COLUMNS)
 
-    def __call__(self, inputs: Inputs, sample: Sample) -> None:
-        self._writer.writerow(csv_row(sample))
+    def __call__(self, tick: Tick) -> None:
+        self._writer.writerow(csv_row(tick.sample))
 
     def finish(self) -> None:
         self._file.close()

@@ -70,11 +70,13 @@ class _Decision(NamedTuple):
 class ClutchPlant:
     """State and stepping of the clutch-plus-inertias plant. Not thread safe."""
 
-    def __init__(self, params: Params):
+    def __init__(self, params: Params, start_steps: int = 0):
+        """The initial state of `params`; the clock starts at `start_steps` internal steps
+        (a reset keeps simulated time running forward)."""
         self.params = params
         self.step_rate_hz = params["sim.step_rate"]
         self.dt_s = 1.0 / self.step_rate_hz
-        self.steps = 0
+        self.steps = start_steps
         self.base_angle_rad = 0.0
         self.follower_angle_rad = 0.0
         self.base_speed_rad_s = params["initial.base_speed"]

@@ -13,7 +13,7 @@ from clutch_sim.params_file import read_yaml
 from clutch_sim.plant import Inputs
 
 INPUT_NAMES = ("normal_force", "shift_force", "drive_torque", "load_torque")
-EVENT_ACTIONS = ("trigger_fault", "reset_fault")
+EVENT_ACTIONS = ("trigger_fault", "reset_fault", "reset")
 INITIAL_KEYS = {"base_speed": "initial.base_speed", "follower_speed": "initial.follower_speed",
                 "locked": "initial.locked"}
 

@@ -4,6 +4,7 @@ A thin shell: the model (clutch_sim) does the physics, msg_adapters.state_messag
 messages; this module wires subscriptions, publishers, services, parameters and the loop.
 """
 
+import math
 import signal
 import sys
 import time
@@ -22,10 +23,9 @@ from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
 
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy loads)
-from clutch_sim.commands import CommandInputs
-from clutch_sim.parameter_schema import LIVE, PARAMETERS_BY_NAME
+from clutch_sim.parameter_schema import PARAMETERS_BY_NAME
 from clutch_sim.parameters import ParameterError, validate
-from clutch_sim.stepping import PeriodStepper
+from clutch_sim.session import Event, Session
 from clutch_sim.tables import TableRangeError
 from msg_adapters import state_messages
 from msg_adapters.diagnostics import LoopHealth, diagnostics_message
@@ -43,8 +43,7 @@ class ClutchSimNode(Node):
         declare_all(self)
         self.params = validate(current_values(self))
         self.mode = self.params["sim.mode"]
-        self.stepper = PeriodStepper(self.params)
-        self.commands = self._new_commands()
+        self.session = Session(self.params)
         self.loop_health = LoopHealth()
         self.stopped_reason = ""  # set when the plant cannot go on (table range error)
         self._joint_names = (self.params["joints.base_name"], self.params["joints.follower_name"])
@@ -64,25 +63,23 @@ class ClutchSimNode(Node):
         self._clock_publisher = (self.create_publisher(ClockMessage, "/clock", reliable)
                                  if self.params["sim.publish_clock"] else None)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
         self.create_service(Trigger, "~/trigger_fault", self._on_trigger_fault)
         self.create_service(Trigger, "~/step", self._on_step)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.last_sample = self.stepper.apply_and_sample(self.commands.inputs(0.0))
-        # A lockstep node publishes only in answer to ~/step and ~/reset, so every message a
-        # controller receives belongs to a call it made.
+        self.last_sample = self.session.tick().sample
+        # A lockstep node publishes only in answer to ~/step, so every message a controller
+        # receives belongs to a call it made.
         if self.mode == "realtime":
             self._publish(self.last_sample)
-
-    def _new_commands(self) -> CommandInputs:
-        return CommandInputs(self.params["plant.drive_torque"], self.params["plant.load_torque"],
-                             self.params["sim.command_timeout"])
 
     # Inputs -------------------------------------------------------------------------------
     def _command_callback(self, name: str):
         def on_command(message: Float64) -> None:
-            if not self.commands.receive(name, message.data, self.stepper.time_s):
+            self.session.receive(name, message.data)
+            if not math.isfinite(message.data):
                 self.get_logger().warning(
                     f"rejected non-finite {name} command {message.data}; keeping the last "
                     "good value", throttle_duration_sec=1.0)
@@ -90,15 +87,13 @@ class ClutchSimNode(Node):
 
     # Stepping -----------------------------------------------------------------------------
     def tick(self, periods: int = 1) -> None:
-        """Advance `periods` publish periods, apply the latest commands, publish once."""
+        """Advance `periods` publish periods, apply what arrived, publish once."""
         if self.stopped_reason:
             return
         try:
-            for _ in range(periods):
-                self.stepper.advance_period()
-            sample = self.stepper.apply_and_sample(self.commands.inputs(self.stepper.time_s))
+            sample = self.session.tick(periods).sample
         except TableRangeError as error:
-            self.stopped_reason = f"plant stopped at t = {self.stepper.time_s:.4f} s: {error}"
+            self.stopped_reason = f"plant stopped at t = {self.session.time_s:.4f} s: {error}"
             self.get_logger().error(self.stopped_reason)
             return
         self._publish(sample)
@@ -117,7 +112,7 @@ class ClutchSimNode(Node):
             self._clock_publisher.publish(ClockMessage(clock=stamp))
         self.last_sample = sample
 
-    # Services -----------------------------------------------------------------------------
+    # Services: requests take effect at the next tick, like commands ----------------------
     def _on_step(self, request, response):
         if self.mode != "lockstep":
             response.success = False
@@ -125,22 +120,28 @@ class ClutchSimNode(Node):
             return response
         self.tick()
         response.success = not self.stopped_reason
-        response.message = self.stopped_reason or repr(self.stepper.time_s)
+        response.message = self.stopped_reason or repr(self.session.time_s)
         return response
 
     def _on_reset(self, request, response):
-        self.stepper.reset(self.params)
-        self.commands = self._new_commands()
+        self.session.request(Event("reset"))
         self.stopped_reason = ""
-        self._publish(self.stepper.apply_and_sample(self.commands.inputs(0.0)))
         response.success = True
-        response.message = "reset to the initial state at t = 0; faults cleared"
+        response.message = "initial state and no fault from the next tick; time goes on"
+        return response
+
+    def _on_reset_fault(self, request, response):
+        self.session.request(Event("reset_fault"))
+        response.success = True
+        response.message = "fault cleared from the next tick"
         return response
 
     def _on_trigger_fault(self, request, response):
-        refusal = self.stepper.plant.trigger_fault()
+        refusal = self.session.fault_refusal()
+        if not refusal:
+            self.session.request(Event("trigger_fault"))
         response.success = not refusal
-        response.message = refusal or f"fault triggered at t = {self.stepper.time_s!r} s"
+        response.message = refusal or "fault fires at the next tick"
         return response
 
     # Parameters ---------------------------------------------------------------------------
@@ -149,21 +150,16 @@ class ClutchSimNode(Node):
         values = {change.name: plain_value(change.value) for change in changes
                   if change.name in PARAMETERS_BY_NAME}
         try:
-            new_params = self.params.replace(values)
+            self.params = self.params.replace(values)
         except ParameterError as error:
             return SetParametersResult(successful=False, reason=str(error))
-        self.params = new_params
-        if any(PARAMETERS_BY_NAME[name].applies == LIVE for name in values):
-            self.stepper.plant.apply_live_parameters(new_params)
-            self.commands.defaults.update(drive_torque=new_params["plant.drive_torque"],
-                                          load_torque=new_params["plant.load_torque"])
-            self.commands.timeout_s = new_params["sim.command_timeout"]
+        self.session.request(Event("parameters", values))
         return SetParametersResult(successful=True)
 
     # Diagnostics --------------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
         self._diagnostics_publisher.publish(diagnostics_message(
-            self, self.last_sample, self.commands.health, self.loop_health, self.mode,
+            self, self.last_sample, self.session.commands.health, self.loop_health, self.mode,
             self.stopped_reason))
 
 
@@ -177,7 +173,7 @@ class RealtimeLoop:
 
     def __init__(self, node: ClutchSimNode, executor):
         self.node, self.executor = node, executor
-        self.period_ns = round(node.stepper.period_s * 1e9)
+        self.period_ns = round(node.session.period_s * 1e9)
 
     def run(self, keep_running) -> None:
         deadline = time.monotonic_ns() + self.period_ns

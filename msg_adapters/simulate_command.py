@@ -14,14 +14,9 @@ def simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     summary = SummaryBuilder()
     csv_sink = CsvSink(args.csv) if args.csv else None
-
-    def sink(inputs, sample):
-        summary.add(sample)
-        if csv_sink:
-            csv_sink(inputs, sample)
-
+    observers = [lambda tick: summary.add(tick.sample)] + ([csv_sink] if csv_sink else [])
     try:
-        run_scenario(params, scenario, sink)
+        run_scenario(params, scenario, *observers)
     except BaseException:
         if csv_sink:
             csv_sink.abandon()

@@ -90,7 +90,7 @@ class Controller:
                                       reliable)
         self.publishers: dict[str, object] = {}
         self.clients = {name: self.node.create_client(Trigger, f"{self.service_prefix}/{name}")
-                        for name in ("step", "reset", "trigger_fault")}
+                        for name in ("step", "reset", "reset_fault", "trigger_fault")}
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=1.0)
@@ -148,7 +148,10 @@ class Controller:
         return state
 
     def reset(self) -> dict:
-        return self._call_and_collect("reset")[1]
+        """~/reset, then one lockstep period: the state the reset produced."""
+        response = self.call("reset")
+        assert response.success, response.message
+        return self.step()
 
     def set_parameter(self, name: str, value: ParameterValue):
         client = self.node.create_client(SetParameters, f"{self.service_prefix}/set_parameters")

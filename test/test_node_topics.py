@@ -62,10 +62,14 @@ def test_trigger_fault_cannot_transmit_power(lockstep_node):
     assert controller.step(3)["locked"].data
     response = controller.call("trigger_fault")
     assert response.success, response.message
-    state = controller.step(2)
-    assert state["faulted"].data and not state["locked"].data and not state["engaged"].data
-    assert state["clutch_torque"].data == 0.0
+    state = controller.step()
+    assert state["faulted"].data and not state["engaged"].data
+    state = controller.step()
+    assert not state["locked"].data and state["clutch_torque"].data == 0.0
     assert not controller.call("trigger_fault").success  # already active
+    assert controller.call("reset_fault").success
+    controller.step()
+    assert not controller.step(2)["faulted"].data
 
 
 def test_trigger_fault_cannot_unlock_and_reset(lockstep_node):
@@ -82,8 +86,10 @@ def test_trigger_fault_cannot_unlock_and_reset(lockstep_node):
     assert state["locked"].data and state["faulted"].data
     base, follower = speeds(state)
     assert base == follower > 5.0
+    before = sim_time(state)
     state = controller.reset()
-    assert sim_time(state) == 0.0 and speeds(state) == (5.0, 5.0)
+    assert sim_time(state) == pytest.approx(before + PERIOD_S)  # time goes on
+    assert speeds(state) == (5.0, 5.0)
     assert not state["faulted"].data and state["locked"].data
     state = controller.step(3)  # no fault: without force the clutch releases
     assert not state["locked"].data

@@ -1,0 +1,404 @@
+"""BagWriter: round trip through rosbags and mcap_ros2, Jazzy metadata, directory handling."""
+
+import os
+from pathlib import Path
+
+import pytest
+import yaml
+from ament_index_python.packages import get_package_share_directory
+from builtin_interfaces.msg import Time
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import serialize_message
+from rosbags.highlevel import AnyReader
+from rosbags.interfaces import QosDurability, QosReliability
+from sensor_msgs.msg import JointState, Temperature
+from std_msgs.msg import Bool, Float64, Header
+
+from clutch_sim.bag import BagError, BagWriter, qos_profile
+from clutch_sim.bag.metadata import qos_profiles_yaml
+from msg_adapters.definitions import DELIMITER_LINE, message_definition, type_description_hash
+
+START_NS = 1_700_000_000_123_456_789
+STEP_NS = 1_000_000  # 1 ms of simulated time between messages
+INFINITE = {"sec": 9223372036, "nsec": 854775807}
+TOPICS = {
+    "/clutch/torque": ("std_msgs/msg/Float64", qos_profile()),
+    "/clutch/locked": ("std_msgs/msg/Bool", qos_profile("reliable", "transient_local", 1)),
+    "/clutch/joint_states": ("sensor_msgs/msg/JointState", qos_profile("best_effort", depth=5)),
+    "/clutch/temperature": ("sensor_msgs/msg/Temperature", qos_profile()),
+}
+
+
+def stamp(time_ns):
+    return Time(sec=time_ns // 1_000_000_000, nanosec=time_ns % 1_000_000_000)
+
+
+def make_message(topic, i, time_ns):
+    """The i-th test message for ``topic``, stamped ``time_ns`` (nanoseconds)."""
+    if topic == "/clutch/torque":
+        return Float64(data=-12.5 + 0.25 * i)
+    if topic == "/clutch/locked":
+        return Bool(data=i % 2 == 1)
+    header = Header(stamp=stamp(time_ns), frame_id=f"frame_{i}")
+    if topic == "/clutch/joint_states":
+        return JointState(
+            header=header,
+            name=["input_shaft", "output_shaft"],
+            position=[0.1 * i, -0.2 * i],
+            velocity=[10.0 + i, 9.5 + i],
+            # Not empty: after an empty float64[] at the end, Fast-CDR pads 4 bytes, which
+            # rosbags rejects (it allows at most 3 bytes of padding).
+            effort=[0.5 * i],
+        )
+    return Temperature(header=header, temperature=80.0 + i / 8, variance=0.01)
+
+
+def expected_messages(count=40):
+    """(topic, log time ns, publish time ns, message) in write order, cycling over TOPICS."""
+    topics = list(TOPICS)
+    result = []
+    for i in range(count):
+        log_ns = START_NS + i * STEP_NS
+        topic = topics[i % len(topics)]
+        result.append((topic, log_ns, log_ns - 500, make_message(topic, i, log_ns)))
+    return result
+
+
+def write_bag(bag_dir, messages, **writer_options):
+    """Write ``messages`` (as from expected_messages) to a new bag; return the writer."""
+    with BagWriter(bag_dir, **writer_options) as writer:
+        channels = {
+            topic: writer.add_topic(
+                topic,
+                type_name,
+                message_definition(type_name),
+                [qos],
+                type_description_hash(type_name),
+            )
+            for topic, (type_name, qos) in TOPICS.items()
+        }
+        writer.add_metadata("clutch_sim", {"scenario": "engage ramp", "seed": "7"})
+        for topic, log_ns, publish_ns, message in messages:
+            writer.write(channels[topic], serialize_message(message), log_ns, publish_ns)
+    return writer
+
+
+def assert_same_message(expected, actual, where="msg"):
+    """Field by field (recursively) equality of an rclpy message and a decoded one."""
+    for field in expected.get_fields_and_field_types():
+        want, got = getattr(expected, field), getattr(actual, field)
+        if hasattr(want, "get_fields_and_field_types"):
+            assert_same_message(want, got, f"{where}.{field}")
+        elif isinstance(want, (str, bool, int, float)):
+            assert want == got, f"{where}.{field}"
+        else:
+            assert list(want) == list(got), f"{where}.{field}"
+
+
+@pytest.fixture(scope="module")
+def written_bag(tmp_path_factory):
+    bag_dir = tmp_path_factory.mktemp("bags") / "roundtrip"
+    messages = expected_messages()
+    write_bag(bag_dir, messages)
+    return bag_dir, messages
+
+
+def test_files_are_named_after_the_directory(written_bag):
+    bag_dir, _ = written_bag
+    assert sorted(os.listdir(bag_dir)) == ["metadata.yaml", "roundtrip_0.mcap"]
+
+
+def test_rosbags_reads_every_message_field_by_field(written_bag):
+    bag_dir, messages = written_bag
+    with AnyReader([bag_dir]) as reader:
+        assert {c.topic: c.msgtype for c in reader.connections} == {
+            topic: type_name for topic, (type_name, _) in TOPICS.items()
+        }
+        read = [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
+        assert reader.message_count == len(messages)
+        assert reader.start_time == START_NS
+        assert reader.end_time == messages[-1][1] + 1  # rosbags reports end as last + 1 ns
+    assert len(read) == len(messages)
+    for (topic, log_ns, _, expected), (got_topic, got_ns, got) in zip(messages, read):
+        assert (got_topic, got_ns) == (topic, log_ns)
+        assert_same_message(expected, got, topic)
+
+
+def test_rosbags_sees_the_offered_qos(written_bag):
+    bag_dir, _ = written_bag
+    with AnyReader([bag_dir]) as reader:
+        qos = {c.topic: c.ext.offered_qos_profiles[0] for c in reader.connections}
+    assert qos["/clutch/locked"].durability == QosDurability.TRANSIENT_LOCAL
+    assert qos["/clutch/locked"].depth == 1
+    assert qos["/clutch/joint_states"].reliability == QosReliability.BEST_EFFORT
+    assert qos["/clutch/torque"].reliability == QosReliability.RELIABLE
+
+
+def test_mcap_ros2_decodes_every_message_field_by_field(written_bag):
+    bag_dir, messages = written_bag
+    with open(bag_dir / "roundtrip_0.mcap", "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        decoded = list(reader.iter_decoded_messages(log_time_order=False))
+    assert len(decoded) == len(messages)
+    for (topic, log_ns, publish_ns, expected), (schema, channel, record, got) in zip(
+        messages, decoded
+    ):
+        assert (channel.topic, schema.name) == (topic, TOPICS[topic][0])
+        assert (record.log_time, record.publish_time) == (log_ns, publish_ns)
+        assert_same_message(expected, got, topic)
+
+
+def test_mcap_file_layout(written_bag):
+    bag_dir, messages = written_bag
+    with open(bag_dir / "roundtrip_0.mcap", "rb") as stream:
+        reader = make_reader(stream)
+        header = reader.get_header()
+        summary = reader.get_summary()
+    assert header.profile == "ros2"
+    assert header.library.startswith("clutch_sim/")
+    assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+    assert summary.statistics.message_count == len(messages)
+    assert summary.statistics.message_start_time == START_NS
+    assert summary.chunk_indexes and {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    for channel in summary.channels.values():
+        type_name, qos = TOPICS[channel.topic]
+        assert channel.message_encoding == "cdr"
+        assert channel.metadata == {
+            "offered_qos_profiles": qos_profiles_yaml([qos]),
+            "topic_type_hash": type_description_hash(type_name),
+        }
+
+
+def test_channel_qos_text_is_what_jazzy_writes():
+    assert qos_profiles_yaml([qos_profile("best_effort", "transient_local", 3)]) == (
+        "- history: keep_last\n  depth: 3\n  reliability: best_effort\n"
+        "  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"
+        "  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n"
+        "  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n"
+        "  avoid_ros_namespace_conventions: false"
+    )
+
+
+def test_mcap_metadata_records(written_bag):
+    bag_dir, messages = written_bag
+    with open(bag_dir / "roundtrip_0.mcap", "rb") as stream:
+        records = {m.name: m.metadata for m in make_reader(stream).iter_metadata()}
+    assert records["clutch_sim"] == {"scenario": "engage ramp", "seed": "7"}
+    rosbag2 = yaml.safe_load(records["rosbag2"]["serialized_metadata"])
+    assert rosbag2["version"] == 9
+    assert rosbag2["message_count"] == len(messages)
+
+
+def test_metadata_yaml_has_the_jazzy_fields(written_bag):
+    bag_dir, messages = written_bag
+    info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    duration = messages[-1][1] - START_NS
+    assert list(info) == [
+        "version",
+        "storage_identifier",
+        "duration",
+        "starting_time",
+        "message_count",
+        "topics_with_message_count",
+        "compression_format",
+        "compression_mode",
+        "relative_file_paths",
+        "files",
+        "custom_data",
+        "ros_distro",
+    ]
+    assert info["version"] == 9
+    assert info["storage_identifier"] == "mcap"
+    assert info["duration"] == {"nanoseconds": duration}
+    assert info["starting_time"] == {"nanoseconds_since_epoch": START_NS}
+    assert info["message_count"] == len(messages)
+    assert (info["compression_format"], info["compression_mode"]) == ("", "")
+    assert info["relative_file_paths"] == ["roundtrip_0.mcap"]
+    assert info["files"] == [
+        {
+            "path": "roundtrip_0.mcap",
+            "starting_time": {"nanoseconds_since_epoch": START_NS},
+            "duration": {"nanoseconds": duration},
+            "message_count": len(messages),
+        }
+    ]
+    assert info["custom_data"] is None
+    assert info["ros_distro"] == "jazzy"
+    per_topic = {topic: 0 for topic in TOPICS}
+    for topic, *_ in messages:
+        per_topic[topic] += 1
+    for entry in info["topics_with_message_count"]:
+        meta = entry["topic_metadata"]
+        type_name, qos = TOPICS[meta["name"]]
+        assert meta == {
+            "name": meta["name"],
+            "type": type_name,
+            "serialization_format": "cdr",
+            "offered_qos_profiles": [qos],
+            "type_description_hash": type_description_hash(type_name),
+        }
+        assert entry["message_count"] == per_topic[meta["name"]]
+
+
+def test_qos_profile_values():
+    assert qos_profile() == {
+        "history": "keep_last",
+        "depth": 10,
+        "reliability": "reliable",
+        "durability": "volatile",
+        "deadline": INFINITE,
+        "lifespan": INFINITE,
+        "liveliness": "automatic",
+        "liveliness_lease_duration": INFINITE,
+        "avoid_ros_namespace_conventions": False,
+    }
+    with pytest.raises(ValueError, match="reliability"):
+        qos_profile(reliability="sometimes")
+
+
+def test_lz4_compression(tmp_path):
+    write_bag(tmp_path / "lz4bag", expected_messages(8), compression="lz4")
+    with AnyReader([tmp_path / "lz4bag"]) as reader:
+        assert reader.message_count == 8
+    with open(tmp_path / "lz4bag" / "lz4bag_0.mcap", "rb") as stream:
+        chunks = make_reader(stream).get_summary().chunk_indexes
+    assert {c.compression for c in chunks} == {"lz4"}
+
+
+def test_bag_without_messages(tmp_path):
+    BagWriter(tmp_path / "empty").close()
+    info = yaml.safe_load((tmp_path / "empty" / "metadata.yaml").read_text())
+    info = info["rosbag2_bagfile_information"]
+    assert info["message_count"] == 0
+    assert info["starting_time"] == {"nanoseconds_since_epoch": 2**63 - 1}
+    assert info["duration"] == {"nanoseconds": 0}
+    assert info["topics_with_message_count"] == []
+
+
+def test_time_range_uses_min_and_max_log_time(tmp_path):
+    messages = expected_messages(6)
+    messages[2] = (messages[2][0], START_NS - 7, START_NS - 7, messages[2][3])
+    write_bag(tmp_path / "unordered", messages)
+    info = yaml.safe_load((tmp_path / "unordered" / "metadata.yaml").read_text())
+    info = info["rosbag2_bagfile_information"]
+    assert info["starting_time"]["nanoseconds_since_epoch"] == START_NS - 7
+    assert info["duration"]["nanoseconds"] == messages[-1][1] - (START_NS - 7)
+
+
+def test_refuses_an_existing_directory(tmp_path):
+    write_bag(tmp_path / "run", expected_messages(4))
+    with pytest.raises(BagError, match="already exists; pass overwrite") as error:
+        BagWriter(tmp_path / "run")
+    assert str(tmp_path / "run") in str(error.value)
+
+
+def test_overwrite_replaces_the_old_bag(tmp_path):
+    write_bag(tmp_path / "run", expected_messages(12))
+    write_bag(tmp_path / "run", expected_messages(4), overwrite=True)
+    with AnyReader([tmp_path / "run"]) as reader:
+        assert reader.message_count == 4
+
+
+def test_overwrite_refuses_a_directory_that_is_not_a_bag(tmp_path):
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "todo.txt").write_text("keep me")
+    with pytest.raises(BagError, match="not bag files"):
+        BagWriter(tmp_path / "notes", overwrite=True)
+    assert (tmp_path / "notes" / "todo.txt").exists()
+
+
+@pytest.mark.parametrize("parent", ["missing", "a_file"])
+def test_bad_parent_directory_names_the_path(tmp_path, parent):
+    (tmp_path / "a_file").write_text("")
+    bag_dir = tmp_path / parent / "bag"
+    with pytest.raises(BagError) as error:
+        BagWriter(bag_dir)
+    assert str(bag_dir) in str(error.value)
+
+
+def unwritable_directory(tmp_path):
+    """A directory in which this process cannot create entries."""
+    if os.geteuid() == 0:
+        return Path("/sys")  # root may write anywhere, but sysfs refuses new directories
+    parent = tmp_path / "read_only"
+    parent.mkdir(mode=0o500)
+    return parent
+
+
+def test_unwritable_parent_names_the_path(tmp_path):
+    bag_dir = unwritable_directory(tmp_path) / "clutch_sim_test_bag"
+    with pytest.raises(BagError, match="cannot create bag directory") as error:
+        BagWriter(bag_dir)
+    assert str(bag_dir) in str(error.value)
+
+
+def test_misuse_is_reported(tmp_path):
+    writer = BagWriter(tmp_path / "misuse")
+    channel = writer.add_topic(
+        "/a", "std_msgs/msg/Bool", message_definition("std_msgs/msg/Bool"), []
+    )
+    with pytest.raises(BagError, match="already added"):
+        writer.add_topic("/a", "std_msgs/msg/Bool", "", [])
+    with pytest.raises(BagError, match="pkg/msg/Name"):
+        writer.add_topic("/b", "Bool", "", [])
+    with pytest.raises(BagError, match="channel 99"):
+        writer.write(99, b"", START_NS)
+    with pytest.raises(BagError, match="log time -1"):
+        writer.write(channel, b"", -1)
+    with pytest.raises(BagError, match="str to str"):
+        writer.add_metadata("bad", {"n": 1})
+    writer.close()
+    writer.close()  # idempotent
+    with pytest.raises(BagError, match="is closed"):
+        writer.write(channel, b"", START_NS)
+    with pytest.raises(BagError, match="compression"):
+        BagWriter(tmp_path / "other", compression="gzip")
+
+
+def test_close_after_a_failed_write_keeps_the_flushed_data(tmp_path):
+    writer = BagWriter(tmp_path / "broken")
+    channel = writer.add_topic(
+        "/x", "std_msgs/msg/Float64", message_definition("std_msgs/msg/Float64"), []
+    )
+    for i in range(5):
+        writer.write(channel, serialize_message(Float64(data=float(i))), START_NS + i)
+    writer.flush()
+    writer.write(channel, serialize_message(Float64(data=5.0)), START_NS + 5)  # not flushed
+    with pytest.raises(TypeError):
+        writer.write(channel, "not bytes", START_NS + 6)  # fails inside the chunk builder
+    with pytest.raises(BagError, match="failed or was interrupted"):
+        writer.write(channel, serialize_message(Float64(data=7.0)), START_NS + 7)
+    writer.close()
+    with AnyReader([tmp_path / "broken"]) as reader:
+        values = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
+    assert values == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert (tmp_path / "broken" / "broken_0.mcap.incomplete").exists()
+
+
+def test_time_based_flush_puts_complete_chunks_on_disk(tmp_path):
+    writer = BagWriter(tmp_path / "flushing", flush_interval_s=1e-6)
+    channel = writer.add_topic(
+        "/x", "std_msgs/msg/Float64", message_definition("std_msgs/msg/Float64"), []
+    )
+    for i in range(3):
+        writer.write(channel, serialize_message(Float64(data=float(i))), START_NS + i)
+    size_while_open = writer.mcap_path.stat().st_size
+    writer.close()
+    with open(writer.mcap_path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary.statistics.chunk_count == 3
+    last_chunk = summary.chunk_indexes[-1]
+    assert size_while_open >= last_chunk.chunk_start_offset + last_chunk.chunk_length
+
+
+def test_definition_text_includes_dependencies_once():
+    text = message_definition("sensor_msgs/msg/JointState")
+    assert text.startswith("# This is a message that holds data")
+    assert text.count(f"\n{DELIMITER_LINE}\nMSG: std_msgs/Header\n") == 1
+    assert text.count(f"\n{DELIMITER_LINE}\nMSG: builtin_interfaces/Time\n") == 1
+    assert text.index("MSG: std_msgs/Header") < text.index("MSG: builtin_interfaces/Time")
+    assert len(DELIMITER_LINE) == 80 and set(DELIMITER_LINE) == {"="}
+    float64_msg = Path(get_package_share_directory("std_msgs"), "msg", "Float64.msg")
+    assert message_definition("std_msgs/msg/Float64") == float64_msg.read_text()
+    assert type_description_hash("std_msgs/msg/Float64").startswith("RIHS01_")
