@@ -7,6 +7,7 @@ from clutch_sim.plant import Inputs
 
 FORCE_COMMANDS = ("normal_force", "shift_force")
 TORQUE_COMMANDS = ("drive_torque", "load_torque")
+COMMAND_NAMES = FORCE_COMMANDS + TORQUE_COMMANDS  # in the order of Inputs' fields
 
 
 @dataclass
@@ -46,8 +47,7 @@ class CommandInputs:
 
     def inputs(self, now_s: float) -> Inputs:
         """The inputs to hold from `now_s` on."""
-        return Inputs(*(self._value(name, now_s) for name in
-                        ("normal_force", "shift_force", "drive_torque", "load_torque")))
+        return Inputs(*(self._value(name, now_s) for name in COMMAND_NAMES))
 
     def _value(self, name: str, now_s: float) -> float:
         if name not in self._values:

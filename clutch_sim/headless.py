@@ -1,5 +1,6 @@
 """Running a scenario as fast as possible in simulated time, with the node's stepping."""
 
+from clutch_sim.commands import COMMAND_NAMES
 from clutch_sim.parameters import Params
 from clutch_sim.scenario import Scenario
 from clutch_sim.session import Event, Session, TickObserver
@@ -13,21 +14,24 @@ def scenario_params(params: Params, scenario: Scenario) -> Params:
 def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -> Session:
     """Step through the scenario, one tick per publish period including t = 0.
 
-    At each tick the scenario's inputs at that instant are the commands, and events fire at
-    the first tick at or after their time. Returns the session at the end of the run.
+    At each tick the scenario's inputs at that instant are the commands (sent only when
+    they change: a command holds), and events fire at the first tick at or after their time.
+    Returns the session at the end of the run.
     """
     session = Session(scenario_params(params, scenario), command_timeout_s=0.0)
     session.observers.extend(observers)
     periods = round(scenario.duration_s / session.period_s)
     pending = list(scenario.events)
+    last_sent: dict[str, float] = {}
     for _ in range(periods + 1):
         time_s = session.next_tick_time_s()
         while pending and pending[0].time_s <= time_s + 1e-9 * session.period_s:
             session.request(Event(pending.pop(0).action))
         inputs = scenario.inputs_at(time_s, session.params["plant.drive_torque"],
                                     session.params["plant.load_torque"])
-        for name, value in zip(("normal_force", "shift_force", "drive_torque", "load_torque"),
-                               inputs):
-            session.receive(name, value)
+        for name, value in zip(COMMAND_NAMES, inputs):
+            if last_sent.get(name) != value:
+                session.receive(name, value)
+                last_sent[name] = value
         session.tick()
     return session

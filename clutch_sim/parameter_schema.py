@@ -11,6 +11,7 @@ BOOL = "bool"
 STRING = "string"
 ENUM = "enum"
 FLOAT_LIST = "float_list"
+PATH = "path"  # a string that may be empty
 
 # When a changed value takes effect in a running node.
 LIVE = "live"  # at the next step, the plant keeps its state
@@ -176,6 +177,13 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "JointState name of the base shaft", applies=AT_START),
     ParamSpec("joints.follower_name", STRING, "follower_shaft", "",
               "JointState name of the follower shaft", applies=AT_START),
+    # Recording (node only; the headless runner records with --record).
+    _flag("record.enabled", False, "Record the run to a rosbag2 bag (MCAP)", applies=AT_START),
+    ParamSpec("record.path", PATH, "", "",
+              "Bag directory to create; empty: clutch_sim_<date>-<time> in the working "
+              "directory", applies=AT_START),
+    _flag("record.overwrite", False, "Replace an existing bag directory at record.path",
+          applies=AT_START),
 )
 
 PARAMETERS_BY_NAME: dict[str, ParamSpec] = {spec.name: spec for spec in PARAMETERS}

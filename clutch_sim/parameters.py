@@ -15,6 +15,7 @@ from clutch_sim.parameter_schema import (
     FLOAT,
     FLOAT_LIST,
     PARAMETERS,
+    PATH,
     PARAMETERS_BY_NAME,
     STRING,
     ParamSpec,
@@ -100,6 +101,10 @@ def _coerce(spec: ParamSpec, value: object) -> object:
     if spec.kind == STRING:
         if not isinstance(value, str) or not value.strip():
             raise ParameterError(spec.name, value, "must be a non-empty string")
+        return value
+    if spec.kind == PATH:
+        if not isinstance(value, str):
+            raise ParameterError(spec.name, value, "must be a string")
         return value
     raise AssertionError(f"unhandled kind {spec.kind}")
 

@@ -125,3 +125,11 @@
       base_name: base_shaft
       # JointState name of the follower shaft; applies at_start
       follower_name: follower_shaft
+    record:
+      # Record the run to a rosbag2 bag (MCAP); applies at_start
+      enabled: false
+      # Bag directory to create; empty: clutch_sim_<date>-<time> in the working directory;
+      # applies at_start
+      path: ""
+      # Replace an existing bag directory at record.path; applies at_start
+      overwrite: false

@@ -34,7 +34,7 @@ def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticSt
 
 
 def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth, mode: str,
-                        stopped_reason: str) -> DiagnosticArray:
+                        stopped_reason: str, recording_error: str) -> DiagnosticArray:
     prefix = f"{node.get_fully_qualified_name()}: "
     ok, warn, error = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
     if stopped_reason:
@@ -64,6 +64,8 @@ def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth,
                               "mode": mode, "achieved_rate_hz": loop.take_window_ticks(),
                               "ticks": loop.ticks, "overruns": loop.overruns,
                               "worst_lateness_us": loop.worst_lateness_ns / 1000.0})
-    message = DiagnosticArray(status=[clutch, inputs, loop_status])
+    recording = _status(prefix + "recording", error if recording_error else ok,
+                        recording_error or "ok", {})
+    message = DiagnosticArray(status=[clutch, inputs, loop_status, recording])
     message.header.stamp = node.get_clock().now().to_msg()
     return message

@@ -4,10 +4,12 @@ A thin shell: the model (clutch_sim) does the physics, msg_adapters.state_messag
 messages; this module wires subscriptions, publishers, services, parameters and the loop.
 """
 
+import json
 import math
 import signal
 import sys
 import time
+from datetime import datetime
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -18,21 +20,22 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMessage
-from sensor_msgs.msg import JointState, Temperature
-from std_msgs.msg import Bool, Float64
+from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy loads)
+import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
+from clutch_sim.bag import BagError
+from clutch_sim.commands import COMMAND_NAMES
 from clutch_sim.parameter_schema import PARAMETERS_BY_NAME
 from clutch_sim.parameters import ParameterError, validate
 from clutch_sim.session import Event, Session
 from clutch_sim.tables import TableRangeError
 from msg_adapters import state_messages
 from msg_adapters.diagnostics import LoopHealth, diagnostics_message
+from msg_adapters.recorder import EVENTS_TOPIC, Recorder
 from msg_adapters.ros_parameters import current_values, declare_all, plain_value
 
 NODE_NAME = "clutch_sim"
-COMMAND_NAMES = ("normal_force", "shift_force", "drive_torque", "load_torque")
 
 
 class ClutchSimNode(Node):
@@ -46,18 +49,14 @@ class ClutchSimNode(Node):
         self.session = Session(self.params)
         self.loop_health = LoopHealth()
         self.stopped_reason = ""  # set when the plant cannot go on (table range error)
+        self._recording_error = ""
         self._joint_names = (self.params["joints.base_name"], self.params["joints.follower_name"])
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for name in COMMAND_NAMES:
             self.create_subscription(Float64, name, self._command_callback(name), reliable)
-        self._joint_publisher = self.create_publisher(JointState, "joint_states", reliable)
-        self._float_publishers = {
-            topic: (self.create_publisher(Float64, topic, reliable), field)
-            for topic, field in state_messages.FLOAT_TOPICS.items()}
-        self._bool_publishers = {
-            topic: (self.create_publisher(Bool, topic, reliable), field)
-            for topic, field in state_messages.BOOL_TOPICS.items()}
-        self._temperature_publisher = self.create_publisher(Temperature, "temperature", reliable)
+        self._state_publishers = {
+            topic: self.create_publisher(kind, topic, reliable)
+            for topic, kind in state_messages.STATE_TYPES.items()}
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                             reliable)
         self._clock_publisher = (self.create_publisher(ClockMessage, "/clock", reliable)
@@ -69,7 +68,8 @@ class ClutchSimNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.last_sample = self.session.tick().sample
+        self.recorder = self._start_recorder() if self.params["record.enabled"] else None
+        self.last_sample = self._record(self.session.tick()).sample
         # A lockstep node publishes only in answer to ~/step, so every message a controller
         # receives belongs to a call it made.
         if self.mode == "realtime":
@@ -91,25 +91,26 @@ class ClutchSimNode(Node):
         if self.stopped_reason:
             return
         try:
-            sample = self.session.tick(periods).sample
+            tick = self.session.tick(periods)
         except TableRangeError as error:
             self.stopped_reason = f"plant stopped at t = {self.session.time_s:.4f} s: {error}"
             self.get_logger().error(self.stopped_reason)
             return
-        self._publish(sample)
+        self._publish(self._record(tick).sample)
+
+    def _record(self, tick):
+        if self.recorder is not None:
+            self.recorder.record_tick(tick, self._state_messages(tick.sample))
+        return tick
+
+    def _state_messages(self, sample) -> dict:
+        return state_messages.state_messages(sample, self._joint_names, self.get_name())
 
     def _publish(self, sample) -> None:
-        stamp = state_messages.stamp(sample.time_s)
-        self._joint_publisher.publish(
-            state_messages.joint_state(sample, *self._joint_names, stamp))
-        for publisher, field in self._float_publishers.values():
-            publisher.publish(state_messages.float_message(getattr(sample, field)))
-        for publisher, field in self._bool_publishers.values():
-            publisher.publish(state_messages.bool_message(getattr(sample, field)))
-        self._temperature_publisher.publish(
-            state_messages.temperature(sample, self.get_name(), stamp))
+        for topic, message in self._state_messages(sample).items():
+            self._state_publishers[topic].publish(message)
         if self._clock_publisher is not None:
-            self._clock_publisher.publish(ClockMessage(clock=stamp))
+            self._clock_publisher.publish(ClockMessage(clock=state_messages.stamp(sample.time_s)))
         self.last_sample = sample
 
     # Services: requests take effect at the next tick, like commands ----------------------
@@ -158,9 +159,54 @@ class ClutchSimNode(Node):
 
     # Diagnostics --------------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
-        self._diagnostics_publisher.publish(diagnostics_message(
-            self, self.last_sample, self.session.commands.health, self.loop_health, self.mode,
-            self.stopped_reason))
+        recording_error = self.recorder.error if self.recorder else self._recording_error
+        message = diagnostics_message(self, self.last_sample, self.session.commands.health,
+                                      self.loop_health, self.mode, self.stopped_reason,
+                                      recording_error)
+        self._diagnostics_publisher.publish(message)
+        if self.recorder is not None:
+            self.recorder.record("diagnostics", message, round(self.session.time_s * 1e9))
+
+    # Recording ----------------------------------------------------------------------------
+    def _start_recorder(self):
+        """A Recorder for every topic this node uses; on failure, run without recording and
+        report it in the log and in diagnostics (ERROR)."""
+        path = self.params["record.path"] or datetime.now().strftime(
+            "clutch_sim_%Y_%m_%d-%H_%M_%S")
+        topics = {name: self.resolve_topic_name(name) for name in COMMAND_NAMES}
+        topics.update({name: publisher.topic_name
+                       for name, publisher in self._state_publishers.items()})
+        topics[EVENTS_TOPIC] = f"{self.get_fully_qualified_name()}/{EVENTS_TOPIC}"
+        topics["diagnostics"] = "/diagnostics"
+        extra_types = {"diagnostics": DiagnosticArray}
+        if self._clock_publisher is not None:
+            topics["clock"], extra_types["clock"] = "/clock", ClockMessage
+        try:
+            recorder = Recorder(path, overwrite=self.params["record.overwrite"],
+                                topic_names=topics, extra_types=extra_types, params=self.params,
+                                run_info={"source": "node", "mode": self.mode,
+                                          "namespace": self.get_namespace(),
+                                          "node": self.get_name()})
+        except (BagError, OSError) as error:
+            self._recording_error = f"not recording: {error}"
+            self.get_logger().error(self._recording_error)
+            return None
+        self.get_logger().info(f"recording to {recorder.bag_dir}")
+        return recorder
+
+    def close_recording(self) -> None:
+        if self.recorder is None:
+            return
+        health, commands = self.loop_health, self.session.commands.health
+        self.recorder.close({
+            "ticks": str(health.ticks), "overruns": str(health.overruns),
+            "worst_lateness_us": str(health.worst_lateness_ns / 1000.0),
+            "rejected_commands": json.dumps(commands.rejected),
+            "command_timeouts": json.dumps(commands.timeouts)})
+        if self.recorder.error:
+            self.get_logger().error(self.recorder.error)
+        else:
+            self.get_logger().info(f"bag closed: {self.recorder.bag_dir}")
 
 
 class RealtimeLoop:
@@ -190,6 +236,8 @@ class RealtimeLoop:
             self.node.tick(1 + late_periods)
             health.record_tick(-remaining, late_periods)
             deadline += (1 + late_periods) * self.period_ns
+            if self.node.recorder is not None:
+                self.node.recorder.write_pending()  # in the time left before the deadline
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -215,7 +263,10 @@ def main(argv: list[str] | None = None) -> int:
         else:
             while not stop:
                 executor.spin_once(timeout_sec=0.1)
+                if node.recorder is not None:
+                    node.recorder.write_pending()
     finally:
+        node.close_recording()
         executor.shutdown(timeout_sec=0.5)
         node.destroy_node()
         rclpy.try_shutdown()

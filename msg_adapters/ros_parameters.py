@@ -11,13 +11,14 @@ from clutch_sim.parameter_schema import (
     FLOAT,
     FLOAT_LIST,
     PARAMETERS,
+    PATH,
     STRING,
     ParamSpec,
 )
 
 _TYPES = {FLOAT: ParameterType.PARAMETER_DOUBLE, FLOAT_LIST: ParameterType.PARAMETER_DOUBLE_ARRAY,
           BOOL: ParameterType.PARAMETER_BOOL, ENUM: ParameterType.PARAMETER_STRING,
-          STRING: ParameterType.PARAMETER_STRING}
+          STRING: ParameterType.PARAMETER_STRING, PATH: ParameterType.PARAMETER_STRING}
 _APPLIES = {"live": "takes effect at the next step",
             "on_reset": "takes effect at the next ~/reset",
             "at_start": "read-only while running"}

@@ -1,20 +1,29 @@
-"""`clutch-sim simulate`: a headless scenario run with CSV output and a summary."""
+"""`clutch-sim simulate`: a headless scenario run with CSV output, a bag and a summary."""
 
 import argparse
 
 from clutch_sim.csv_output import CsvSink
-from clutch_sim.headless import run_scenario
+from clutch_sim.headless import run_scenario, scenario_params
 from clutch_sim.params_file import load_params
 from clutch_sim.scenario import load_scenario
 from clutch_sim.summary import SummaryBuilder, format_summary
+
+SIMULATE_NAMESPACE = "/clutch"  # the shipped launch file's, so a replay reaches its topics
+NODE_NAME = "clutch_sim"
 
 
 def simulate(args: argparse.Namespace) -> int:
     params = load_params(args.params)
     scenario = load_scenario(args.scenario)
     summary = SummaryBuilder()
+    observers = [lambda tick: summary.add(tick.sample)]
     csv_sink = CsvSink(args.csv) if args.csv else None
-    observers = [lambda tick: summary.add(tick.sample)] + ([csv_sink] if csv_sink else [])
+    if csv_sink:
+        observers.append(csv_sink)
+    recorder = None
+    if args.record:
+        recorder = _start_recorder(args, scenario_params(params, scenario), scenario)
+        observers.append(_recording_observer(recorder, params))
     try:
         run_scenario(params, scenario, *observers)
     except BaseException:
@@ -22,10 +31,40 @@ def simulate(args: argparse.Namespace) -> int:
             csv_sink.abandon()
             print(f"clutch-sim simulate: run stopped at t = {summary.summary.duration_s:.4f} s; "
                   f"rows so far kept in {csv_sink.partial_path}")
+        if recorder:
+            recorder.close()
+            print(f"clutch-sim simulate: the bag {recorder.bag_dir} holds the run up to there")
         raise
     if csv_sink:
         csv_sink.finish()
     print(format_summary(summary.summary))
     if csv_sink:
         print(f"csv                 {csv_sink.path}")
+    if recorder:
+        recorder.close()
+        if recorder.error:
+            print(f"clutch-sim simulate: error: {recorder.error}")
+            return 1
+        print(f"bag                 {recorder.bag_dir}")
     return 0
+
+
+def _start_recorder(args, params, scenario):
+    from msg_adapters.recorder import Recorder, run_topic_names
+
+    return Recorder(args.record, overwrite=args.overwrite,
+                    topic_names=run_topic_names(SIMULATE_NAMESPACE, NODE_NAME), params=params,
+                    run_info={"source": "simulate", "mode": "lockstep",
+                              "namespace": SIMULATE_NAMESPACE, "node": NODE_NAME},
+                    scenario_document=scenario.document)
+
+
+def _recording_observer(recorder, params):
+    from msg_adapters.state_messages import state_messages
+
+    joint_names = (params["joints.base_name"], params["joints.follower_name"])
+
+    def record(tick):
+        recorder.record_tick(tick, state_messages(tick.sample, joint_names, NODE_NAME))
+        recorder.write_pending()
+    return record

@@ -45,9 +45,18 @@ def temperature(sample: Sample, frame_id: str, time: Time) -> Temperature:
     return message
 
 
-def float_message(value: float) -> Float64:
-    return Float64(data=float(value))
+def state_messages(sample: Sample, joint_names: tuple[str, str], frame_id: str) -> dict:
+    """Every state message of one publish period, keyed by relative topic name, all
+    stamped with the sample's simulated time."""
+    time = stamp(sample.time_s)
+    messages = {"joint_states": joint_state(sample, *joint_names, time)}
+    for topic, field in FLOAT_TOPICS.items():
+        messages[topic] = Float64(data=float(getattr(sample, field)))
+    for topic, field in BOOL_TOPICS.items():
+        messages[topic] = Bool(data=bool(getattr(sample, field)))
+    messages["temperature"] = temperature(sample, frame_id, time)
+    return messages
 
 
-def bool_message(value: bool) -> Bool:
-    return Bool(data=bool(value))
+STATE_TYPES = {"joint_states": JointState, **{t: Float64 for t in FLOAT_TOPICS},
+               **{t: Bool for t in BOOL_TOPICS}, "temperature": Temperature}

@@ -1,0 +1,66 @@
+"""Reading a recorded run back: decoded messages per topic and the MCAP metadata records.
+
+Uses mcap's reader with mcap_ros2's CDR decoders (pure Python, no ROS install needed).
+"""
+
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from clutch_sim.bag.writer import BagError
+
+
+@dataclass
+class RecordedMessage:
+    log_time_ns: int
+    message: object  # decoded: attributes as in the ROS message
+
+
+@dataclass
+class RecordedBag:
+    path: Path
+    topics: dict[str, list[RecordedMessage]] = field(default_factory=dict)
+    types: dict[str, str] = field(default_factory=dict)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    raw: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict)
+
+    def messages(self, topic: str) -> list[RecordedMessage]:
+        return self.topics.get(topic, [])
+
+
+def mcap_file(bag_dir: str | Path) -> Path:
+    bag_dir = Path(bag_dir)
+    if not bag_dir.is_dir():
+        raise BagError(f"bag {bag_dir}: no such directory")
+    files = sorted(bag_dir.glob("*.mcap"))
+    if not files:
+        raise BagError(f"bag {bag_dir}: no .mcap file in it")
+    return files[0]
+
+
+def read_bag(bag_dir: str | Path, topics: set[str] | None = None,
+             keep_raw: bool = False) -> RecordedBag:
+    """All messages (of `topics`, if given), per topic in the order they were written (for
+    our recordings that is also log-time order)."""
+    path = mcap_file(bag_dir)
+    bag = RecordedBag(Path(bag_dir))
+    try:
+        with open(path, "rb") as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for record in reader.iter_metadata():
+                bag.metadata[record.name] = dict(record.metadata)
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                    topics=sorted(topics) if topics else None, log_time_order=False):
+                bag.types[channel.topic] = schema.name
+                bag.topics.setdefault(channel.topic, []).append(
+                    RecordedMessage(message.log_time, decoded))
+                if keep_raw:
+                    bag.raw.setdefault(channel.topic, []).append((message.log_time, message.data))
+    except (McapError, struct.error, EOFError, ValueError) as error:  # a damaged file
+        raise BagError(f"bag {bag_dir}: cannot read {path.name} ({error}); if the recording "
+                       f"was killed, run 'clutch-sim recover {bag_dir}'") from None
+    return bag

@@ -1,0 +1,120 @@
+"""Recording a run into a rosbag2 bag (MCAP): every applied command and event, every
+published state, and what is needed to reproduce the run.
+
+The node calls `record_tick` from its loop and `write_pending` when it has time to spare, so
+writing never delays a tick; headless runs write at once. A failing disk stops the
+recording (`error` says why) but never the plant.
+"""
+
+import json
+import shutil
+from datetime import UTC, datetime
+from pathlib import Path
+
+import yaml
+from rclpy.serialization import serialize_message
+from std_msgs.msg import Float64, String
+
+from clutch_sim import __version__
+from clutch_sim.bag import BagError, BagWriter, qos_profile
+from clutch_sim.commands import COMMAND_NAMES
+from clutch_sim.parameters import Params
+from clutch_sim.session import Tick
+from msg_adapters.definitions import message_definition, type_description_hash
+from msg_adapters.state_messages import STATE_TYPES
+
+EVENTS_TOPIC = "events"  # node-private: <namespace>/<node>/events
+METADATA_PARAMETERS = "clutch_sim.parameters"
+METADATA_SCENARIO = "clutch_sim.scenario"
+METADATA_RUN = "clutch_sim.run"
+METADATA_STATISTICS = "clutch_sim.statistics"
+
+
+def type_name(message_class) -> str:
+    module = message_class.__module__.split(".")[0]
+    return f"{module}/msg/{message_class.__name__}"
+
+
+def run_topic_names(namespace: str, node_name: str) -> dict[str, str]:
+    """Absolute topic names of a run in `namespace`, keyed by role (relative name)."""
+    prefix = namespace.rstrip("/")
+    names = {name: f"{prefix}/{name}" for name in (*COMMAND_NAMES, *STATE_TYPES)}
+    names[EVENTS_TOPIC] = f"{prefix}/{node_name}/{EVENTS_TOPIC}"
+    return names
+
+
+class Recorder:
+    """Owns one BagWriter. `topic_names` maps each role (command, state topic, 'events',
+    optionally 'diagnostics' and 'clock') to its absolute name."""
+
+    def __init__(self, bag_dir: str | Path, *, overwrite: bool, topic_names: dict[str, str],
+                 extra_types: dict | None = None, params: Params, run_info: dict[str, str],
+                 scenario_document: dict | None = None):
+        self.writer = BagWriter(bag_dir, overwrite=overwrite)
+        self.error = ""
+        self._pending: list[tuple[int, object, int]] = []
+        try:
+            self._start(topic_names, extra_types or {}, params, run_info, scenario_document)
+        except BaseException:
+            self.writer.close()
+            shutil.rmtree(self.writer.bag_dir, ignore_errors=True)  # ours, just created
+            raise
+
+    def _start(self, topic_names, extra_types, params, run_info, scenario_document) -> None:
+        types = {**{name: Float64 for name in COMMAND_NAMES}, **STATE_TYPES,
+                 EVENTS_TOPIC: String, **extra_types}
+        self._channels = {}
+        for role, topic in topic_names.items():
+            kind = type_name(types[role])
+            self._channels[role] = self.writer.add_topic(
+                topic, kind, message_definition(kind), [qos_profile(depth=10)],
+                type_description_hash=type_description_hash(kind))
+        self.writer.add_metadata(METADATA_PARAMETERS, {
+            name: json.dumps(value) for name, value in params.to_dict().items()})
+        if scenario_document is not None:
+            self.writer.add_metadata(METADATA_SCENARIO,
+                                     {"yaml": yaml.safe_dump(scenario_document, sort_keys=False)})
+        self.writer.add_metadata(METADATA_RUN, {
+            "version": __version__, "started_at": datetime.now(UTC).isoformat(),
+            **run_info})
+
+    @property
+    def bag_dir(self) -> Path:
+        return self.writer.bag_dir
+
+    def record_tick(self, tick: Tick, states: dict) -> None:
+        """Queue what a tick applied (at its time) and the states it published."""
+        time_ns = round(tick.time_s * 1e9)
+        for event in tick.events:
+            payload = {"action": event.action, **({"changes": event.changes}
+                                                  if event.changes else {})}
+            self.record(EVENTS_TOPIC, String(data=json.dumps(payload)), time_ns)
+        for name, value in tick.commands:
+            self.record(name, Float64(data=value), time_ns)
+        for role, message in states.items():
+            self.record(role, message, time_ns)
+
+    def record(self, role: str, message, time_ns: int) -> None:
+        if not self.error:
+            self._pending.append((self._channels[role], message, time_ns))
+
+    def write_pending(self) -> None:
+        """Serialise and write everything queued; on a write failure, stop recording."""
+        pending, self._pending = self._pending, []
+        if self.error:
+            return
+        try:
+            for channel, message, time_ns in pending:
+                self.writer.write(channel, serialize_message(message), time_ns)
+        except (BagError, OSError) as error:
+            self.error = f"recording to {self.writer.bag_dir} stopped: {error}"
+
+    def close(self, statistics: dict[str, str] | None = None) -> None:
+        """Write what is queued, the run statistics, and finish the bag."""
+        self.write_pending()
+        try:
+            if statistics and not self.error:
+                self.writer.add_metadata(METADATA_STATISTICS, statistics)
+            self.writer.close()
+        except (BagError, OSError) as error:
+            self.error = self.error or f"closing {self.writer.bag_dir} failed: {error}"
