@@ -28,6 +28,19 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--overwrite", action="store_true",
                           help="replace an existing bag directory given to --record")
     simulate.set_defaults(run=_run_simulate)
+    resim = commands.add_parser(
+        "resimulate", help="re-run a recording's inputs through a fresh plant and compare")
+    resim.add_argument("bag", metavar="DIR", help="bag directory recorded by clutch_sim")
+    resim.add_argument("--tolerance", type=float, default=0.0,
+                       help="largest allowed deviation of any signal (default 0: exact)")
+    resim.add_argument("--params", help="parameters file whose values replace the recorded")
+    resim.add_argument("--record", metavar="OUT", help="record the re-simulated run here")
+    resim.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
+    resim.set_defaults(run=_run_resimulate)
+    recover = commands.add_parser(
+        "recover", help="rebuild a complete bag from what a killed recording left on disk")
+    recover.add_argument("bag", metavar="DIR")
+    recover.set_defaults(run=_run_recover)
     return parser
 
 
@@ -35,6 +48,20 @@ def _run_simulate(args: argparse.Namespace) -> int:
     from msg_adapters.simulate_command import simulate
 
     return simulate(args)
+
+
+def _run_resimulate(args: argparse.Namespace) -> int:
+    from msg_adapters.resimulate_command import resimulate_command
+
+    return resimulate_command(args)
+
+
+def _run_recover(args: argparse.Namespace) -> int:
+    from clutch_sim.bag import recover
+
+    report = recover(args.bag)
+    print(report.describe())
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

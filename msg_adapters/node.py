@@ -185,6 +185,7 @@ class ClutchSimNode(Node):
             recorder = Recorder(path, overwrite=self.params["record.overwrite"],
                                 topic_names=topics, extra_types=extra_types, params=self.params,
                                 run_info={"source": "node", "mode": self.mode,
+                                          "command_timeout": "applies",
                                           "namespace": self.get_namespace(),
                                           "node": self.get_name()})
         except (BagError, OSError) as error:

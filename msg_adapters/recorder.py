@@ -19,28 +19,21 @@ from clutch_sim import __version__
 from clutch_sim.bag import BagError, BagWriter, qos_profile
 from clutch_sim.commands import COMMAND_NAMES
 from clutch_sim.parameters import Params
-from clutch_sim.session import Tick
+from clutch_sim.recorded_run import (
+    EVENTS_TOPIC,
+    METADATA_PARAMETERS,
+    METADATA_RUN,
+    METADATA_SCENARIO,
+    METADATA_STATISTICS,
+)
+from clutch_sim.session import Tick, TickObserver
 from msg_adapters.definitions import message_definition, type_description_hash
-from msg_adapters.state_messages import STATE_TYPES
-
-EVENTS_TOPIC = "events"  # node-private: <namespace>/<node>/events
-METADATA_PARAMETERS = "clutch_sim.parameters"
-METADATA_SCENARIO = "clutch_sim.scenario"
-METADATA_RUN = "clutch_sim.run"
-METADATA_STATISTICS = "clutch_sim.statistics"
+from msg_adapters.state_messages import STATE_TYPES, state_messages
 
 
 def type_name(message_class) -> str:
     module = message_class.__module__.split(".")[0]
     return f"{module}/msg/{message_class.__name__}"
-
-
-def run_topic_names(namespace: str, node_name: str) -> dict[str, str]:
-    """Absolute topic names of a run in `namespace`, keyed by role (relative name)."""
-    prefix = namespace.rstrip("/")
-    names = {name: f"{prefix}/{name}" for name in (*COMMAND_NAMES, *STATE_TYPES)}
-    names[EVENTS_TOPIC] = f"{prefix}/{node_name}/{EVENTS_TOPIC}"
-    return names
 
 
 class Recorder:
@@ -93,6 +86,13 @@ class Recorder:
             self.record(name, Float64(data=value), time_ns)
         for role, message in states.items():
             self.record(role, message, time_ns)
+
+    def headless_observer(self, joint_names: tuple[str, str], frame_id: str) -> TickObserver:
+        """A tick observer for runs without a node: record each tick and write it at once."""
+        def record(tick: Tick) -> None:
+            self.record_tick(tick, state_messages(tick.sample, joint_names, frame_id))
+            self.write_pending()
+        return record
 
     def record(self, role: str, message, time_ns: int) -> None:
         if not self.error:

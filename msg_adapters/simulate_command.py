@@ -23,7 +23,8 @@ def simulate(args: argparse.Namespace) -> int:
     recorder = None
     if args.record:
         recorder = _start_recorder(args, scenario_params(params, scenario), scenario)
-        observers.append(_recording_observer(recorder, params))
+        observers.append(recorder.headless_observer(
+            (params["joints.base_name"], params["joints.follower_name"]), NODE_NAME))
     try:
         run_scenario(params, scenario, *observers)
     except BaseException:
@@ -50,21 +51,12 @@ def simulate(args: argparse.Namespace) -> int:
 
 
 def _start_recorder(args, params, scenario):
-    from msg_adapters.recorder import Recorder, run_topic_names
+    from clutch_sim.recorded_run import run_topic_names
+    from msg_adapters.recorder import Recorder
 
     return Recorder(args.record, overwrite=args.overwrite,
                     topic_names=run_topic_names(SIMULATE_NAMESPACE, NODE_NAME), params=params,
                     run_info={"source": "simulate", "mode": "lockstep",
-                              "namespace": SIMULATE_NAMESPACE, "node": NODE_NAME},
+                              "namespace": SIMULATE_NAMESPACE, "node": NODE_NAME,
+                              "command_timeout": "off"},
                     scenario_document=scenario.document)
-
-
-def _recording_observer(recorder, params):
-    from msg_adapters.state_messages import state_messages
-
-    joint_names = (params["joints.base_name"], params["joints.follower_name"])
-
-    def record(tick):
-        recorder.record_tick(tick, state_messages(tick.sample, joint_names, NODE_NAME))
-        recorder.write_pending()
-    return record

@@ -5,18 +5,7 @@ from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
 from clutch_sim.plant import Sample
-
-KELVIN_AT_ZERO_CELSIUS = 273.15
-
-# Scalar state topics: topic name -> the Sample field it carries
-FLOAT_TOPICS = {
-    "clutch_torque": "clutch_torque_nm",
-    "slip": "slip_rad_s",
-    "applied_normal_force": "normal_force_n",
-    "power": "power_w",
-    "shift_position": "shift_position_m",
-}
-BOOL_TOPICS = {"locked": "locked", "engaged": "engaged", "faulted": "faulted"}
+from clutch_sim.signals import BOOL_TOPICS, FLOAT_TOPICS, temperature_c
 
 
 def stamp(time_s: float) -> Time:
@@ -40,7 +29,7 @@ def temperature(sample: Sample, frame_id: str, time: Time) -> Temperature:
     message = Temperature()
     message.header.stamp = time
     message.header.frame_id = frame_id
-    message.temperature = sample.temperature_k - KELVIN_AT_ZERO_CELSIUS
+    message.temperature = temperature_c(sample)
     message.variance = 0.0
     return message
 
