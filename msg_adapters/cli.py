@@ -37,6 +37,12 @@ def build_parser() -> argparse.ArgumentParser:
     resim.add_argument("--record", metavar="OUT", help="record the re-simulated run here")
     resim.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
     resim.set_defaults(run=_run_resimulate)
+    review = commands.add_parser("review", help="summarise a recorded run")
+    review.add_argument("bag", metavar="DIR", help="bag directory recorded by clutch_sim")
+    review.add_argument("--plot", metavar="OUT.png", help="write the review figure")
+    review.add_argument("--json", action="store_true", help="print the summary as JSON")
+    review.add_argument("--compare", metavar="OTHER_DIR", help="a second run to set beside")
+    review.set_defaults(run=_run_review)
     recover = commands.add_parser(
         "recover", help="rebuild a complete bag from what a killed recording left on disk")
     recover.add_argument("bag", metavar="DIR")
@@ -54,6 +60,12 @@ def _run_resimulate(args: argparse.Namespace) -> int:
     from msg_adapters.resimulate_command import resimulate_command
 
     return resimulate_command(args)
+
+
+def _run_review(args: argparse.Namespace) -> int:
+    from msg_adapters.review_command import review_command
+
+    return review_command(args)
 
 
 def _run_recover(args: argparse.Namespace) -> int:
