@@ -18,7 +18,7 @@ import msg_adapters.ros_env  # noqa: F401
 from clutch_sim.headless import run_scenario, scenario_params
 from clutch_sim.params_file import load_params
 from clutch_sim.scenario import load_scenario
-from msg_adapters.simulate_command import NODE_NAME, _start_recorder
+from msg_adapters.simulate_command import start_recorder
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "config" / "scenarios" / "engagement.yaml"
@@ -32,8 +32,8 @@ def run_once(record: bool, work_dir: Path, index: int) -> float:
     recorder = None
     if record:
         args = type("Args", (), {"record": work_dir / f"bag{index}", "overwrite": False})
-        recorder = _start_recorder(args, scenario_params(params, scenario), scenario)
-        observers.append(recorder.headless_observer(("base_shaft", "follower_shaft"), NODE_NAME))
+        recorder = start_recorder(args, scenario_params(params, scenario), scenario)
+        observers.append(recorder.headless_observer())
     start = time.perf_counter()
     run_scenario(params, scenario, *observers)
     if recorder:

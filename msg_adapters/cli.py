@@ -28,6 +28,24 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--overwrite", action="store_true",
                           help="replace an existing bag directory given to --record")
     simulate.set_defaults(run=_run_simulate)
+    replay = commands.add_parser(
+        "replay", help="play a recorded bag back onto its topics with the recorded timing")
+    replay.add_argument("bag", metavar="DIR", help="rosbag2 bag directory")
+    replay.add_argument("--rate", type=float, default=1.0, metavar="FACTOR",
+                        help="playback speed factor (default: 1.0, the recorded speed)")
+    replay.add_argument("--loop", action="store_true",
+                        help="play over and over until stopped (Ctrl-C)")
+    replay.add_argument("--topics", nargs="+", metavar="T",
+                        help="replay only these topics (default: all)")
+    replay.add_argument("--clock", action="store_true",
+                        help="publish /clock from the bag's log time (100 Hz and at every "
+                             "message)")
+    replay.add_argument("--start-offset", type=float, default=0.0, metavar="SECONDS",
+                        help="skip the first SECONDS of the bag (default: 0)")
+    replay.add_argument("--wait-for-subscribers", type=float, default=0.5, metavar="SECONDS",
+                        help="before playing, wait up to SECONDS for every topic to have a "
+                             "subscriber (default: 0.5)")
+    replay.set_defaults(run=_run_replay)
     resim = commands.add_parser(
         "resimulate", help="re-run a recording's inputs through a fresh plant and compare")
     resim.add_argument("bag", metavar="DIR", help="bag directory recorded by clutch_sim")
@@ -43,6 +61,23 @@ def build_parser() -> argparse.ArgumentParser:
     review.add_argument("--json", action="store_true", help="print the summary as JSON")
     review.add_argument("--compare", metavar="OTHER_DIR", help="a second run to set beside")
     review.set_defaults(run=_run_review)
+    drive = commands.add_parser(
+        "drive", help="play a scenario's inputs to a running node in real time")
+    drive.add_argument("--scenario", required=True, help="scenario YAML file")
+    drive.add_argument("--namespace", default="/clutch", help="the node's namespace")
+    drive.add_argument("--node", default="clutch_sim", help="the node's name (for services)")
+    drive.add_argument("--rate", type=float, default=1000.0, help="command rate, Hz")
+    drive.add_argument("--wait", type=float, default=20.0,
+                       help="seconds to wait for the node to appear")
+    drive.set_defaults(run=_run_drive)
+    demo = commands.add_parser(
+        "demo", help="node + stand-in controller + recording + review, end to end")
+    demo.add_argument("--scenario", help="scenario (default: the shipped engagement)")
+    demo.add_argument("--params", help="parameters file for the node (default: defaults)")
+    demo.add_argument("--output", metavar="DIR",
+                      help="bag directory (default: clutch_sim_demo_<date>-<time>)")
+    demo.add_argument("--overwrite", action="store_true", help="replace an existing DIR")
+    demo.set_defaults(run=_run_demo)
     recover = commands.add_parser(
         "recover", help="rebuild a complete bag from what a killed recording left on disk")
     recover.add_argument("bag", metavar="DIR")
@@ -56,6 +91,12 @@ def _run_simulate(args: argparse.Namespace) -> int:
     return simulate(args)
 
 
+def _run_replay(args: argparse.Namespace) -> int:
+    from msg_adapters.replay import replay
+
+    return replay(args)
+
+
 def _run_resimulate(args: argparse.Namespace) -> int:
     from msg_adapters.resimulate_command import resimulate_command
 
@@ -66,6 +107,18 @@ def _run_review(args: argparse.Namespace) -> int:
     from msg_adapters.review_command import review_command
 
     return review_command(args)
+
+
+def _run_drive(args: argparse.Namespace) -> int:
+    from msg_adapters.drive import drive
+
+    return drive(args)
+
+
+def _run_demo(args: argparse.Namespace) -> int:
+    from msg_adapters.demo import demo
+
+    return demo(args)
 
 
 def _run_recover(args: argparse.Namespace) -> int:

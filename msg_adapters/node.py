@@ -100,14 +100,12 @@ class ClutchSimNode(Node):
 
     def _record(self, tick):
         if self.recorder is not None:
-            self.recorder.record_tick(tick, self._state_messages(tick.sample))
+            self.recorder.record_tick(tick)
         return tick
 
-    def _state_messages(self, sample) -> dict:
-        return state_messages.state_messages(sample, self._joint_names, self.get_name())
-
     def _publish(self, sample) -> None:
-        for topic, message in self._state_messages(sample).items():
+        messages = state_messages.state_messages(sample, self._joint_names, self.get_name())
+        for topic, message in messages.items():
             self._state_publishers[topic].publish(message)
         if self._clock_publisher is not None:
             self._clock_publisher.publish(ClockMessage(clock=state_messages.stamp(sample.time_s)))
@@ -165,7 +163,8 @@ class ClutchSimNode(Node):
                                       recording_error)
         self._diagnostics_publisher.publish(message)
         if self.recorder is not None:
-            self.recorder.record("diagnostics", message, round(self.session.time_s * 1e9))
+            self.recorder.record_message("diagnostics", message,
+                                         round(self.session.time_s * 1e9))
 
     # Recording ----------------------------------------------------------------------------
     def _start_recorder(self):
@@ -187,7 +186,8 @@ class ClutchSimNode(Node):
                                 run_info={"source": "node", "mode": self.mode,
                                           "command_timeout": "applies",
                                           "namespace": self.get_namespace(),
-                                          "node": self.get_name()})
+                                          "node": self.get_name()},
+                                frame_id=self.get_name())
         except (BagError, OSError) as error:
             self._recording_error = f"not recording: {error}"
             self.get_logger().error(self._recording_error)

@@ -16,9 +16,7 @@ def resimulate_command(args: argparse.Namespace) -> int:
     observers, recorder = [], None
     if args.record:
         recorder = _start_recorder(args, run, params)
-        observers.append(recorder.headless_observer(
-            (params["joints.base_name"], params["joints.follower_name"]),
-            run.info.get("node", "clutch_sim")))
+        observers.append(recorder.headless_observer())
     try:
         comparison = resimulate(run, params, *observers)
     finally:

@@ -22,9 +22,8 @@ def simulate(args: argparse.Namespace) -> int:
         observers.append(csv_sink)
     recorder = None
     if args.record:
-        recorder = _start_recorder(args, scenario_params(params, scenario), scenario)
-        observers.append(recorder.headless_observer(
-            (params["joints.base_name"], params["joints.follower_name"]), NODE_NAME))
+        recorder = start_recorder(args, scenario_params(params, scenario), scenario)
+        observers.append(recorder.headless_observer())
     try:
         run_scenario(params, scenario, *observers)
     except BaseException:
@@ -50,7 +49,7 @@ def simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _start_recorder(args, params, scenario):
+def start_recorder(args, params, scenario):
     from clutch_sim.recorded_run import run_topic_names
     from msg_adapters.recorder import Recorder
 

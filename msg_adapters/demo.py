@@ -1,0 +1,57 @@
+"""`clutch-sim demo`: the whole loop end to end. A realtime node with the default
+configuration, recording; a stand-in controller driving it from the default scenario in a
+separate process; then the review summary and its figure."""
+
+import argparse
+import signal
+import subprocess
+import sys
+from datetime import datetime
+from pathlib import Path
+
+from clutch_sim.recorded_run import load_run
+from clutch_sim.review import review
+from clutch_sim.review_plot import write_review_plot
+from clutch_sim.scenario import load_scenario
+from msg_adapters.package_files import config_file
+
+NAMESPACE = "/clutch"
+
+
+def _ros_value(value: object) -> str:
+    return str(value).lower() if isinstance(value, bool) else repr(value)
+
+
+def demo(args: argparse.Namespace) -> int:
+    scenario_path = Path(args.scenario or config_file("scenarios/engagement.yaml"))
+    scenario = load_scenario(scenario_path)  # refuse a bad scenario before starting anything
+    bag = Path(args.output or datetime.now().strftime("clutch_sim_demo_%Y_%m_%d-%H_%M_%S"))
+    plot = bag.with_name(bag.name + ".png")
+    node_args = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
+                 f"__ns:={NAMESPACE}", "-p", "sim.mode:=realtime", "-p", "record.enabled:=true",
+                 "-p", f"record.path:={bag}", "-p", f"record.overwrite:={_ros_value(args.overwrite)}"]
+    for name, value in scenario.initial_overrides.items():
+        node_args += ["-p", f"{name}:={_ros_value(value)}"]
+    if args.params:
+        node_args[4:4] = ["--params-file", str(args.params)]
+    print(f"[demo] starting the clutch_sim node in {NAMESPACE} (realtime, recording to {bag})")
+    node = subprocess.Popen(node_args)
+    try:
+        print(f"[demo] driving it from {scenario_path} ({scenario.duration_s:g} s)")
+        driver = subprocess.run(
+            [sys.executable, "-m", "msg_adapters.cli", "drive", "--scenario",
+             str(scenario_path), "--namespace", NAMESPACE], timeout=scenario.duration_s + 60,
+            check=False)
+        if driver.returncode != 0:
+            print("[demo] the driver failed; see above", file=sys.stderr)
+            return 1
+    finally:
+        if node.poll() is None:
+            node.send_signal(signal.SIGINT)  # the node closes the bag on SIGINT
+        node.wait(timeout=20)
+    run = load_run(bag)
+    result = review(run)
+    print(result.format(str(bag)))
+    write_review_plot(plot, str(bag), run.samples(), result.summary)
+    print(f"plot                {plot}")
+    return 0

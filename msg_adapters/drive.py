@@ -1,0 +1,86 @@
+"""`clutch-sim drive`: a stand-in controller that plays a scenario's inputs to a running
+node in real time: commands on its topics, events through its services."""
+
+import argparse
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+from clutch_sim.scenario import load_scenario
+
+EVENT_SERVICES = {"trigger_fault": "trigger_fault", "reset_fault": "reset_fault",
+                  "reset": "reset"}
+
+
+class ScenarioDriver:
+    def __init__(self, node: Node, namespace: str, node_name: str, scenario):
+        self.node, self.scenario = node, scenario
+        prefix = namespace.rstrip("/")
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        # Only the profiled inputs: the node's defaults stand for the others.
+        self.publishers = {name: node.create_publisher(Float64, f"{prefix}/{name}", reliable)
+                           for name in scenario.profiles}
+        self.clients = {action: node.create_client(Trigger, f"{prefix}/{node_name}/{service}")
+                        for action, service in EVENT_SERVICES.items()}
+
+    def wait_for_node(self, timeout_s: float) -> str:
+        """'' once every command topic has a subscriber and the services answer."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if (all(p.get_subscription_count() for p in self.publishers.values())
+                    and all(c.service_is_ready() for c in self.clients.values())):
+                return ""
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+        return f"no clutch_sim node answered within {timeout_s:g} s"
+
+    def run(self, rate_hz: float, keep_running) -> float:
+        """Publish at `rate_hz` on an absolute steady-clock schedule; returns seconds run."""
+        period_ns = round(1e9 / rate_hz)
+        start_ns = time.monotonic_ns()
+        pending = list(self.scenario.events)
+        ticks = round(self.scenario.duration_s * rate_hz)
+        for tick in range(ticks + 1):
+            if not keep_running():
+                break
+            time_s = tick * period_ns * 1e-9
+            while pending and pending[0].time_s <= time_s:
+                self.clients[pending.pop(0).action].call_async(Trigger.Request())
+            for name, publisher in self.publishers.items():
+                publisher.publish(Float64(data=self.scenario.profiles[name](time_s)))
+            rclpy.spin_once(self.node, timeout_sec=0.0)  # service answers
+            delay_ns = start_ns + (tick + 1) * period_ns - time.monotonic_ns()
+            if delay_ns > 0:
+                time.sleep(delay_ns * 1e-9)
+        return (time.monotonic_ns() - start_ns) * 1e-9
+
+
+def drive(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    stop = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    node = rclpy.create_node("clutch_sim_driver")
+    try:
+        driver = ScenarioDriver(node, args.namespace, args.node, scenario)
+        problem = driver.wait_for_node(args.wait)
+        if problem:
+            print(f"clutch-sim drive: error: {problem} in {args.namespace}", file=sys.stderr)
+            return 2
+        if scenario.initial_overrides:
+            print("clutch-sim drive: the scenario's initial state is the node's to set: "
+                  + " ".join(f"-p {k}:={str(v).lower() if isinstance(v, bool) else v}"
+                           for k, v in scenario.initial_overrides.items()))
+        seconds = driver.run(args.rate, lambda: not stop)
+        print(f"clutch-sim drive: played {args.scenario} ({scenario.duration_s:g} s of "
+              f"inputs) in {seconds:.3f} s" + (" (stopped)" if stop else ""))
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,224 @@
+"""Recordings read back by independent readers, re-simulated and reviewed."""
+
+import json
+import math
+import signal
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import CONFIG, run_cli
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import deserialize_message
+from rosbags.highlevel import AnyReader
+
+from clutch_sim.geometry import effective_radius_m
+from msg_adapters.state_messages import STATE_TYPES
+
+RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
+STATE_TOPICS = sorted(f"/clutch/{name}" for name in STATE_TYPES)
+
+
+@pytest.fixture(scope="module")
+def engagement_bag(tmp_path_factory) -> Path:
+    bag = tmp_path_factory.mktemp("bags") / "engagement"
+    result = run_cli("simulate", "--scenario", str(CONFIG / "scenarios/engagement.yaml"),
+                     "--record", str(bag))
+    assert result.returncode == 0, result.stderr
+    return bag
+
+
+def test_metadata_yaml_describes_a_jazzy_mcap_bag(engagement_bag):
+    info = yaml.safe_load((engagement_bag / "metadata.yaml").read_text())[
+        "rosbag2_bagfile_information"]
+    assert info["version"] == 9 and info["storage_identifier"] == "mcap"
+    assert info["ros_distro"] == "jazzy"
+    assert info["starting_time"]["nanoseconds_since_epoch"] == 0
+    assert info["duration"]["nanoseconds"] == 1_000_000_000
+    assert info["relative_file_paths"] == ["engagement_0.mcap"]
+    counts = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in info["topics_with_message_count"]}
+    assert all(counts[topic] == 1001 for topic in STATE_TOPICS)
+    assert counts["/clutch/normal_force"] > 100  # the ramp: sent whenever it changes
+    assert info["message_count"] == sum(counts.values())
+    for topic in info["topics_with_message_count"]:
+        metadata = topic["topic_metadata"]
+        assert metadata["serialization_format"] == "cdr"
+        assert metadata["offered_qos_profiles"][0]["reliability"] == "reliable"
+        assert metadata["type_description_hash"].startswith("RIHS01_")
+
+
+def test_rosbags_reads_every_message_field_by_field(engagement_bag):
+    with AnyReader([engagement_bag]) as reader:
+        joint_states = [(t, reader.deserialize(raw, c.msgtype)) for c, t, raw in
+                        reader.messages([c for c in reader.connections
+                                         if c.topic == "/clutch/joint_states"])]
+        locked = [reader.deserialize(raw, c.msgtype).data for c, _, raw in
+                  reader.messages([c for c in reader.connections
+                                   if c.topic == "/clutch/locked"])]
+    assert len(joint_states) == 1001
+    log_time, first = joint_states[0]
+    assert log_time == 0 and first.name == ["base_shaft", "follower_shaft"]
+    assert first.velocity.tolist() == [200.0, 0.0]
+    log_time, last = joint_states[-1]
+    assert log_time == 1_000_000_000 and last.header.stamp.sec == 1
+    assert last.velocity[0] == last.velocity[1] == pytest.approx(200.0 / 3.0, rel=1e-12)
+    assert locked[0] is False and locked[-1] is True
+
+
+def test_mcap_ros2_decodes_the_same_values_and_metadata_records(engagement_bag):
+    with open(next(engagement_bag.glob("*.mcap")), "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert reader.get_header().profile == "ros2"
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+        assert all("offered_qos_profiles" in c.metadata for c in summary.channels.values())
+        assert summary.chunk_indexes and {i.compression for i in summary.chunk_indexes} <= {
+            "zstd", "lz4"}
+        metadata = {m.name: m.metadata for m in reader.iter_metadata()}
+        torques = {message.log_time: decoded.data for _, _, message, decoded in
+                   reader.iter_decoded_messages(topics=["/clutch/clutch_torque"])}
+    params = {k: json.loads(v) for k, v in metadata["clutch_sim.parameters"].items()}
+    assert params["initial.base_speed"] == 200.0 and params["friction.kinetic_coefficient"] == 0.3
+    scenario = yaml.safe_load(metadata["clutch_sim.scenario"]["yaml"])
+    assert scenario["inputs"]["normal_force"][-1] == [0.3, 1500.0]
+    assert metadata["clutch_sim.run"]["source"] == "simulate"
+    assert metadata["clutch_sim.run"]["version"]
+    # At 0.2 s the ramp is at 750 N and the clutch slips: tau = kK FN r_eff.
+    assert torques[200_000_000] == pytest.approx(0.3 * 750.0 * RADIUS_M, rel=1e-12)
+
+
+def test_recorded_cdr_decodes_with_rclpy_like_the_published_messages(engagement_bag):
+    with AnyReader([engagement_bag]) as reader:
+        connection = next(c for c in reader.connections if c.topic == "/clutch/temperature")
+        _, _, raw = next(iter(reader.messages([connection])))
+    from sensor_msgs.msg import Temperature
+
+    message = deserialize_message(raw, Temperature)
+    assert message.temperature == pytest.approx(300.0 - 273.15)
+    assert message.header.frame_id == "clutch_sim"
+
+
+def test_resimulate_of_a_simulate_bag_is_bit_identical(engagement_bag):
+    result = run_cli("resimulate", str(engagement_bag))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "bit-identical" in result.stdout and "1001 ticks" in result.stdout
+
+
+def test_resimulate_with_a_changed_parameter_reports_the_deviation(engagement_bag, tmp_path):
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    plant: {follower_inertia: 0.3}\n")
+    out = tmp_path / "changed"
+    result = run_cli("resimulate", str(engagement_bag), "--params", str(params),
+                     "--record", str(out))
+    assert result.returncode == 1
+    lines = {line.split()[0]: line.split() for line in result.stdout.splitlines() if line}
+    # Final speed 200 * 0.1 / (0.1 + J_F): 66.67 rad/s recorded, 50 with J_F = 0.3.
+    assert float(lines["base_speed"][1]) >= 200.0 / 3.0 - 50.0
+    assert "above the tolerance" in result.stdout
+    review = json.loads(run_cli("review", str(out), "--json").stdout)
+    assert review["final_base_speed_rad_s"] == pytest.approx(50.0, rel=1e-9)
+    assert run_cli("resimulate", str(out)).returncode == 0  # the new bag is itself exact
+
+
+def test_review_numbers_match_the_closed_form(engagement_bag, tmp_path):
+    result = run_cli("review", str(engagement_bag), "--json", "--plot", str(tmp_path / "r.png"))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    jb, jf, w0, kk = 0.1, 0.2, 200.0, 0.3
+    heat = 0.5 * jb * jf / (jb + jf) * w0**2
+    assert summary["duration_s"] == pytest.approx(1.0)
+    [engagement] = summary["engagements"]
+    # Force above the 1 N threshold from the first period after 0.1 s; then the ramp
+    # 7500 N/s removes |w| at kK r (1/JB + 1/JF) * 7500 (t - 0.1)^2 / 2.
+    assert engagement["start_s"] == pytest.approx(0.101)
+    lock_s = 0.1 + math.sqrt(2 * w0 / (kk * RADIUS_M * (1 / jb + 1 / jf) * 7500.0))
+    assert engagement["lock_s"] == pytest.approx(lock_s, abs=0.002)
+    assert summary["lock_times_s"] == [engagement["lock_s"]]
+    assert engagement["slip_energy_j"] == pytest.approx(heat, rel=1e-9)
+    assert summary["peak_temperature_k"] == pytest.approx(300.0 + heat / 50.0, rel=1e-12)
+    # Peak slip power at max of kK r F(t) |w(t)| during the ramp, a few kW.
+    assert 5_000 < engagement["peak_slip_power_w"] < 15_000
+    assert summary["overruns"] == 0 and summary["rejected_commands"] == {}
+    png = (tmp_path / "r.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
+
+
+def test_review_compare_overlays_two_runs(engagement_bag, tmp_path):
+    other = tmp_path / "other"
+    run_cli("simulate", "--scenario", str(CONFIG / "scenarios/lock_and_breakaway.yaml"),
+            "--record", str(other))
+    result = run_cli("review", str(engagement_bag), "--compare", str(other), "--plot",
+                     str(tmp_path / "c.png"))
+    assert result.returncode == 0, result.stderr
+    lock_lines = [line for line in result.stdout.splitlines() if line.startswith("lock at")]
+    assert len(lock_lines) == 2 and str(other) in result.stdout
+    assert (tmp_path / "c.png").stat().st_size > 20_000
+
+
+def test_an_existing_bag_is_not_overwritten_unless_asked(engagement_bag, tmp_path):
+    bag = tmp_path / "bag"
+    scenario = str(CONFIG / "scenarios/engagement.yaml")
+    assert run_cli("simulate", "--scenario", scenario, "--record", str(bag)).returncode == 0
+    before = (bag / "metadata.yaml").read_bytes()
+    result = run_cli("simulate", "--scenario", scenario, "--record", str(bag))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert str(bag) in result.stderr and "overwrite" in result.stderr
+    assert (bag / "metadata.yaml").read_bytes() == before
+    assert run_cli("simulate", "--scenario", scenario, "--record", str(bag),
+                   "--overwrite").returncode == 0
+
+
+def test_a_missing_parent_directory_is_a_clear_error(tmp_path):
+    result = run_cli("simulate", "--scenario", str(CONFIG / "scenarios/engagement.yaml"),
+                     "--record", str(tmp_path / "no" / "such" / "bag"))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "no/such" in result.stderr
+
+
+def test_node_recording_is_complete_after_sigterm(lockstep_node, tmp_path):
+    bag = tmp_path / "node_bag"
+    controller, process = lockstep_node("-p", "initial.base_speed:=100.0", "-p",
+                                        "record.enabled:=true", "-p", f"record.path:={bag}")
+    controller.publish("normal_force", 400.0)
+    controller.step(50)
+    controller.publish("normal_force", math.nan)  # a rejected input is still recorded
+    controller.step(10)
+    code, _ = process.stop(signal.SIGTERM)
+    assert code == 0
+    review = json.loads(run_cli("review", str(bag), "--json").stdout)
+    assert review["rejected_commands"] == {"normal_force": 1}
+    assert review["source"] == "node" and review["mode"] == "lockstep"
+    with AnyReader([bag]) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+    assert topics["/clutch/joint_states"] == 61  # t = 0 and 60 steps
+    assert topics["/clutch/normal_force"] == 2
+    result = run_cli("resimulate", str(bag))
+    assert result.returncode == 0 and "bit-identical" in result.stdout, result.stdout
+
+
+def test_recovery_after_sigkill_of_a_recording_node(lockstep_node, tmp_path):
+    bag = tmp_path / "killed"
+    controller, process = lockstep_node("-p", "record.enabled:=true", "-p",
+                                        f"record.path:={bag}", "-p", "initial.base_speed:=50.0",
+                                        mode="realtime")
+    seen = controller.received["joint_states"]
+    start = time.monotonic()
+    controller.spin_until(lambda: time.monotonic() - start > 3.0, 10.0, "3 s of recording")
+    process.process.kill()
+    last_seen_ns = max(s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in seen)
+    process.process.wait(timeout=10)
+    assert not (bag / "metadata.yaml").exists()
+    result = run_cli("recover", str(bag))
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith("recovered ")
+    with AnyReader([bag]) as reader:
+        stamps = [t for c, t, _ in reader.messages(
+            [c for c in reader.connections if c.topic == "/clutch/joint_states"])]
+    # Everything up to at most one second before the kill survived.
+    assert stamps and last_seen_ns - stamps[-1] < 1_000_000_000
+    assert stamps == sorted(stamps) and len(stamps) > 1000
+    assert run_cli("review", str(bag)).returncode == 0
