@@ -1,0 +1,34 @@
+"""The README's first command end to end: node, stand-in controller, recording, review."""
+
+import json
+
+from conftest import run_cli
+from node_harness import unique_domain_id
+
+
+def test_demo_engages_locks_heats_up_and_leaves_bag_and_plot(tmp_path):
+    bag = tmp_path / "demo"
+    env = {"ROS_DOMAIN_ID": str(unique_domain_id())}
+    result = run_cli("demo", "--output", str(bag), timeout_s=120.0, cwd=tmp_path, env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "engagement 1" in result.stdout and "locked after" in result.stdout
+    plot = tmp_path / "demo.png"
+    assert plot.read_bytes()[:4] == b"\x89PNG"
+    review = json.loads(run_cli("review", str(bag), "--json", env=env).stdout)
+    [engagement] = review["engagements"]
+    assert engagement["lock_s"] is not None
+    # Realtime: the driver's timing varies, the physics does not.
+    assert review["final_base_speed_rad_s"] == review["final_follower_speed_rad_s"]
+    assert abs(review["final_base_speed_rad_s"] - 200.0 / 3.0) < 1e-9
+    assert abs(engagement["slip_energy_j"] - 0.5 * (0.1 * 0.2 / 0.3) * 200.0**2) < 1e-6
+    assert review["peak_temperature_k"] > 320.0 and review["source"] == "node"
+    assert run_cli("resimulate", str(bag), env=env).returncode == 0  # realtime bags are exact
+
+
+def test_drive_without_a_node_is_a_clear_error(tmp_path):
+    env = {"ROS_DOMAIN_ID": str(unique_domain_id())}
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("duration: 0.1\ninputs: {normal_force: [[0.0, 10.0]]}\n")
+    result = run_cli("drive", "--scenario", str(scenario), "--wait", "1", env=env)
+    assert result.returncode == 2 and "no clutch_sim node answered" in result.stderr
+    assert "Traceback" not in result.stderr
