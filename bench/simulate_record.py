@@ -25,7 +25,8 @@ SCENARIO = ROOT / "config" / "scenarios" / "engagement.yaml"
 TARGET_SPEEDUP = 20.0
 
 
-def run_once(record: bool, work_dir: Path, index: int) -> float:
+def run_once(record: bool, work_dir: Path, index: int) -> tuple[float, float]:
+    """(wall seconds, CPU seconds of this process) of one run."""
     params = load_params(ROOT / "config" / "cone_clutch.yaml")
     scenario = load_scenario(SCENARIO)
     observers = []
@@ -34,11 +35,11 @@ def run_once(record: bool, work_dir: Path, index: int) -> float:
         args = type("Args", (), {"record": work_dir / f"bag{index}", "overwrite": False})
         recorder = start_recorder(args, scenario_params(params, scenario), scenario)
         observers.append(recorder.headless_observer())
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     run_scenario(params, scenario, *observers)
     if recorder:
         recorder.close()
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - start_cpu
 
 
 def main() -> None:
@@ -57,13 +58,16 @@ def main() -> None:
                        capture_output=True)
         whole_command_s = time.perf_counter() - start
     print(f"default scenario: {duration_s:g} s simulated, step 10 kHz, publish 1 kHz")
+    medians = {}
     for record, label in ((False, "simulate"), (True, "simulate --record")):
-        median = statistics.median(times[record])
-        print(f"{label:20} median {median * 1e3:7.1f} ms  = {duration_s / median:6.1f} x real time")
-    ratio = statistics.median(times[True]) / statistics.median(times[False])
-    print(f"recording costs {ratio:.2f} x the plain run")
+        wall = statistics.median(t for t, _ in times[record])
+        cpu = statistics.median(c for _, c in times[record])
+        medians[record] = wall
+        print(f"{label:20} median wall {wall * 1e3:6.1f} ms = {duration_s / wall:5.1f} x real "
+              f"time; CPU {cpu * 1e3:6.1f} ms = {duration_s / cpu:5.1f} x")
+    print(f"recording costs {medians[True] / medians[False]:.2f} x the plain run (wall)")
     print(f"whole command with start-up: {whole_command_s:.2f} s")
-    speedup = duration_s / statistics.median(times[True])
+    speedup = duration_s / medians[True]
     verdict = "meets" if speedup >= TARGET_SPEEDUP else "MISSES"
     print(f"simulate --record {verdict} the {TARGET_SPEEDUP:g} x real time target")
 

@@ -34,6 +34,12 @@ class CommandInputs:
         self._values: dict[str, float] = {}
         self._received_s: dict[str, float] = {}
         self.health = CommandHealth()
+        self._unchanged: Inputs | None = None  # the last result, while no command arrives
+
+    def set_defaults(self, drive_nm: float, load_nm: float) -> None:
+        """New fallback torques (a live parameter change)."""
+        self.defaults.update(drive_torque=drive_nm, load_torque=load_nm)
+        self._unchanged = None
 
     def receive(self, name: str, value: float, now_s: float) -> bool:
         """Store a command; returns False (and counts it) when it was rejected."""
@@ -43,11 +49,15 @@ class CommandInputs:
         self._values[name] = value
         self._received_s[name] = now_s
         self.health.timed_out_now.discard(name)
+        self._unchanged = None
         return True
 
     def inputs(self, now_s: float) -> Inputs:
-        """The inputs to hold from `now_s` on."""
-        return Inputs(*(self._value(name, now_s) for name in COMMAND_NAMES))
+        """The inputs to hold from `now_s` on (the same object while nothing changed)."""
+        if self._unchanged is not None and self.timeout_s == 0.0:
+            return self._unchanged
+        self._unchanged = Inputs(*(self._value(name, now_s) for name in COMMAND_NAMES))
+        return self._unchanged
 
     def _value(self, name: str, now_s: float) -> float:
         if name not in self._values:

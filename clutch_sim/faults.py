@@ -21,13 +21,21 @@ class FaultMonitor:
         self._trigger = params["faults.trigger"]
         self._trigger_time_s = params["faults.trigger_time"]
         self._trigger_temperature_k = params["faults.trigger_temperature"]
+        # Whether update() has anything to watch; the plant skips it otherwise.
+        self.automatic = self.enabled and self._trigger != "external"
         self._armed = True
-        self.active = False
         self.fired_at_s: list[float] = []
+        self._set_active(False)
+
+    def _set_active(self, active: bool) -> None:
+        # Plain attributes, not properties: the plant reads them on every step.
+        self.active = active
+        self.blocks_power = active and self.behavior == CANNOT_TRANSMIT_POWER
+        self.blocks_unlock = active and self.behavior == CANNOT_UNLOCK
 
     def update(self, time_s: float, temperature_k: float) -> None:
         """Fire an automatic trigger whose condition holds at this instant."""
-        if not self.enabled:
+        if not self.automatic:
             return
         if self._trigger == "time":
             if self._armed and time_s >= self._trigger_time_s:
@@ -40,26 +48,24 @@ class FaultMonitor:
                 self._armed = False
                 self._fire(time_s)
 
-    def trigger(self, time_s: float) -> str:
-        """External trigger. Returns '' on success, else why it was refused."""
+    def refusal(self) -> str:
+        """Why an external trigger would be refused now, or '' if it would fire."""
         if not self.enabled:
             return "faults.enabled is false: no fault is modelled"
         if self.active:
             return "the fault is already active"
-        self._fire(time_s)
         return ""
 
+    def trigger(self, time_s: float) -> str:
+        """External trigger. Returns '' on success, else why it was refused."""
+        refusal = self.refusal()
+        if not refusal:
+            self._fire(time_s)
+        return refusal
+
     def reset_fault(self) -> None:
-        self.active = False
+        self._set_active(False)
 
     def _fire(self, time_s: float) -> None:
-        self.active = True
+        self._set_active(True)
         self.fired_at_s.append(time_s)
-
-    @property
-    def blocks_power(self) -> bool:
-        return self.active and self.behavior == CANNOT_TRANSMIT_POWER
-
-    @property
-    def blocks_unlock(self) -> bool:
-        return self.active and self.behavior == CANNOT_UNLOCK

@@ -87,9 +87,10 @@ class ClutchPlant:
         self.conserving_port = params["geometry.shift_linkage_control"] == "conserving_port"
         self.linkage = ShiftLinkage(params)
         self.faults = FaultMonitor(params)
-        self.inputs = Inputs(drive_torque_nm=params["plant.drive_torque"],
-                             load_torque_nm=params["plant.load_torque"])
         self._configure(params)
+        self.inputs: Inputs | None = None
+        self.set_inputs(Inputs(drive_torque_nm=params["plant.drive_torque"],
+                               load_torque_nm=params["plant.load_torque"]))
         self.faults.update(self.time_s, self.temperature_k)
 
     def _configure(self, params: Params) -> None:
@@ -114,6 +115,7 @@ class ClutchPlant:
         parameters marked `live` in the schema change anything; the rest wait for a reset."""
         self.params = params
         self._configure(params)
+        self._update_command_force()  # the threshold may have changed
         travel_m, speed_m_s = self.linkage.travel_m, self.linkage.speed_m_s
         self.linkage = ShiftLinkage(params)
         self.linkage.travel_m, self.linkage.speed_m_s = travel_m, speed_m_s
@@ -124,10 +126,16 @@ class ClutchPlant:
 
     def set_inputs(self, inputs: Inputs) -> None:
         """Commands for the coming steps; every value must be finite."""
+        if inputs is self.inputs:
+            return  # held over another period
         for name, value in zip(Inputs._fields, inputs):
             if not math.isfinite(value):
                 raise ValueError(f"input {name} must be finite, got {value}")
         self.inputs = inputs
+        self._update_command_force()
+
+    def _update_command_force(self) -> None:
+        self._command_force_n = self._after_threshold_n(max(0.0, self.inputs.normal_force_n))
 
     def trigger_fault(self) -> str:
         """External fault trigger: '' on success, else the reason it was refused."""
@@ -147,13 +155,15 @@ class ClutchPlant:
         return (self._jf * (drive_nm - self._bb * common_speed_rad_s)
                 + self._jb * (load_nm + self._bf * common_speed_rad_s)) / (self._jb + self._jf)
 
-    def _applied_normal_force_n(self) -> float:
-        """Normal force on the contact after the threshold, N (a pull reads as zero)."""
-        if self.conserving_port:
-            force_n = self.linkage.contact_force_n()
-        else:
-            force_n = max(0.0, self.inputs.normal_force_n)
+    def _after_threshold_n(self, force_n: float) -> float:
         return force_n if force_n > self._threshold_n else 0.0
+
+    def _applied_normal_force_n(self) -> float:
+        """Normal force on the contact after the threshold, N (a pull reads as zero); in
+        physical-signal mode worked out once per input change."""
+        if self.conserving_port:
+            return self._after_threshold_n(self.linkage.contact_force_n())
+        return self._command_force_n
 
     def _decide(self) -> _Decision:
         wb, wf = self.base_speed_rad_s, self.follower_speed_rad_s
@@ -188,7 +198,8 @@ class ClutchPlant:
         if self.conserving_port:
             self.linkage.step(self.inputs.shift_force_n, dt)
         self.steps += 1
-        self.faults.update(self.time_s, self.temperature_k)
+        if self.faults.automatic:
+            self.faults.update(self.time_s, self.temperature_k)
 
     def _merge(self, base_speed_rad_s: float, follower_speed_rad_s: float) -> None:
         """Lock: both shafts take the momentum-conserving common speed; the relative kinetic

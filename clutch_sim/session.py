@@ -82,11 +82,7 @@ class Session:
 
     def fault_refusal(self) -> str:
         """Why an external fault trigger would be refused now ('' if it would fire)."""
-        if not self.plant.faults.enabled:
-            return "faults.enabled is false: no fault is modelled"
-        if self.plant.faults.active:
-            return "the fault is already active"
-        return ""
+        return self.plant.faults.refusal()
 
     def tick(self, periods: int = 1) -> Tick:
         """Advance `periods` publish periods (none on the very first tick), apply what is
@@ -119,8 +115,8 @@ class Session:
         elif event.action == "parameters":
             self.params = self.params.replace(event.changes)
             self.plant.apply_live_parameters(self.params)
-            self.commands.defaults.update(drive_torque=self.params["plant.drive_torque"],
-                                          load_torque=self.params["plant.load_torque"])
+            self.commands.set_defaults(self.params["plant.drive_torque"],
+                                       self.params["plant.load_torque"])
             if self._timeout_override is None:
                 self.commands.timeout_s = self.params["sim.command_timeout"]
         else:

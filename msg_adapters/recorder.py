@@ -128,8 +128,7 @@ class Recorder:
         if self.error:
             return
         try:
-            for channel, data, time_ns in pending:
-                self.writer.write(channel, data, time_ns)
+            self.writer.write_batch(pending)
         except (BagError, OSError) as error:
             self.error = f"recording to {self.writer.bag_dir} stopped: {error}"
 

@@ -1,13 +1,36 @@
-"""BagWriter: round trip through rosbags and mcap_ros2, Jazzy metadata, directory handling."""
+"""BagWriter: round trip through rosbags and mcap_ros2, Jazzy metadata, directory handling,
+and the MCAP structure as mcap's own reader checks it (summary, indexes, CRCs)."""
 
+import io
 import os
+import struct
+import zlib
 from pathlib import Path
 
 import pytest
 import yaml
 from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Time
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Message,
+    MessageIndex,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
+from mcap.stream_reader import (
+    CRCValidationError,
+    StreamReader,
+    breakup_chunk,
+    get_chunk_data_stream,
+)
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
@@ -16,12 +39,15 @@ from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64, Header
 
 from clutch_sim.bag import BagError, BagWriter, qos_profile
+from clutch_sim.bag.mcap_records import CHUNK_SIZE
 from clutch_sim.bag.metadata import qos_profiles_yaml
+from clutch_sim.bag.writer import McapBagFile
 from msg_adapters.definitions import DELIMITER_LINE, message_definition, type_description_hash
 
 START_NS = 1_700_000_000_123_456_789
 STEP_NS = 1_000_000  # 1 ms of simulated time between messages
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
+FLOAT64 = "std_msgs/msg/Float64"
 TOPICS = {
     "/clutch/torque": ("std_msgs/msg/Float64", qos_profile()),
     "/clutch/locked": ("std_msgs/msg/Bool", qos_profile("reliable", "transient_local", 1)),
@@ -402,3 +428,238 @@ def test_definition_text_includes_dependencies_once():
     float64_msg = Path(get_package_share_directory("std_msgs"), "msg", "Float64.msg")
     assert message_definition("std_msgs/msg/Float64") == float64_msg.read_text()
     assert type_description_hash("std_msgs/msg/Float64").startswith("RIHS01_")
+
+
+FOOTER_AND_MAGIC_SIZE = 1 + 8 + 20 + 8
+"""Bytes of the Footer record (opcode, length, content) and the trailing magic."""
+DATA_END_SIZE = 1 + 8 + 4
+FOOTER_CRC_PREFIX_SIZE = 1 + 8 + 8 + 8
+"""Bytes of the Footer record covered by its summary CRC: up to summary_offset_start."""
+SUMMARY_GROUPS = {
+    0x03: Schema,
+    0x04: Channel,
+    0x08: ChunkIndex,
+    0x0B: Statistics,
+    0x0D: MetadataIndex,
+}
+"""Opcode and record type of each group in the summary section."""
+
+
+LARGE_BAG_PAYLOAD_SIZE = 132
+MESSAGE_RECORD_PREFIX_SIZE = 1 + 8 + 2 + 4 + 8 + 8
+"""Bytes of a Message record before its data: opcode, length, channel, sequence, times."""
+
+
+def write_large_bag(bag_dir, count=24_000):
+    """A closed bag of ``count`` 132-byte messages on two topics, several chunks long.
+
+    Every 1000th message has a log time 5 ms before its predecessors, so log times are not
+    sorted within a chunk. Returns [(topic, log time ns, publish time ns, data)] in write
+    order.
+    """
+    written = []
+    with BagWriter(bag_dir) as writer:
+        channels = {
+            topic: writer.add_topic(topic, FLOAT64, message_definition(FLOAT64), [qos_profile()])
+            for topic in ("/a", "/b")
+        }
+        for i in range(count):
+            topic = "/a" if i % 3 else "/b"
+            log_ns = START_NS + i * STEP_NS - (5 * STEP_NS if i % 1000 == 999 else 0)
+            data = b"\0\1\0\0" + i.to_bytes(8, "little") * 16
+            assert len(data) == LARGE_BAG_PAYLOAD_SIZE
+            writer.write(channels[topic], data, log_ns, log_ns + 7)
+            written.append((topic, log_ns, log_ns + 7, data))
+    return written
+
+
+@pytest.fixture(scope="module")
+def large_bag(tmp_path_factory):
+    bag_dir = tmp_path_factory.mktemp("bags") / "large"
+    written = write_large_bag(bag_dir)
+    return bag_dir / "large_0.mcap", written
+
+
+def read_record_at(stream, offset):
+    """The MCAP record that starts ``offset`` bytes into the file (chunks not broken up)."""
+    stream.seek(offset)
+    return next(StreamReader(stream, skip_magic=True, emit_chunks=True).records)
+
+
+def test_mcap_indexed_read_equals_a_streaming_read(large_bag):
+    mcap_path, written = large_bag
+    with open(mcap_path, "rb") as stream:
+        reader = make_reader(stream)
+        summary = reader.get_summary()
+        in_file_order = list(reader.iter_messages(log_time_order=False))
+        in_time_order = list(reader.iter_messages(log_time_order=True))
+    with open(mcap_path, "rb") as stream:
+        streamed = list(NonSeekingReader(stream).iter_messages(log_time_order=False))
+
+    def key(item):
+        _, channel, message = item
+        return channel.topic, message.log_time, message.publish_time, message.data
+
+    assert len(summary.chunk_indexes) == summary.statistics.chunk_count >= 3
+    assert [key(m) for m in streamed] == written
+    assert [key(m) for m in in_file_order] == written
+    assert [key(m) for m in in_time_order] == sorted(written, key=lambda m: m[1])
+    statistics = summary.statistics
+    assert statistics.message_count == len(written)
+    assert statistics.channel_message_counts == {1: 2 * len(written) // 3, 2: len(written) // 3}
+    assert statistics.message_start_time == min(m[1] for m in written)
+    assert statistics.message_end_time == max(m[1] for m in written)
+    assert (statistics.schema_count, statistics.channel_count) == (1, 2)
+    assert statistics.metadata_count == len(summary.metadata_indexes) == 1
+
+
+def test_rosbags_reads_a_bag_of_several_chunks(large_bag):
+    mcap_path, written = large_bag
+    with AnyReader([mcap_path.parent]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        read = [(c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
+    assert counts == {"/a": 2 * len(written) // 3, "/b": len(written) // 3}
+    assert sorted(read) == sorted((topic, t, data) for topic, t, _, data in written)
+    assert [t for _, t, _ in read] == sorted(t for _, t, _ in read)
+
+
+def test_chunks_respect_the_size_limit_and_their_index(large_bag):
+    mcap_path, _ = large_bag
+    with open(mcap_path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+        for chunk_index in summary.chunk_indexes:
+            # The message that makes a chunk reach its size limit finishes it.
+            last_record_size = MESSAGE_RECORD_PREFIX_SIZE + LARGE_BAG_PAYLOAD_SIZE
+            assert chunk_index.uncompressed_size < CHUNK_SIZE + last_record_size
+            chunk = read_record_at(stream, chunk_index.chunk_start_offset)
+            assert isinstance(chunk, Chunk)
+            assert (chunk.message_start_time, chunk.message_end_time) == (
+                chunk_index.message_start_time,
+                chunk_index.message_end_time,
+            )
+            assert chunk.uncompressed_size == chunk_index.uncompressed_size
+            assert len(chunk.data) == chunk_index.compressed_size
+            _, size = get_chunk_data_stream(chunk, validate_crc=True)
+            assert size == chunk.uncompressed_size
+            messages = [r for r in breakup_chunk(chunk) if isinstance(r, Message)]
+            assert chunk.message_start_time == min(m.log_time for m in messages)
+            assert chunk.message_end_time == max(m.log_time for m in messages)
+
+
+def test_message_indexes_point_at_every_message_of_their_chunk(large_bag):
+    mcap_path, _ = large_bag
+    with open(mcap_path, "rb") as stream:
+        summary = make_reader(stream).get_summary()
+        indexed = 0
+        for chunk_index in summary.chunk_indexes:
+            chunk = read_record_at(stream, chunk_index.chunk_start_offset)
+            data_stream, size = get_chunk_data_stream(chunk)
+            records = data_stream.read(size)
+            message_count = sum(isinstance(r, Message) for r in breakup_chunk(chunk))
+            index_end = chunk_index.chunk_start_offset + chunk_index.chunk_length
+            assert min(chunk_index.message_index_offsets.values()) == index_end
+            entries = 0
+            for channel_id, offset in chunk_index.message_index_offsets.items():
+                index = read_record_at(stream, offset)
+                assert isinstance(index, MessageIndex) and index.channel_id == channel_id
+                for log_time, record_offset in index.records:
+                    opcode, _, record_channel, _, record_time = struct.unpack_from(
+                        "<BQHIQ", records, record_offset
+                    )
+                    assert (opcode, record_channel, record_time) == (0x05, channel_id, log_time)
+                entries += len(index.records)
+            assert entries == message_count
+            stream.seek(index_end + chunk_index.message_index_length)
+            assert not isinstance(next(StreamReader(stream, skip_magic=True).records), MessageIndex)
+            indexed += entries
+    assert indexed == summary.statistics.message_count
+
+
+def records_between(stream, start, end):
+    """The MCAP records from file offset ``start`` up to ``end`` (bytes), which ends one."""
+    stream.seek(start)
+    records = StreamReader(stream, skip_magic=True, emit_chunks=True).records
+    result = []
+    while stream.tell() < end:
+        result.append(next(records))
+    assert stream.tell() == end
+    return result
+
+
+def test_summary_offsets_point_at_their_groups(written_bag):
+    bag_dir, _ = written_bag
+    with open(bag_dir / "roundtrip_0.mcap", "rb") as stream:
+        footer_start = stream.seek(-FOOTER_AND_MAGIC_SIZE, io.SEEK_END)
+        footer = read_record_at(stream, footer_start)
+        offsets = records_between(stream, footer.summary_offset_start, footer_start)
+        assert {o.group_opcode for o in offsets} == set(SUMMARY_GROUPS)
+        assert all(isinstance(o, SummaryOffset) for o in offsets)
+        assert offsets[0].group_start == footer.summary_start
+        for offset in offsets:
+            end = offset.group_start + offset.group_length
+            records = records_between(stream, offset.group_start, end)
+            assert records
+            assert {type(r) for r in records} == {SUMMARY_GROUPS[offset.group_opcode]}
+
+
+def test_crcs_are_written_and_mcap_validates_them(large_bag):
+    mcap_path, written = large_bag
+    data = mcap_path.read_bytes()
+    with open(mcap_path, "rb") as stream:
+        records = list(StreamReader(stream, validate_crcs=True, emit_chunks=True).records)
+    chunks = [r for r in records if isinstance(r, Chunk)]
+    assert chunks and all(chunk.uncompressed_crc != 0 for chunk in chunks)
+    data_end = next(r for r in records if isinstance(r, DataEnd))
+    footer = records[-1]
+    assert isinstance(footer, Footer)
+    data_end_start = footer.summary_start - DATA_END_SIZE
+    assert data_end.data_section_crc == zlib.crc32(data[:data_end_start])
+    footer_start = len(data) - FOOTER_AND_MAGIC_SIZE
+    crc_end = footer_start + FOOTER_CRC_PREFIX_SIZE
+    assert footer.summary_crc == zlib.crc32(data[footer.summary_start : crc_end])
+    with open(mcap_path, "rb") as stream:
+        messages = list(StreamReader(stream, validate_crcs=True).records)
+    assert sum(isinstance(r, Message) for r in messages) == len(written)
+
+
+@pytest.mark.parametrize("where", ["chunk", "metadata"])
+def test_mcap_detects_a_corrupt_byte_by_its_crc(tmp_path, where):
+    write_bag(tmp_path / "crc", expected_messages(8), compression="none")
+    mcap_path = tmp_path / "crc" / "crc_0.mcap"
+    data = bytearray(mcap_path.read_bytes())
+    # In the data of a message (caught by the chunk CRC) or of a metadata record outside
+    # the chunks (caught only by the data section CRC).
+    position = data.index(b"engage ramp") if where == "metadata" else data.index(b"frame_2")
+    data[position] ^= 0x20
+    mcap_path.write_bytes(data)
+    with open(mcap_path, "rb") as stream:
+        list(StreamReader(stream).records)  # without CRC checks, it reads
+    with open(mcap_path, "rb") as stream, pytest.raises(CRCValidationError):
+        list(StreamReader(stream, validate_crcs=True).records)
+
+
+def test_uncompressed_chunks(tmp_path):
+    messages = expected_messages(12)
+    write_bag(tmp_path / "plain", messages, compression="none")
+    with AnyReader([tmp_path / "plain"]) as reader:
+        assert reader.message_count == 12
+    with open(tmp_path / "plain" / "plain_0.mcap", "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        chunks = reader.get_summary().chunk_indexes
+        decoded = [m.decoded_message for m in reader.iter_decoded_messages()]
+    assert {c.compression for c in chunks} == {""}
+    for (topic, *_, expected), got in zip(messages, decoded):
+        assert_same_message(expected, got, topic)
+
+
+def test_bag_file_summary_counts_the_open_chunk(tmp_path):
+    bag_file = McapBagFile(tmp_path / "f.mcap", "zstd", file_name="f.mcap")
+    channel = bag_file.add_topic("/x", FLOAT64, message_definition(FLOAT64), [])
+    for i in range(3):
+        bag_file.write(channel, b"\0\1\0\0" + bytes(8), START_NS + 10 - i, START_NS)
+    bag_file.flush()
+    bag_file.write(channel, b"\0\1\0\0" + bytes(8), START_NS + 20, START_NS)  # not flushed
+    summary = bag_file.summary()
+    assert (summary.file_name, summary.message_count) == ("f.mcap", 4)
+    assert (summary.start_time_ns, summary.end_time_ns) == (START_NS + 8, START_NS + 20)
+    assert bag_file.finish() == summary

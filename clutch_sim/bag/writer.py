@@ -2,8 +2,10 @@
 
 A bag directory ``DIR`` holds ``DIR/<basename(DIR)>_0.mcap`` and ``DIR/metadata.yaml``.
 The MCAP file uses the ``ros2`` profile, ``ros2msg`` schemas, ``cdr`` channels carrying
-rosbag2's ``offered_qos_profiles`` / ``topic_type_hash`` channel metadata, zstd (or lz4)
-chunks, message and chunk indexes and a statistics record.
+rosbag2's ``offered_qos_profiles`` / ``topic_type_hash`` channel metadata, zstd (or lz4, or
+uncompressed) chunks of at most about 1 MiB, message and chunk indexes, a statistics record
+and all CRCs. The records are written by :mod:`clutch_sim.bag.mcap_records` (its cost per
+message: ``bench/bag_write.py``); the ``mcap`` package is only used for reading.
 
 Crash safety: the open chunk lives in memory until it is finished. ``BagWriter.write``
 finishes it and flushes the file whenever ``flush_interval_s`` of wall-clock time has
@@ -23,17 +25,13 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import time
 from pathlib import Path
+from time import monotonic
 from types import TracebackType
 from typing import TYPE_CHECKING
 
-from mcap.well_known import MessageEncoding, Profile, SchemaEncoding
-from mcap.writer import LIBRARY_IDENTIFIER as MCAP_LIBRARY_IDENTIFIER
-from mcap.writer import CompressionType
-from mcap.writer import Writer as McapWriter
-
 from clutch_sim import __version__
+from clutch_sim.bag.mcap_records import ChunkedMcapWriter
 from clutch_sim.bag.metadata import (
     ROSBAG2_MCAP_METADATA_NAME,
     BagSummary,
@@ -46,14 +44,15 @@ from clutch_sim.bag.metadata import (
 if TYPE_CHECKING:
     from typing import Self
 
-LIBRARY = f"clutch_sim/{__version__} {MCAP_LIBRARY_IDENTIFIER}"
+LIBRARY = f"clutch_sim/{__version__}"
 """Library string of the MCAP header."""
 
-_COMPRESSION = {
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-    "none": CompressionType.NONE,
-}
+_PROFILE = "ros2"
+_SCHEMA_ENCODING = "ros2msg"
+_MESSAGE_ENCODING = "cdr"
+
+_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": ""}
+"""BagWriter's compression names and the MCAP chunk compression each stands for."""
 _TYPE_NAME = re.compile(r"[A-Za-z0-9_]+/(?:msg|srv|action)/[A-Za-z0-9_]+")
 _BAG_FILE_NAME = re.compile(
     r"(metadata\.yaml|\.metadata\.yaml\.tmp|.*\.mcap(\.incomplete|\.recovering)?)"
@@ -74,32 +73,32 @@ def mcap_file_name(bag_dir: str | os.PathLike) -> str:
     return f"{Path(os.path.abspath(bag_dir)).name}_0.mcap"
 
 
-class McapBagFile:
-    """One MCAP file being written, with the per-topic counts rosbag2's metadata needs.
+class McapBagFile(ChunkedMcapWriter):
+    """One MCAP file in rosbag2's layout being written, with what rosbag2's metadata needs.
 
     Package-internal building block of :class:`BagWriter` and of recovery; it does no
-    directory handling, no time-based flushing and no state checks.
+    directory handling, no time-based flushing and no state checks. Messages go through the
+    inherited :meth:`~ChunkedMcapWriter.write` (channel id, CDR bytes, log time and
+    publish time in nanoseconds), as do :meth:`~ChunkedMcapWriter.add_metadata`,
+    :meth:`~ChunkedMcapWriter.flush` and :meth:`~ChunkedMcapWriter.abandon`.
     """
 
     def __init__(self, path: Path, compression: str, *, file_name: str) -> None:
         """Create ``path`` (truncating it) and write the MCAP header.
 
+        :param compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
         :param file_name: name of the file in the bag metadata; differs from
             ``path.name`` while a file is written under a temporary name.
         :raises OSError: when the file cannot be created.
         """
+        super().__init__(
+            path, profile=_PROFILE, library=LIBRARY, compression=_COMPRESSION[compression]
+        )
+        self.flush()  # the header reaches the OS at once, so even an early kill is an MCAP
         self.path = path
         self.file_name = file_name
-        # The file stays open until finish() or abandon(), so no context manager here.
-        self._stream = open(path, "wb")  # noqa: SIM115
-        self._mcap = McapWriter(self._stream, compression=_COMPRESSION[compression])
-        self._mcap.start(profile=Profile.ROS2, library=LIBRARY)
-        self._mcap.flush()  # the header reaches the OS at once, so even an early kill is an MCAP
         self._schema_ids: dict[str, int] = {}
         self._topics: dict[int, TopicCount] = {}
-        self._counts: dict[int, int] = {}
-        self._start_ns: int | None = None
-        self._end_ns: int | None = None
 
     @property
     def topic_names(self) -> set[str]:
@@ -117,69 +116,36 @@ class McapBagFile:
         """Register the schema (once per type) and a channel for ``name``; return its id."""
         schema_id = self._schema_ids.get(type_name)
         if schema_id is None:
-            schema_id = self._mcap.register_schema(
-                type_name, SchemaEncoding.ROS2, schema_text.encode("utf-8")
-            )
+            schema_id = self.add_schema(type_name, _SCHEMA_ENCODING, schema_text.encode("utf-8"))
             self._schema_ids[type_name] = schema_id
         channel_metadata = {
             "offered_qos_profiles": qos_profiles_yaml(qos_profiles),
             "topic_type_hash": type_description_hash,
         }
-        channel_id = self._mcap.register_channel(
-            name, MessageEncoding.CDR, schema_id, channel_metadata
-        )
+        channel_id = self.add_channel(name, _MESSAGE_ENCODING, schema_id, channel_metadata)
         self._topics[channel_id] = TopicCount(
             name, type_name, list(qos_profiles), 0, type_description_hash
         )
-        self._counts[channel_id] = 0
         return channel_id
-
-    def has_channel(self, channel_id: int) -> bool:
-        """Whether ``channel_id`` was returned by :meth:`add_topic`."""
-        return channel_id in self._counts
-
-    def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
-        """Add one message (times in nanoseconds) to the open chunk and count it."""
-        self._counts[channel_id] += 1
-        if self._start_ns is None:
-            self._start_ns = self._end_ns = log_time_ns
-        elif log_time_ns < self._start_ns:
-            self._start_ns = log_time_ns
-        elif log_time_ns > self._end_ns:
-            self._end_ns = log_time_ns
-        self._mcap.add_message(channel_id, log_time_ns, data, publish_time_ns)
-
-    def add_metadata(self, name: str, data: dict[str, str]) -> None:
-        """Write an MCAP Metadata record."""
-        self._mcap.add_metadata(name, data)
-
-    def flush(self) -> None:
-        """Finish the open chunk (if it holds a message) and flush the file to the OS."""
-        self._mcap.flush()
 
     def summary(self) -> BagSummary:
         """Return the counts and time range written so far."""
+        counts = self.message_counts()
         topics = [
-            TopicCount(
-                t.name, t.type_name, t.qos_profiles, self._counts[cid], t.type_description_hash
-            )
+            TopicCount(t.name, t.type_name, t.qos_profiles, counts[cid], t.type_description_hash)
             for cid, t in self._topics.items()
         ]
-        return BagSummary(self.file_name, topics, self._start_ns, self._end_ns)
+        start_ns, end_ns = self.log_time_range() or (None, None)
+        return BagSummary(self.file_name, topics, start_ns, end_ns)
 
     def finish(self) -> BagSummary:
         """Write rosbag2's metadata record, the MCAP summary and footer; close the file."""
         summary = self.summary()
-        self._mcap.add_metadata(
+        self.add_metadata(
             ROSBAG2_MCAP_METADATA_NAME, {"serialized_metadata": serialized_metadata(summary)}
         )
-        self._mcap.finish()
-        self._stream.close()
+        super().finish()
         return summary
-
-    def abandon(self) -> None:
-        """Close the file without finishing it; the open chunk is lost."""
-        self._stream.close()
 
 
 class BagWriter:
@@ -215,8 +181,10 @@ class BagWriter:
             self._file = McapBagFile(mcap_path, compression, file_name=mcap_path.name)
         except OSError as error:
             raise BagError(f"cannot create {mcap_path}: {error.strerror}") from None
+        self._channel_ids: set[int] = set()
+        """Ids returned by add_topic; checked by write without a method call."""
         self._flush_interval_s = flush_interval_s
-        self._next_flush_s = time.monotonic() + flush_interval_s
+        self._next_flush_s = monotonic() + flush_interval_s
         self._state = _OPEN
 
     @property
@@ -252,6 +220,7 @@ class BagWriter:
         channel_id = self._file.add_topic(
             name, type_name, schema_text, qos_profiles, type_description_hash
         )
+        self._channel_ids.add(channel_id)
         self._state = _OPEN
         return channel_id
 
@@ -274,14 +243,33 @@ class BagWriter:
             self._check_open()
         if publish_time_ns is None:
             publish_time_ns = log_time_ns
-        if log_time_ns < 0 or publish_time_ns < 0 or not self._file.has_channel(channel_id):
+        if log_time_ns < 0 or publish_time_ns < 0 or channel_id not in self._channel_ids:
             raise BagError(
                 f"invalid message for bag {self.bag_dir}: channel {channel_id}, "
                 f"log time {log_time_ns} ns, publish time {publish_time_ns} ns"
             )
         self._state = _BUSY
         self._file.write(channel_id, cdr_bytes, log_time_ns, publish_time_ns)
-        now_s = time.monotonic()
+        now_s = monotonic()
+        if now_s >= self._next_flush_s:
+            self._flush_chunk(now_s)
+        self._state = _OPEN
+
+    def write_batch(self, messages: list[tuple[int, bytes, int]]) -> None:
+        """Write `(channel_id, cdr_bytes, log_time_ns)` messages, publish time = log time:
+        the same as :meth:`write` for each, with the checks of the bag state and of the
+        flush deadline done once for the batch."""
+        if self._state is not _OPEN:
+            self._check_open()
+        for channel_id, _, log_time_ns in messages:
+            if log_time_ns < 0 or channel_id not in self._channel_ids:
+                raise BagError(f"invalid message for bag {self.bag_dir}: channel {channel_id}, "
+                               f"log time {log_time_ns} ns")
+        self._state = _BUSY
+        write = self._file.write
+        for channel_id, data, log_time_ns in messages:
+            write(channel_id, data, log_time_ns, log_time_ns)
+        now_s = monotonic()
         if now_s >= self._next_flush_s:
             self._flush_chunk(now_s)
         self._state = _OPEN
@@ -290,7 +278,7 @@ class BagWriter:
         """Finish the open chunk and hand it to the OS now (e.g. from a timer while idle)."""
         self._check_open()
         self._state = _BUSY
-        self._flush_chunk(time.monotonic())
+        self._flush_chunk(monotonic())
         self._state = _OPEN
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:

@@ -1,0 +1,411 @@
+"""A minimal writer of chunked, indexed MCAP files (https://mcap.dev/spec, major version 0).
+
+It writes only what a rosbag2 bag needs, in this layout::
+
+    Magic Header
+    data section: Schema, Channel and Metadata records as they are added;
+                  Chunk records of Message records, each followed by its Message Index records;
+                  Data End
+    summary:      Schemas, Channels, Statistics, Chunk Indexes, Metadata Indexes
+                  Summary Offsets (one per non-empty group)
+    Footer Magic
+
+Every CRC is filled in: each chunk's CRC32 of its uncompressed records, the data section CRC
+and the summary CRC. Integers are little-endian, times are uint64 nanoseconds, offsets and
+lengths are in bytes from the start of the file.
+
+Speed: :meth:`ChunkedMcapWriter.write` appends one message record to an in-memory chunk and
+its (log time, offset) to the channel's message index and does nothing else; counting, time
+ranges, compression and index records are done once per chunk.
+"""
+
+from __future__ import annotations
+
+import struct
+import sys
+import zlib
+from array import array
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import numpy
+import zstandard
+
+MAGIC = b"\x89MCAP0\r\n"
+"""Magic bytes at the start and the end of an MCAP file."""
+
+CHUNK_SIZE = 1024 * 1024
+"""Default size limit of a chunk's uncompressed records, in bytes."""
+
+ZSTD_LEVEL = 1
+"""zstd compression level of the chunks: the ``Default`` level of the MCAP C++ writer that
+rosbag2 uses. Level 3 gives ~8 % smaller recorded bags but takes 1.5-2 x as long."""
+
+_OP_HEADER = 0x01
+_OP_FOOTER = 0x02
+_OP_SCHEMA = 0x03
+_OP_CHANNEL = 0x04
+_OP_MESSAGE = 0x05
+_OP_CHUNK = 0x06
+_OP_MESSAGE_INDEX = 0x07
+_OP_CHUNK_INDEX = 0x08
+_OP_STATISTICS = 0x0B
+_OP_METADATA = 0x0C
+_OP_METADATA_INDEX = 0x0D
+_OP_SUMMARY_OFFSET = 0x0E
+_OP_DATA_END = 0x0F
+
+_U16 = struct.Struct("<H")
+_U32 = struct.Struct("<I")
+_U64 = struct.Struct("<Q")
+_RECORD_PREFIX = struct.Struct("<BQ")
+"""Opcode and content length (bytes) that start every record."""
+_MESSAGE_PREFIX = struct.Struct("<BQHIQQ")
+"""Record prefix, channel id, sequence, log time and publish time of a Message record."""
+_MESSAGE_FIELDS_SIZE = _MESSAGE_PREFIX.size - _RECORD_PREFIX.size
+"""Bytes of a Message record's content before its data."""
+_CHUNK_FIELDS = struct.Struct("<QQQI")
+"""Message start and end time, uncompressed size and uncompressed CRC of a Chunk record."""
+_CHUNK_INDEX_FIELDS = struct.Struct("<QQQQ")
+"""Message start and end time, chunk start offset and chunk length of a Chunk Index record."""
+_STATISTICS_FIELDS = struct.Struct("<QHIIIIQQ")
+_SUMMARY_OFFSET_FIELDS = struct.Struct("<BQQ")
+_FOOTER_PREFIX = struct.Struct("<BQQQ")
+"""Record prefix, summary start and summary offset start: what the summary CRC ends with."""
+_FOOTER_CONTENT_SIZE = 8 + 8 + 4
+
+_pack_message_prefix = _MESSAGE_PREFIX.pack
+
+
+class ChunkedMcapWriter:
+    """Writes one MCAP file whose messages go into compressed, indexed chunks.
+
+    Not thread-safe. After an exception in a write the file may end in an incomplete record,
+    which readers and :func:`clutch_sim.bag.recover.recover` treat as a truncated file.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        *,
+        profile: str,
+        library: str,
+        compression: str,
+        chunk_size: int = CHUNK_SIZE,
+    ) -> None:
+        """Create ``path`` (truncating it) and write the magic and the Header record.
+
+        :param profile: the Header's profile, e.g. ``"ros2"``.
+        :param library: the Header's name and version of the writing software.
+        :param compression: chunk compression: ``"zstd"``, ``"lz4"`` or ``""`` (none).
+        :param chunk_size: a chunk is finished once its uncompressed records reach this
+            many bytes.
+        :raises OSError: when the file cannot be created.
+        :raises ValueError: for an unknown compression.
+        """
+        self._compress = _compressor(compression)
+        self._compression = compression
+        self._chunk_size = chunk_size
+        # The file stays open until finish() or abandon(), so no context manager here.
+        self._stream = open(path, "wb")  # noqa: SIM115
+        self._offset = 0
+        """File offset of the next byte written, in bytes."""
+        self._data_crc = 0
+        """CRC32 of the data section written so far."""
+        self._schemas: list[bytes] = []
+        self._channels: list[bytes] = []
+        self._chunk_indexes: list[bytes] = []
+        self._metadata_indexes: list[bytes] = []
+        """Encoded records for the summary section, in file order."""
+        self._records = bytearray()
+        """Uncompressed records of the open chunk."""
+        self._message_indexes: dict[int, array[int]] = {}
+        """Per channel id: log time (ns) and chunk offset (bytes) of each message in the open
+        chunk, as uint64 ``time0, offset0, time1, offset1, ...``: the Message Index entries."""
+        self._chunk_message_counts: dict[int, int] = {}
+        """Per channel id: messages in finished chunks."""
+        self._chunk_time_range: tuple[int, int] | None = None
+        """Smallest and largest log time (ns) in finished chunks."""
+        self._write(MAGIC + _record(_OP_HEADER, _string(profile) + _string(library)))
+
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Write a Schema record; return its id (1, 2, ...)."""
+        schema_id = len(self._schemas) + 1
+        content = _U16.pack(schema_id) + _string(name) + _string(encoding) + _u32_bytes(data)
+        self._schemas.append(_record(_OP_SCHEMA, content))
+        self._write(self._schemas[-1])
+        return schema_id
+
+    def add_channel(
+        self, topic: str, message_encoding: str, schema_id: int, metadata: dict[str, str]
+    ) -> int:
+        """Write a Channel record; return its id (1, 2, ...) for :meth:`write`."""
+        channel_id = len(self._channels) + 1
+        content = (
+            _U16.pack(channel_id)
+            + _U16.pack(schema_id)
+            + _string(topic)
+            + _string(message_encoding)
+            + _string_map(metadata)
+        )
+        self._channels.append(_record(_OP_CHANNEL, content))
+        self._write(self._channels[-1])
+        self._message_indexes[channel_id] = array("Q")
+        self._chunk_message_counts[channel_id] = 0
+        return channel_id
+
+    def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
+        """Add one message (times in nanoseconds) to the open chunk.
+
+        Finishes the chunk once it holds ``chunk_size`` bytes. ``channel_id`` must come from
+        :meth:`add_channel` (else KeyError).
+        """
+        records = self._records
+        index = self._message_indexes[channel_id]
+        index.append(log_time_ns)
+        index.append(len(records))
+        records += _pack_message_prefix(
+            _OP_MESSAGE,
+            _MESSAGE_FIELDS_SIZE + len(data),
+            channel_id,
+            0,  # sequence: rosbag2 does not record one
+            log_time_ns,
+            publish_time_ns,
+        )
+        records += data
+        if len(records) >= self._chunk_size:
+            self._finish_chunk()
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write a Metadata record ``name`` (outside any chunk) and index it."""
+        record = _record(_OP_METADATA, _string(name) + _string_map(data))
+        index = _U64.pack(self._offset) + _U64.pack(len(record)) + _string(name)
+        self._metadata_indexes.append(_record(_OP_METADATA_INDEX, index))
+        self._write(record)
+
+    def flush(self) -> None:
+        """Finish the open chunk (if it holds a message) and flush the file to the OS."""
+        self._finish_chunk()
+        self._stream.flush()
+
+    def message_counts(self) -> dict[int, int]:
+        """Messages written so far per channel id, the open chunk included."""
+        return {
+            channel_id: count + len(self._message_indexes[channel_id]) // 2
+            for channel_id, count in self._chunk_message_counts.items()
+        }
+
+    def log_time_range(self) -> tuple[int, int] | None:
+        """Smallest and largest log time (ns) written so far, or None without messages."""
+        open_range = _time_range(self._message_indexes.values())
+        return _union(self._chunk_time_range, open_range)
+
+    def finish(self) -> None:
+        """Finish the open chunk; write Data End, the summary and the footer; close the file."""
+        self._finish_chunk()
+        self._write(_record(_OP_DATA_END, _U32.pack(self._data_crc)))
+        summary_start = self._offset
+        summary, summary_offset_start = self._summary_section(summary_start)
+        footer_prefix = _FOOTER_PREFIX.pack(
+            _OP_FOOTER, _FOOTER_CONTENT_SIZE, summary_start, summary_offset_start
+        )
+        summary_crc = zlib.crc32(footer_prefix, zlib.crc32(summary))
+        self._stream.write(summary + footer_prefix + _U32.pack(summary_crc) + MAGIC)
+        self._stream.close()
+
+    def abandon(self) -> None:
+        """Close the file without finishing it; the open chunk is lost."""
+        self._stream.close()
+
+    def _write(self, data: bytes | bytearray) -> None:
+        """Append ``data`` to the data section, keeping its offset and CRC up to date."""
+        self._stream.write(data)
+        self._offset += len(data)
+        self._data_crc = zlib.crc32(data, self._data_crc)
+
+    def _finish_chunk(self) -> None:
+        """Write the open chunk and its Message Index records, if it holds a message."""
+        records = self._records
+        if not records:
+            return
+        indexes = [(cid, index) for cid, index in self._message_indexes.items() if index]
+        start_ns, end_ns = _time_range(index for _, index in indexes)
+        compressed = self._compress(records)
+        chunk_start = self._offset
+        self._write(_chunk_prefix(start_ns, end_ns, records, self._compression, len(compressed)))
+        self._write(compressed)
+        index_start = self._offset
+        index_offsets = {}
+        for channel_id, index in indexes:
+            index_offsets[channel_id] = self._offset
+            self._write(_message_index(channel_id, index))
+            self._chunk_message_counts[channel_id] += len(index) // 2
+            self._message_indexes[channel_id] = array("Q")
+        self._chunk_indexes.append(
+            _chunk_index(
+                start_ns=start_ns,
+                end_ns=end_ns,
+                chunk_start=chunk_start,
+                chunk_length=index_start - chunk_start,
+                message_index_offsets=index_offsets,
+                message_index_length=self._offset - index_start,
+                compression=self._compression,
+                compressed_size=len(compressed),
+                uncompressed_size=len(records),
+            )
+        )
+        self._chunk_time_range = _union(self._chunk_time_range, (start_ns, end_ns))
+        self._records = bytearray()
+
+    def _statistics(self) -> bytes:
+        """Return the Statistics record of the file as written so far."""
+        counts = {cid: count for cid, count in self._chunk_message_counts.items() if count}
+        start_ns, end_ns = self._chunk_time_range or (0, 0)
+        fields = _STATISTICS_FIELDS.pack(
+            sum(counts.values()),
+            len(self._schemas),
+            len(self._channels),
+            0,  # attachments
+            len(self._metadata_indexes),
+            len(self._chunk_indexes),
+            start_ns,
+            end_ns,
+        )
+        return _record(_OP_STATISTICS, fields + _u16_u64_map(counts))
+
+    def _summary_section(self, summary_start: int) -> tuple[bytearray, int]:
+        """Return the summary section and the summary offset section after it, and the file
+        offset (bytes) where the latter starts; ``summary_start`` is where the former starts.
+        """
+        groups = (
+            (_OP_SCHEMA, self._schemas),
+            (_OP_CHANNEL, self._channels),
+            (_OP_STATISTICS, [self._statistics()]),
+            (_OP_CHUNK_INDEX, self._chunk_indexes),
+            (_OP_METADATA_INDEX, self._metadata_indexes),
+        )
+        data = bytearray()
+        offsets = bytearray()
+        for opcode, records in groups:
+            if records:
+                group = b"".join(records)
+                fields = _SUMMARY_OFFSET_FIELDS.pack(opcode, summary_start + len(data), len(group))
+                offsets += _record(_OP_SUMMARY_OFFSET, fields)
+                data += group
+        return data + offsets, summary_start + len(data)
+
+
+def _compressor(compression: str) -> Callable[[bytes | bytearray], bytes | bytearray]:
+    """Return the function that compresses a chunk's records for ``compression``."""
+    if compression == "zstd":
+        return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
+    if compression == "lz4":
+        import lz4.frame  # imported only when used: lz4 is an optional dependency
+
+        return lz4.frame.compress
+    if compression == "":
+        return _uncompressed
+    raise ValueError(f"unknown MCAP chunk compression {compression!r}")
+
+
+def _uncompressed(records: bytes | bytearray) -> bytes | bytearray:
+    """Return ``records`` unchanged (chunk compression ``""``)."""
+    return records
+
+
+def _time_range(indexes: Iterable[array[int]]) -> tuple[int, int] | None:
+    """Smallest and largest log time (ns) in ``time, offset, ...`` message indexes."""
+    # numpy views of the arrays: min() and max() of Python would box every entry.
+    times = [numpy.frombuffer(index, dtype=numpy.uint64)[0::2] for index in indexes if index]
+    if not times:
+        return None
+    return int(min(t.min() for t in times)), int(max(t.max() for t in times))
+
+
+def _union(a: tuple[int, int] | None, b: tuple[int, int] | None) -> tuple[int, int] | None:
+    """The smallest time range (ns) covering both ranges; None stands for an empty range."""
+    if a is None or b is None:
+        return a or b
+    return min(a[0], b[0]), max(a[1], b[1])
+
+
+def _record(opcode: int, content: bytes) -> bytes:
+    """Return a record: opcode, content length (bytes), content."""
+    return _RECORD_PREFIX.pack(opcode, len(content)) + content
+
+
+def _string(text: str) -> bytes:
+    """Serialise an MCAP String: uint32 byte length and UTF-8 bytes."""
+    return _u32_bytes(text.encode("utf-8"))
+
+
+def _u32_bytes(data: bytes) -> bytes:
+    """Serialise uint32-length-prefixed bytes."""
+    return _U32.pack(len(data)) + data
+
+
+def _string_map(mapping: dict[str, str]) -> bytes:
+    """Serialise a ``Map<string, string>``: uint32 byte length, then key, value, ..."""
+    return _u32_bytes(b"".join(_string(key) + _string(value) for key, value in mapping.items()))
+
+
+def _u16_u64_map(mapping: dict[int, int]) -> bytes:
+    """Serialise a ``Map<uint16, uint64>``: uint32 byte length, then key, value, ..."""
+    entries = [number for item in mapping.items() for number in item]
+    return _u32_bytes(struct.pack("<" + "HQ" * len(mapping), *entries))
+
+
+def _chunk_prefix(
+    start_ns: int, end_ns: int, records: bytearray, compression: str, compressed_size: int
+) -> bytes:
+    """Return a Chunk record up to its compressed records, which follow it in the file.
+
+    :param compressed_size: length of the compressed records, in bytes.
+    """
+    fields = (
+        _CHUNK_FIELDS.pack(start_ns, end_ns, len(records), zlib.crc32(records))
+        + _string(compression)
+        + _U64.pack(compressed_size)
+    )
+    return _RECORD_PREFIX.pack(_OP_CHUNK, len(fields) + compressed_size) + fields
+
+
+def _message_index(channel_id: int, index: array[int]) -> bytes:
+    """Return a Message Index record for ``log time ns, offset, ...`` uint64 entries."""
+    if sys.byteorder == "big":
+        index = array("Q", index)
+        index.byteswap()
+    return _record(_OP_MESSAGE_INDEX, _U16.pack(channel_id) + _u32_bytes(index.tobytes()))
+
+
+def _chunk_index(
+    *,
+    start_ns: int,
+    end_ns: int,
+    chunk_start: int,
+    chunk_length: int,
+    message_index_offsets: dict[int, int],
+    message_index_length: int,
+    compression: str,
+    compressed_size: int,
+    uncompressed_size: int,
+) -> bytes:
+    """Return a Chunk Index record.
+
+    :param start_ns: smallest log time in the chunk, in nanoseconds (``end_ns``: largest).
+    :param chunk_start: file offset of the Chunk record, in bytes.
+    :param chunk_length: length of the whole Chunk record, in bytes.
+    :param message_index_offsets: file offset (bytes) of each channel's Message Index record.
+    :param message_index_length: length of all the chunk's Message Index records, in bytes.
+    :param compressed_size: length of the chunk's compressed records, in bytes
+        (``uncompressed_size``: before compression).
+    """
+    content = (
+        _CHUNK_INDEX_FIELDS.pack(start_ns, end_ns, chunk_start, chunk_length)
+        + _u16_u64_map(message_index_offsets)
+        + _U64.pack(message_index_length)
+        + _string(compression)
+        + _U64.pack(compressed_size)
+        + _U64.pack(uncompressed_size)
+    )
+    return _record(_OP_CHUNK_INDEX, content)
