@@ -1,31 +1,9 @@
 """The node's /diagnostics: clutch state, fault, input health and loop health."""
 
-from dataclasses import dataclass
-
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from clutch_sim.commands import CommandHealth
-
-
-@dataclass
-class LoopHealth:
-    """Real-time loop statistics since start: ticks, overruns, lateness (ns)."""
-
-    ticks: int = 0
-    overruns: int = 0
-    worst_lateness_ns: int = 0
-    _window_ticks: int = 0
-
-    def record_tick(self, lateness_ns: int, missed_periods: int) -> None:
-        self.ticks += 1
-        self._window_ticks += 1
-        self.overruns += missed_periods
-        self.worst_lateness_ns = max(self.worst_lateness_ns, lateness_ns)
-
-    def take_window_ticks(self) -> int:
-        """Ticks since the previous call (the achieved rate over a 1 s diagnostics period)."""
-        ticks, self._window_ticks = self._window_ticks, 0
-        return ticks
+from clutch_sim.loop_health import LoopHealth
 
 
 def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticStatus:

@@ -26,12 +26,13 @@ from std_srvs.srv import Trigger
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.bag import BagError
 from clutch_sim.commands import COMMAND_NAMES
+from clutch_sim.loop_health import LoopHealth
 from clutch_sim.parameter_schema import PARAMETERS_BY_NAME
 from clutch_sim.parameters import ParameterError, validate
 from clutch_sim.session import Event, Session
 from clutch_sim.tables import TableRangeError
 from msg_adapters import state_messages
-from msg_adapters.diagnostics import LoopHealth, diagnostics_message
+from msg_adapters.diagnostics import diagnostics_message
 from msg_adapters.recorder import EVENTS_TOPIC, Recorder
 from msg_adapters.ros_parameters import current_values, declare_all, plain_value
 
@@ -47,7 +48,7 @@ class ClutchSimNode(Node):
         self.params = validate(current_values(self))
         self.mode = self.params["sim.mode"]
         self.session = Session(self.params)
-        self.loop_health = LoopHealth()
+        self.loop_health = LoopHealth(round(self.session.period_s * 1e9))
         self.stopped_reason = ""  # set when the plant cannot go on (table range error)
         self._recording_error = ""
         self._joint_names = (self.params["joints.base_name"], self.params["joints.follower_name"])
@@ -198,10 +199,9 @@ class ClutchSimNode(Node):
     def close_recording(self) -> None:
         if self.recorder is None:
             return
-        health, commands = self.loop_health, self.session.commands.health
+        commands = self.session.commands.health
         self.recorder.close({
-            "ticks": str(health.ticks), "overruns": str(health.overruns),
-            "worst_lateness_us": str(health.worst_lateness_ns / 1000.0),
+            **{key: str(value) for key, value in self.loop_health.statistics().items()},
             "rejected_commands": json.dumps(commands.rejected),
             "command_timeouts": json.dumps(commands.timeouts)})
         if self.recorder.error:
@@ -234,8 +234,8 @@ class RealtimeLoop:
                 self.executor.spin_once(timeout_sec=0.0)
                 continue
             late_periods = -remaining // self.period_ns
+            health.record_tick(deadline - remaining, -remaining, late_periods)
             self.node.tick(1 + late_periods)
-            health.record_tick(-remaining, late_periods)
             deadline += (1 + late_periods) * self.period_ns
             if self.node.recorder is not None:
                 self.node.recorder.write_pending()  # in the time left before the deadline
@@ -267,6 +267,9 @@ def main(argv: list[str] | None = None) -> int:
                 if node.recorder is not None:
                     node.recorder.write_pending()
     finally:
+        if node.mode == "realtime":
+            node.get_logger().info(
+                f"loop statistics {json.dumps(node.loop_health.statistics())}")
         node.close_recording()
         executor.shutdown(timeout_sec=0.5)
         node.destroy_node()

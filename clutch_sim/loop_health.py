@@ -1,0 +1,54 @@
+"""Statistics of a real-time loop: ticks, overruns, lateness and the spread of its period."""
+
+from array import array
+
+HISTOGRAM_LIMIT_US = 20_000  # deviations from here up share the last bucket
+
+
+class LoopHealth:
+    """Fed once per tick with steady-clock times in ns. Keeps a 1 µs histogram of the
+    period deviation |t[k] - t[k-1] - period| so percentiles cost nothing per tick."""
+
+    def __init__(self, period_ns: int):
+        self.period_ns = period_ns
+        self.ticks = 0
+        self.overruns = 0
+        self.worst_lateness_ns = 0
+        self._window_ticks = 0
+        self._previous_start_ns: int | None = None
+        self._deviation_counts = array("q", bytes(8 * (HISTOGRAM_LIMIT_US + 1)))
+
+    def record_tick(self, start_ns: int, lateness_ns: int, missed_periods: int) -> None:
+        """A tick that started at `start_ns`, `lateness_ns` after its deadline, having
+        skipped `missed_periods` whole periods (overruns)."""
+        self.ticks += 1
+        self._window_ticks += 1
+        self.overruns += missed_periods
+        self.worst_lateness_ns = max(self.worst_lateness_ns, lateness_ns)
+        if self._previous_start_ns is not None and not missed_periods:
+            deviation_us = abs(start_ns - self._previous_start_ns - self.period_ns) // 1000
+            self._deviation_counts[min(deviation_us, HISTOGRAM_LIMIT_US)] += 1
+        self._previous_start_ns = start_ns
+
+    def take_window_ticks(self) -> int:
+        """Ticks since the previous call (the achieved rate over a 1 s diagnostics period)."""
+        ticks, self._window_ticks = self._window_ticks, 0
+        return ticks
+
+    def period_deviation_percentile_us(self, fraction: float) -> int:
+        """The smallest whole µs that at least `fraction` of the measured periods deviate by
+        no more than (0 before two ticks)."""
+        total = sum(self._deviation_counts)
+        needed, seen = fraction * total, 0
+        for deviation_us, count in enumerate(self._deviation_counts):
+            seen += count
+            if count and seen >= needed:
+                return deviation_us
+        return 0
+
+    def statistics(self) -> dict[str, float]:
+        return {"ticks": self.ticks, "overruns": self.overruns,
+                "worst_lateness_us": self.worst_lateness_ns / 1000.0,
+                "period_deviation_p50_us": self.period_deviation_percentile_us(0.50),
+                "period_deviation_p99_us": self.period_deviation_percentile_us(0.99),
+                "period_deviation_max_us": self.period_deviation_percentile_us(1.0)}

@@ -1,0 +1,30 @@
+"""Loop statistics from known tick times."""
+
+from clutch_sim.loop_health import LoopHealth
+
+PERIOD_NS = 1_000_000
+
+
+def test_period_deviation_percentiles_and_overruns():
+    health = LoopHealth(PERIOD_NS)
+    start = 0
+    deviations_us = [0] * 90 + [50] * 9 + [400]  # 100 periods
+    health.record_tick(start, 0, 0)
+    for deviation in deviations_us:
+        start += PERIOD_NS + deviation * 1000
+        health.record_tick(start, deviation * 1000, 0)
+    assert health.period_deviation_percentile_us(0.50) == 0
+    assert health.period_deviation_percentile_us(0.99) == 50
+    assert health.period_deviation_percentile_us(1.0) == 400
+    # A tick that lost two whole periods: two overruns, its period not in the histogram.
+    start += 3 * PERIOD_NS
+    health.record_tick(start, 2 * PERIOD_NS, 2)
+    statistics = health.statistics()
+    assert statistics["overruns"] == 2 and statistics["ticks"] == 102
+    assert statistics["worst_lateness_us"] == 2000.0
+    assert statistics["period_deviation_max_us"] == 400
+    assert health.take_window_ticks() == 102 and health.take_window_ticks() == 0
+
+
+def test_no_periods_yet():
+    assert LoopHealth(PERIOD_NS).period_deviation_percentile_us(0.99) == 0
