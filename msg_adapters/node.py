@@ -70,11 +70,10 @@ class ClutchSimNode(Node):
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.recorder = self._start_recorder() if self.params["record.enabled"] else None
-        self.last_sample = self._record(self.session.tick()).sample
-        # A lockstep node publishes only in answer to ~/step, so every message a controller
-        # receives belongs to a call it made.
-        if self.mode == "realtime":
-            self._publish(self.last_sample)
+        self.last_sample = self.session.plant.sample()
+        # The state at t = 0. A lockstep node publishes only in answer to ~/step, so every
+        # message a controller receives belongs to a call it made.
+        self.tick(publish=self.mode == "realtime")
 
     # Inputs -------------------------------------------------------------------------------
     def _command_callback(self, name: str):
@@ -87,8 +86,8 @@ class ClutchSimNode(Node):
         return on_command
 
     # Stepping -----------------------------------------------------------------------------
-    def tick(self, periods: int = 1) -> None:
-        """Advance `periods` publish periods, apply what arrived, publish once."""
+    def tick(self, periods: int = 1, publish: bool = True) -> None:
+        """Advance `periods` publish periods, apply what arrived, record, publish once."""
         if self.stopped_reason:
             return
         try:
@@ -97,12 +96,11 @@ class ClutchSimNode(Node):
             self.stopped_reason = f"plant stopped at t = {self.session.time_s:.4f} s: {error}"
             self.get_logger().error(self.stopped_reason)
             return
-        self._publish(self._record(tick).sample)
-
-    def _record(self, tick):
         if self.recorder is not None:
             self.recorder.record_tick(tick)
-        return tick
+        self.last_sample = tick.sample
+        if publish:
+            self._publish(tick.sample)
 
     def _publish(self, sample) -> None:
         messages = state_messages.state_messages(sample, self._joint_names, self.get_name())
@@ -110,7 +108,6 @@ class ClutchSimNode(Node):
             self._state_publishers[topic].publish(message)
         if self._clock_publisher is not None:
             self._clock_publisher.publish(ClockMessage(clock=state_messages.stamp(sample.time_s)))
-        self.last_sample = sample
 
     # Services: requests take effect at the next tick, like commands ----------------------
     def _on_step(self, request, response):
