@@ -2,6 +2,7 @@
 ROS is only imported by the subcommands that talk to ROS."""
 
 import argparse
+import importlib
 import sys
 
 import msg_adapters.ros_env  # noqa: F401  (before anything loads ROS)
@@ -16,6 +17,13 @@ USER_ERRORS = (ConfigFileError, ParameterError, ScenarioError, TableRangeError, 
                OSError)
 
 
+def _command(module: str, function: str):
+    """A subcommand runner that imports its module only when that subcommand runs."""
+    def run(args: argparse.Namespace) -> int:
+        return getattr(importlib.import_module(module), function)(args)
+    return run
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="clutch-sim", description=__doc__.split("\n")[0])
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -27,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--record", metavar="DIR", help="record the run as a rosbag2 bag")
     simulate.add_argument("--overwrite", action="store_true",
                           help="replace an existing bag directory given to --record")
-    simulate.set_defaults(run=_run_simulate)
+    simulate.set_defaults(run=_command("msg_adapters.simulate_command", "simulate"))
     replay = commands.add_parser(
         "replay", help="play a recorded bag back onto its topics with the recorded timing")
     replay.add_argument("bag", metavar="DIR", help="rosbag2 bag directory")
@@ -45,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("--wait-for-subscribers", type=float, default=0.5, metavar="SECONDS",
                         help="before playing, wait up to SECONDS for every topic to have a "
                              "subscriber (default: 0.5)")
-    replay.set_defaults(run=_run_replay)
+    replay.set_defaults(run=_command("msg_adapters.replay", "replay"))
     resim = commands.add_parser(
         "resimulate", help="re-run a recording's inputs through a fresh plant and compare")
     resim.add_argument("bag", metavar="DIR", help="bag directory recorded by clutch_sim")
@@ -54,13 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
     resim.add_argument("--params", help="parameters file whose values replace the recorded")
     resim.add_argument("--record", metavar="OUT", help="record the re-simulated run here")
     resim.add_argument("--overwrite", action="store_true", help="replace an existing OUT")
-    resim.set_defaults(run=_run_resimulate)
+    resim.set_defaults(run=_command("msg_adapters.resimulate_command", "resimulate_command"))
     review = commands.add_parser("review", help="summarise a recorded run")
     review.add_argument("bag", metavar="DIR", help="bag directory recorded by clutch_sim")
     review.add_argument("--plot", metavar="OUT.png", help="write the review figure")
     review.add_argument("--json", action="store_true", help="print the summary as JSON")
     review.add_argument("--compare", metavar="OTHER_DIR", help="a second run to set beside")
-    review.set_defaults(run=_run_review)
+    review.set_defaults(run=_command("msg_adapters.review_command", "review_command"))
     drive = commands.add_parser(
         "drive", help="play a scenario's inputs to a running node in real time")
     drive.add_argument("--scenario", required=True, help="scenario YAML file")
@@ -69,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     drive.add_argument("--rate", type=float, default=1000.0, help="command rate, Hz")
     drive.add_argument("--wait", type=float, default=20.0,
                        help="seconds to wait for the node to appear")
-    drive.set_defaults(run=_run_drive)
+    drive.set_defaults(run=_command("msg_adapters.drive", "drive"))
     demo = commands.add_parser(
         "demo", help="node + stand-in controller + recording + review, end to end")
     demo.add_argument("--scenario", help="scenario (default: the shipped engagement)")
@@ -77,48 +85,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--output", metavar="DIR",
                       help="bag directory (default: clutch_sim_demo_<date>-<time>)")
     demo.add_argument("--overwrite", action="store_true", help="replace an existing DIR")
-    demo.set_defaults(run=_run_demo)
+    demo.set_defaults(run=_command("msg_adapters.demo", "demo"))
     recover = commands.add_parser(
         "recover", help="rebuild a complete bag from what a killed recording left on disk")
     recover.add_argument("bag", metavar="DIR")
     recover.set_defaults(run=_run_recover)
     return parser
-
-
-def _run_simulate(args: argparse.Namespace) -> int:
-    from msg_adapters.simulate_command import simulate
-
-    return simulate(args)
-
-
-def _run_replay(args: argparse.Namespace) -> int:
-    from msg_adapters.replay import replay
-
-    return replay(args)
-
-
-def _run_resimulate(args: argparse.Namespace) -> int:
-    from msg_adapters.resimulate_command import resimulate_command
-
-    return resimulate_command(args)
-
-
-def _run_review(args: argparse.Namespace) -> int:
-    from msg_adapters.review_command import review_command
-
-    return review_command(args)
-
-
-def _run_drive(args: argparse.Namespace) -> int:
-    from msg_adapters.drive import drive
-
-    return drive(args)
-
-
-def _run_demo(args: argparse.Namespace) -> int:
-    from msg_adapters.demo import demo
-
-    return demo(args)
 
 
 def _run_recover(args: argparse.Namespace) -> int:

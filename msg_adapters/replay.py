@@ -8,10 +8,17 @@ sleeps until shortly before a message is due and spin-waits the rest, which keep
 tens of microseconds of the schedule on an idle machine. Messages with the same log time go
 out back to back, in the order the topics first appear in the bag.
 
+Publishers are reliable with depth 10. Before playing, the player waits (at most
+``--wait-for-subscribers`` seconds) until every topic has a subscriber, so a recorder that
+is already running gets the first messages too; at the end it waits up to 0.25 s until
+they have all been acknowledged. With ``--clock`` it publishes /clock (rosgraph_msgs/Clock) with
+the bag's log time at every message and every 10 ms of wall time in between.
+
 All times are integers in nanoseconds unless a name says otherwise (``_s``: seconds).
 """
 
 import argparse
+import gc
 import importlib
 import math
 import signal
@@ -25,10 +32,11 @@ from builtin_interfaces.msg import Time
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
-import msg_adapters.ros_env  # noqa: F401  (before rclpy)
+import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.bag import BagError
 from clutch_sim.bag.reader import read_bag
 
@@ -46,8 +54,15 @@ SETTLE_S = 0.1
 """After every publisher has matched, wait this long (s) before the first message, so the
 subscribers' side of each reliable connection has matched too (a sample sent before that is
 dropped by the subscriber and, at depth 10, may be gone before it asks again)."""
-FLUSH_TIMEOUT_S = 1.0
-"""At the end, wait at most this long (s) for subscribers to acknowledge what was sent."""
+WARM_UP_TOPIC = "~/_warm_up"
+"""A hidden topic (ignored by `ros2 topic list` and `ros2 bag record -a`) on which the
+publish path runs before playback: a process's first publishes cost 0.1-0.5 ms more than
+later ones (code paged in, buffers allocated), which would make the first messages late
+against the rest."""
+FLUSH_TIMEOUT_S = 0.25
+"""At the end, keep the publishers at most this long (s) until subscribers have acknowledged
+everything: enough for what is still in flight on this host to be taken, though Fast DDS
+subscribers acknowledge only on the writer's heartbeat, which can take ~3 s."""
 REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
@@ -71,6 +86,20 @@ class Schedule:
     data: list[bytes] = field(default_factory=list)
 
     @property
+    def loop_period_ns(self) -> int:
+        """Log time from one pass's start to the next's with --loop: the span of the played
+        messages plus the mean interval between their distinct log times, so the first
+        message follows the last as the messages follow each other; 1 s if they all share
+        one log time."""
+        if not self.log_times:
+            return 1_000_000_000
+        span = self.log_times[-1] - self.log_times[0]
+        distinct = len(set(self.log_times))
+        if distinct < 2:
+            return 1_000_000_000
+        return span + round(span / (distinct - 1))
+
+    @property
     def duration_s(self) -> float:
         """Length of the whole bag (s of log time)."""
         return (self.bag_end_ns - self.bag_start_ns) / 1e9
@@ -89,7 +118,7 @@ def load_schedule(bag_dir: str | Path, topics: list[str] | None = None,
         ``None`` for all topics with messages.
     :param start_offset_s: skip the first seconds (s of log time) of the bag.
     :raises BagError: the bag is missing or damaged, has no messages, a topic in `topics`
-        has no messages in it, or the offset lies beyond its end.
+        has no messages in it, or nothing is left to play after the offset.
     """
     wanted = None if topics is None else list(dict.fromkeys(
         name if name.startswith("/") else "/" + name for name in topics))
@@ -100,17 +129,21 @@ def load_schedule(bag_dir: str | Path, topics: list[str] | None = None,
     if missing:
         raise BagError(f"bag {bag_dir}: no messages on {', '.join(missing)} (topics in the "
                        f"bag: {' '.join(sorted(everything.raw))})")
-    bag_start = min(messages[0][0] for messages in everything.raw.values())
-    bag_end = max(messages[-1][0] for messages in everything.raw.values())
+    bag_start = min(log_time for messages in everything.raw.values() for log_time, _ in messages)
+    bag_end = max(log_time for messages in everything.raw.values() for log_time, _ in messages)
     start = bag_start + round(start_offset_s * 1e9)
     if start > bag_end:
         raise BagError(f"bag {bag_dir}: --start-offset {start_offset_s:g} s is beyond its end "
                        f"({(bag_end - bag_start) / 1e9:g} s)")
-    names = wanted if wanted is not None else list(everything.raw)  # first-appearance order
+    names = [name for name in everything.raw  # in the order the topics first appear
+             if wanted is None or name in wanted]
     schedule = Schedule(Path(bag_dir), [(name, everything.types[name]) for name in names],
                         bag_start, bag_end, start)
     merged = [(log_time, index, data) for index, name in enumerate(names)
               for log_time, data in everything.raw[name] if log_time >= start]
+    if not merged:
+        raise BagError(f"bag {bag_dir}: no messages on {', '.join(names)} from "
+                       f"--start-offset {start_offset_s:g} s on")
     merged.sort(key=lambda entry: (entry[0], entry[1]))  # stable: write order within a topic
     schedule.log_times = [entry[0] for entry in merged]
     schedule.topic_index = [entry[1] for entry in merged]
@@ -130,8 +163,9 @@ def message_class(type_name: str):
         raise ValueError(f"message type {type_name!r} is not installed") from None
 
 
-class Stop(Exception):
-    """Raised by the SIGINT/SIGTERM handler to unwind playback wherever it is."""
+class Stop(BaseException):
+    """Raised by the SIGINT/SIGTERM handler to unwind playback wherever it is (a
+    BaseException, like KeyboardInterrupt, so no ``except Exception`` swallows it)."""
 
 
 class StopSignals:
@@ -166,15 +200,30 @@ class StopSignals:
 
 class Progress:
     """A single updating line on stderr, ``[replay] 12.3 / 60.0 s  (20.5 %)``, redrawn at
-    most every `PROGRESS_PERIOD_NS` and only when stderr is a terminal."""
+    most every `PROGRESS_PERIOD_NS` and only when stderr is a terminal; `finish` always
+    writes a final line. `schedule` is set once the bag is read."""
 
-    def __init__(self, schedule: Schedule, loop: bool, stream=None):
+    def __init__(self, loop: bool, stream=None):
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty()
-        self.schedule = schedule
+        self.schedule: Schedule | None = None
         self.loop = loop
         self._next_draw_ns = 0
-        self._width = 0
+        self._width = 0  # characters of the line drawn last (0: none open)
+
+    def note(self, text: str) -> None:
+        """Show `text` in the updating line (on a terminal only)."""
+        if self.enabled:
+            self.stream.write("\r" + text.ljust(self._width))
+            self.stream.flush()
+            self._width = len(text)
+
+    def end_line(self) -> None:
+        """Close an open updating line, so what is written next starts on its own line."""
+        if self._width:
+            self.stream.write("\n")
+            self.stream.flush()
+            self._width = 0
 
     def update(self, log_time_ns: int, pass_number: int, now_ns: int) -> None:
         """Redraw if due; `log_time_ns` is the last published message's log time."""
@@ -187,17 +236,13 @@ class Progress:
         total = self.schedule.duration_s
         percent = 100.0 * position / total if total > 0 else 100.0
         text = f"[replay] {position:.1f} / {total:.1f} s  ({percent:.1f} %)"
-        if self.loop:
-            text += f"  loop {pass_number}"
-        self.stream.write("\r" + text.ljust(self._width))
-        self.stream.flush()
-        self._width = len(text)
+        self.note(text + (f"  loop {pass_number}" if self.loop else ""))
 
-    def finish(self, log_time_ns: int, pass_number: int, line: str) -> None:
-        """Draw the final state (on a terminal) and end with `line`, always."""
-        if self.enabled:
+    def finish(self, line: str, log_time_ns: int | None = None, pass_number: int = 1) -> None:
+        """Draw the state at `log_time_ns` (on a terminal), then write `line`, always."""
+        if log_time_ns is not None and self.schedule is not None:
             self._draw(log_time_ns, pass_number)
-            self.stream.write("\n")
+        self.end_line()
         self.stream.write(line + "\n")
         self.stream.flush()
 
@@ -218,6 +263,8 @@ class Player:
                 raise BagError(f"bag {schedule.bag_dir}: cannot replay {name}: {error}") from None
             self.publishers.append(node.create_publisher(kind, name, REPLAY_QOS))
         self.clock = node.create_publisher(Clock, CLOCK_TOPIC, REPLAY_QOS) if clock else None
+        self._warm_up = node.create_publisher(self.publishers[schedule.topic_index[0]].msg_type,
+                                              WARM_UP_TOPIC, REPLAY_QOS)
         self.published = 0  # messages, not counting /clock
         self.position_ns = schedule.start_ns  # log time of the last published message
         self.pass_number = 1
@@ -237,8 +284,8 @@ class Player:
 
     def flush(self, timeout_s: float) -> bool:
         """Wait at most `timeout_s` seconds in all until every matched subscriber has
-        acknowledged every message (reliable QoS); returns whether they all did. Without
-        this, messages still in flight when the process exits would be lost."""
+        acknowledged every message (reliable QoS); returns whether they all did. Messages
+        still in flight when the process exits would otherwise be lost."""
         deadline = time.monotonic_ns() + round(timeout_s * 1e9)
         publishers = self.publishers + ([self.clock] if self.clock is not None else [])
         for publisher in publishers:
@@ -248,36 +295,43 @@ class Player:
         return True
 
     def play(self, loop: bool) -> None:
-        """Play the schedule once, or over and over with `loop` (until a `Stop`). Each pass
-        starts when the previous one's last message was due."""
+        """Play the schedule once, or over and over with `loop` (until a `Stop`). A pass
+        starts `Schedule.loop_period_ns` (of log time) after the previous one started."""
         schedule = self.schedule
-        span_ns = schedule.log_times[-1] - schedule.start_ns if schedule.log_times else 0
+        for _ in range(3):
+            self._warm_up.publish(schedule.data[0])
+        if self.clock is not None:
+            serialize_message(Clock())  # the typed path /clock messages take
+        period_wall = round(schedule.loop_period_ns / self.rate)
         start_wall = time.monotonic_ns()
         while True:
             self._play_once(start_wall)
             if not loop:
                 return
-            start_wall += round(span_ns / self.rate)
+            start_wall += period_wall
             self.pass_number += 1
 
     def _play_once(self, start_wall: int) -> None:
+        """One pass; message i is due at start_wall + (log_time - start_ns) / rate."""
         schedule, rate = self.schedule, self.rate
         log_times, topic_index, data = schedule.log_times, schedule.topic_index, schedule.data
         publishers, start_log = self.publishers, schedule.start_ns
-        next_clock = start_wall  # wall time of the next 100 Hz /clock tick
+        next_tick = start_wall  # wall time of the next 100 Hz /clock tick
         count = len(log_times)
         i = 0
         while i < count:
             log_time = log_times[i]
             due = start_wall + round((log_time - start_log) / rate)
             if self.clock is not None:
-                while next_clock < due:
-                    if next_clock + CLOCK_PERIOD_NS > time.monotonic_ns():  # skip stale ticks
-                        self._wait_until(next_clock)
-                        self._publish_clock(start_log + round((next_clock - start_wall) * rate))
-                    next_clock += CLOCK_PERIOD_NS
+                while next_tick < due:  # ticks in the gap before this message
+                    if next_tick + CLOCK_PERIOD_NS > time.monotonic_ns():  # not stale
+                        self._wait_until(next_tick)
+                        self._publish_clock(start_log + round((next_tick - start_wall) * rate))
+                    next_tick += CLOCK_PERIOD_NS
                 self._wait_until(due)
                 self._publish_clock(log_time)
+                while next_tick <= due:  # this message's /clock stands for that tick
+                    next_tick += CLOCK_PERIOD_NS
             else:
                 self._wait_until(due)
             while i < count and log_times[i] == log_time:  # same log time: back to back
@@ -316,13 +370,17 @@ def replay(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.wait_for_subscribers) and args.wait_for_subscribers >= 0):
         return _option_error("--wait-for-subscribers must be 0 s or more, not "
                              f"{args.wait_for_subscribers:g}")
+    progress = Progress(args.loop)
     with StopSignals() as signals:
-        schedule = node = player = None
+        node = player = None
         finished = False
         context = rclpy.Context()
         try:
+            progress.note(f"[replay] reading {args.bag} ...")
             schedule = load_schedule(args.bag, args.topics, args.start_offset)
-            progress = Progress(schedule, args.loop)
+            progress.schedule = schedule
+            gc.collect()
+            gc.freeze()  # the schedule is long-lived: keep collections during playback short
             rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
             node = Node(NODE_NAME, context=context, start_parameter_services=False)
             player = Player(node, schedule, args.rate, args.clock, progress)
@@ -334,22 +392,23 @@ def replay(args: argparse.Namespace) -> int:
             finished = True
         except Stop:
             pass
+        except BaseException:
+            progress.end_line()  # the CLI prints an error on a line of its own
+            raise
         finally:
             signals.disarm()
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown(context=context)
     if finished:
-        progress.finish(player.position_ns, player.pass_number,
-                        f"[replay] finished: {player.published} messages published on "
+        progress.finish(f"[replay] finished: {player.published} messages published on "
                         f"{len(schedule.topics)} topics, {schedule.duration_s:.3f} s of bag "
-                        f"in {elapsed:.3f} s")
+                        f"in {elapsed:.3f} s", player.position_ns, player.pass_number)
     elif player is None:
-        print(f"[replay] stopped by {signals.signal_name} before playback started",
-              file=sys.stderr)
+        progress.finish(f"[replay] stopped by {signals.signal_name} before playback started")
     else:
-        progress.finish(player.position_ns, player.pass_number,
-                        f"[replay] stopped by {signals.signal_name} at "
+        progress.finish(f"[replay] stopped by {signals.signal_name} at "
                         f"{schedule.position_s(player.position_ns):.3f} / "
-                        f"{schedule.duration_s:.3f} s: {player.published} messages published")
+                        f"{schedule.duration_s:.3f} s: {player.published} messages published",
+                        player.position_ns, player.pass_number)
     return 0

@@ -17,7 +17,7 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 from clutch_sim.bag import BagError, BagWriter, qos_profile, recover
-from clutch_sim.bag.recover import main
+from msg_adapters.cli import main
 from msg_adapters.definitions import message_definition, type_description_hash
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -200,7 +200,7 @@ def test_cli_prints_what_it_recovered(tmp_path, capsys):
     source = write_float_bag(tmp_path / "cli", 10)
     data = source.read_bytes()
     source.write_bytes(data[: len(data) - 300])
-    assert main([str(tmp_path / "cli")]) == 0
+    assert main(["recover", str(tmp_path / "cli")]) == 0
     out = capsys.readouterr().out
     assert out == f"recovered 10 messages (/a: 5, /b: 5) into {tmp_path / 'cli'}\n"
 
@@ -210,7 +210,7 @@ def test_cli_errors_are_one_line_and_exit_2(tmp_path, capsys, layout):
     bag_dir = tmp_path / "bag"
     if layout == "no_mcap":
         bag_dir.mkdir()
-    assert main([str(bag_dir)]) == 2
+    assert main(["recover", str(bag_dir)]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""
     assert captured.err.count("\n") == 1

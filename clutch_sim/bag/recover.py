@@ -19,12 +19,10 @@ missing ``metadata.yaml`` is written for it.
 
 from __future__ import annotations
 
-import argparse
 import io
 import os
 import shutil
 import struct
-import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -106,23 +104,6 @@ def recover(bag_dir: str | os.PathLike) -> RecoveryReport:
         return _rebuild(bag_dir, source)
     except OSError as error:
         raise BagError(f"cannot recover {source}: {error.strerror or error}") from None
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Command line ``clutch-sim recover DIR``; returns the exit status (0 ok, 2 error)."""
-    parser = argparse.ArgumentParser(
-        prog="clutch-sim recover",
-        description="Rebuild a bag whose recording was killed, keeping every complete message.",
-    )
-    parser.add_argument("bag_dir", metavar="DIR", help="bag directory holding <DIR>_0.mcap")
-    args = parser.parse_args(argv)
-    try:
-        report = recover(args.bag_dir)
-    except BagError as error:
-        print(f"clutch-sim recover: error: {error}", file=sys.stderr)
-        return 2
-    print(report.describe())
-    return 0
 
 
 def _find_mcap_file(bag_dir: Path) -> Path:

@@ -1,0 +1,169 @@
+"""The clutch_sim node in real time against a bare rclpy node, side by side in one run.
+
+Run: python bench/node_realtime.py [--duration 60] [--record] [--sweep 1000 2000 2500 5000]
+
+1. 1 kHz publish (10 kHz step) for --duration s, the bare node (bench/bare_node.py, same 10
+   messages per tick, same EventsExecutor loop) and the product node one after the other:
+   overruns, p99 deviation of each node's own publish period, CPU (from /proc, after a 2 s
+   warm-up). Targets: no overrun, p99 <= 100 us, CPU <= 1.3 x the bare node's.
+2. Highest publish rate without an overrun, 10 s per rate, both nodes. Target: >= 80 % of
+   the bare node's.
+3. Command latency: a probe process publishes normal_force and waits for the first
+   applied_normal_force that carries it, against both nodes, and the bare echo round trip
+   (bench/echo_node.py). Target: node p50 <= echo p50 + one publish period.
+With --record the product node records its run to a bag (issue: recording must not cost the
+deadline). Each run uses its own ROS_DOMAIN_ID.
+"""
+
+import argparse
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "bench"
+CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
+WARMUP_S = 2.0
+STEP_RATE_HZ = 10_000.0
+
+
+def _env(domain_id: int) -> dict:
+    return {**os.environ, "ROS_DOMAIN_ID": str(domain_id), "PYTHONPATH": str(ROOT),
+            "PYTHONUNBUFFERED": "1"}
+
+
+def _cpu_s(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS_PER_S  # utime + stime
+
+
+def product_command(rate_hz: float, bag: Path | None) -> list[str]:
+    command = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
+               "__ns:=/bench_node", "-p", "sim.mode:=realtime", "-p",
+               f"sim.publish_rate:={rate_hz}", "-p",
+               f"sim.step_rate:={max(STEP_RATE_HZ, rate_hz)}"]
+    if bag is not None:
+        command += ["-p", "record.enabled:=true", "-p", f"record.path:={bag}"]
+    return command
+
+
+def bare_command(rate_hz: float, duration_s: float) -> list[str]:
+    return [sys.executable, str(BENCH / "bare_node.py"), "--rate", str(rate_hz),
+            "--duration", str(duration_s + WARMUP_S + 5.0), "--warmup", str(WARMUP_S),
+            "--namespace", "/bench_node", "--scheme", "loop", "--executor", "events"]
+
+
+def run_node(kind: str, rate_hz: float, duration_s: float, domain_id: int,
+             bag: Path | None = None, probe: bool = False) -> dict:
+    """Start one node, measure its CPU over `duration_s` after the warm-up (optionally with
+    the latency probe running against it), stop it with SIGINT and collect its statistics."""
+    command = product_command(rate_hz, bag) if kind == "node" else bare_command(
+        rate_hz, duration_s)
+    process = subprocess.Popen(command, cwd=ROOT, env=_env(domain_id), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(WARMUP_S)
+        cpu_start, wall_start = _cpu_s(process.pid), time.monotonic()
+        latency = _probe("cmd", domain_id, "/bench_node") if probe else None
+        time.sleep(max(0.0, duration_s - (time.monotonic() - wall_start)))
+        cpu_s, wall_s = _cpu_s(process.pid) - cpu_start, time.monotonic() - wall_start
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    result = {"cpu_fraction": cpu_s / wall_s, "latency": latency}
+    if kind == "node":
+        match = re.search(r"loop statistics (\{.*\})", err)
+        if not match:
+            raise RuntimeError(f"no loop statistics from the node:\n{err[-2000:]}")
+        stats = json.loads(match.group(1))
+        result.update(overruns=stats["overruns"], p99_us=stats["period_deviation_p99_us"],
+                      ticks=stats["ticks"])
+    else:
+        stats = json.loads(out.strip().splitlines()[-1])
+        result.update(overruns=stats["overruns"], p99_us=stats["dev_p99_us"],
+                      ticks=stats["ticks"])
+    return result
+
+
+def _probe(mode: str, domain_id: int, namespace: str, samples: int = 1000) -> dict:
+    command = [sys.executable, str(BENCH / "latency_probe.py"), "--mode", mode, "--samples",
+               str(samples), "--namespace", namespace]
+    done = subprocess.run(command, cwd=ROOT, env=_env(domain_id), capture_output=True,
+                          text=True, timeout=300, check=False)
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    return {"median_us": report.get("median_us"), "p99_us": report.get("p99_us")}
+
+
+def echo_round_trip(domain_id: int) -> dict:
+    echo = subprocess.Popen([sys.executable, str(BENCH / "echo_node.py")], cwd=ROOT,
+                            env=_env(domain_id), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        return _probe("rtt", domain_id, "")
+    finally:
+        echo.send_signal(signal.SIGINT)
+        try:
+            echo.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            echo.kill()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--duration", type=float, default=60.0, help="s at 1 kHz per node")
+    parser.add_argument("--record", action="store_true", help="the product node records")
+    parser.add_argument("--sweep", type=float, nargs="*", default=[1000, 2000, 2500, 5000],
+                        help="publish rates for the highest-rate search, Hz")
+    parser.add_argument("--sweep-duration", type=float, default=10.0)
+    parser.add_argument("--domain-id", type=int, default=90)
+    args = parser.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="clutch_bench_"))
+
+    def bag(name: str) -> Path | None:
+        return work / name if args.record else None
+
+    period_us = 1000.0
+    print(f"1 kHz for {args.duration:g} s each{' (node recording)' if args.record else ''}")
+    bare = run_node("bare", 1000.0, args.duration, args.domain_id, probe=True)
+    node = run_node("node", 1000.0, args.duration, args.domain_id + 1, bag("run1k"), probe=True)
+    echo = echo_round_trip(args.domain_id + 2)
+    for name, result in (("bare", bare), ("node", node)):
+        print(f"  {name:5} overruns {result['overruns']:3}  period deviation p99 "
+              f"{result['p99_us']:6.1f} us  CPU {100 * result['cpu_fraction']:5.1f} % of a core"
+              f"  command latency p50 {result['latency']['median_us']:7.1f} us "
+              f"p99 {result['latency']['p99_us']:7.1f} us")
+    print(f"  echo round trip p50 {echo['median_us']:.1f} us, p99 {echo['p99_us']:.1f} us")
+    cpu_ratio = node["cpu_fraction"] / bare["cpu_fraction"]
+    latency_margin = node["latency"]["median_us"] - echo["median_us"]
+    print(f"  CPU ratio node / bare {cpu_ratio:.2f} (target <= 1.3); node latency p50 - echo "
+          f"p50 = {latency_margin:.0f} us (target <= {period_us:.0f})")
+    print(f"  verdict: overruns {'ok' if node['overruns'] == 0 else 'MISS'}, p99 "
+          f"{'ok' if node['p99_us'] <= 100 else 'MISS'}, CPU "
+          f"{'ok' if cpu_ratio <= 1.3 else 'MISS'}, latency "
+          f"{'ok' if latency_margin <= period_us else 'MISS'}")
+    if args.sweep:
+        highest = {"bare": 0.0, "node": 0.0}
+        for rate in args.sweep:
+            for index, kind in enumerate(("bare", "node")):
+                result = run_node(kind, rate, args.sweep_duration, args.domain_id + 3 + index,
+                                  bag(f"sweep{rate:g}") if kind == "node" else None)
+                print(f"  {rate:6g} Hz {kind:5} overruns {result['overruns']:4}  p99 "
+                      f"{result['p99_us']:7.1f} us  CPU {100 * result['cpu_fraction']:5.1f} %")
+                if result["overruns"] == 0:
+                    highest[kind] = max(highest[kind], rate)
+        ratio = highest["node"] / highest["bare"] if highest["bare"] else 0.0
+        print(f"  highest rate without overrun: bare {highest['bare']:g} Hz, node "
+              f"{highest['node']:g} Hz = {100 * ratio:.0f} % (target >= 80 %)")
+
+
+if __name__ == "__main__":
+    main()
