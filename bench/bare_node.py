@@ -44,7 +44,6 @@ Example::
 from __future__ import annotations
 
 import argparse
-import ctypes
 import gc
 import json
 import math
@@ -63,6 +62,8 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
+from msg_adapters.realtime import set_fifo_priority, set_timer_slack
+
 #: Command topics (std_msgs/Float64) the product subscribes to; relative names (named after
 #: the fields of ``clutch_sim.plant.Inputs``).
 COMMAND_TOPICS = ("normal_force", "shift_force", "drive_torque", "load_torque")
@@ -77,25 +78,6 @@ TEMPERATURE_TOPIC = "temperature"
 #: Joint names in the JointState message.
 JOINT_NAMES = ("base_shaft", "follower_shaft")
 
-_PR_SET_TIMERSLACK = 29  # linux/prctl.h
-
-
-def set_timer_slack(slack_ns: int) -> bool:
-    """Set the calling thread's timer slack (ns) via prctl; threads created later inherit it.
-
-    Linux' default slack for normal threads is 50 000 ns: every timed wait (``time.sleep``,
-    condition-variable timeouts inside the executors) may then wake up to 50 µs late.
-
-    :param slack_ns: slack in nanoseconds; ``<= 0`` leaves the kernel default untouched.
-    :return: True if the slack was changed.
-    """
-    if slack_ns <= 0:
-        return False
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        return libc.prctl(_PR_SET_TIMERSLACK, int(slack_ns), 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        return False
 
 
 def read_timer_slack() -> int | None:
@@ -105,21 +87,6 @@ def read_timer_slack() -> int | None:
             return int(f.read())
     except (OSError, ValueError):
         return None
-
-
-def set_fifo_priority(prio: int) -> bool:
-    """Switch the calling thread to SCHED_FIFO with priority ``prio`` (needs CAP_SYS_NICE).
-
-    :param prio: 1..99; ``<= 0`` leaves the scheduling policy untouched.
-    :return: True if the policy was changed.
-    """
-    if prio <= 0:
-        return False
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
-        return True
-    except (OSError, AttributeError):
-        return False
 
 
 def percentile(sorted_values, pct: float) -> float:

@@ -37,7 +37,9 @@ from std_msgs.msg import Float64
 
 # Shared helpers live next to this script (sys.path[0] when it is run as a script).
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from bare_node import StopFlag, set_timer_slack, summarize_us
+from bare_node import StopFlag, summarize_us
+
+from msg_adapters.realtime import set_timer_slack
 
 
 class Probe:

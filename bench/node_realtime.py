@@ -31,6 +31,7 @@ BENCH = ROOT / "bench"
 CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 WARMUP_S = 2.0
 STEP_RATE_HZ = 10_000.0
+FIFO_PRIORITY = 50  # the same real-time priority and loop scheme for both nodes
 
 
 def _env(domain_id: int) -> dict:
@@ -47,7 +48,8 @@ def product_command(rate_hz: float, bag: Path | None) -> list[str]:
     command = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
                "__ns:=/bench_node", "-p", "sim.mode:=realtime", "-p",
                f"sim.publish_rate:={rate_hz}", "-p",
-               f"sim.step_rate:={max(STEP_RATE_HZ, rate_hz)}"]
+               f"sim.step_rate:={max(STEP_RATE_HZ, rate_hz)}", "-p",
+               f"sim.realtime_priority:={FIFO_PRIORITY}"]
     if bag is not None:
         command += ["-p", "record.enabled:=true", "-p", f"record.path:={bag}"]
     return command
@@ -56,7 +58,9 @@ def product_command(rate_hz: float, bag: Path | None) -> list[str]:
 def bare_command(rate_hz: float, duration_s: float) -> list[str]:
     return [sys.executable, str(BENCH / "bare_node.py"), "--rate", str(rate_hz),
             "--duration", str(duration_s + WARMUP_S + 5.0), "--warmup", str(WARMUP_S),
-            "--namespace", "/bench_node", "--scheme", "loop", "--executor", "events"]
+            "--namespace", "/bench_node", "--scheme", "loop", "--executor", "events",
+            "--guard-us", "300", "--busy-us", "300", "--no-drain-at-tick", "--fifo-prio",
+            str(FIFO_PRIORITY)]
 
 
 def run_node(kind: str, rate_hz: float, duration_s: float, domain_id: int,

@@ -7,6 +7,7 @@ documentation, so a parameter is described in exactly one place.
 from dataclasses import dataclass
 
 FLOAT = "float"
+INT = "int"
 BOOL = "bool"
 STRING = "string"
 ENUM = "enum"
@@ -173,6 +174,10 @@ PARAMETERS: tuple[ParamSpec, ...] = (
                   "plant.*_torque); 0 disables"),
     _flag("sim.publish_clock", False, "Publish /clock with the simulated time",
           applies=AT_START),
+    ParamSpec("sim.realtime_priority", INT, 0, "",
+              "realtime mode: SCHED_FIFO priority of the loop thread (1-99, needs root or "
+              "CAP_SYS_NICE); 0 keeps normal scheduling", minimum=0, maximum=99,
+              applies=AT_START),
     ParamSpec("joints.base_name", STRING, "base_shaft", "",
               "JointState name of the base shaft", applies=AT_START),
     ParamSpec("joints.follower_name", STRING, "follower_shaft", "",

@@ -14,6 +14,7 @@ from clutch_sim.parameter_schema import (
     ENUM,
     FLOAT,
     FLOAT_LIST,
+    INT,
     PARAMETERS,
     PARAMETERS_BY_NAME,
     PATH,
@@ -86,6 +87,10 @@ def _coerce(spec: ParamSpec, value: object) -> object:
     """Type check one value; ints are accepted where floats are expected."""
     if spec.kind == FLOAT:
         return _finite_float(spec.name, value)
+    if spec.kind == INT:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(spec.name, value, "must be a whole number")
+        return value
     if spec.kind == FLOAT_LIST:
         if not isinstance(value, (list, tuple)):
             raise ParameterError(spec.name, value, "must be a list of numbers")
@@ -119,7 +124,7 @@ def _finite_float(name: str, value: object, whole: object = None) -> float:
 
 
 def _check_range(spec: ParamSpec, value: object) -> None:
-    if spec.kind not in (FLOAT, FLOAT_LIST):
+    if spec.kind not in (FLOAT, INT, FLOAT_LIST):
         return
     for number in value if spec.kind == FLOAT_LIST else (value,):
         low = spec.minimum

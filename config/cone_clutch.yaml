@@ -120,6 +120,9 @@
       command_timeout: 0.0
       # Publish /clock with the simulated time; applies at_start
       publish_clock: false
+      # realtime mode: SCHED_FIFO priority of the loop thread (1-99, needs root or
+      # CAP_SYS_NICE); 0 keeps normal scheduling; applies at_start
+      realtime_priority: 0
     joints:
       # JointState name of the base shaft; applies at_start
       base_name: base_shaft

@@ -4,6 +4,7 @@ A thin shell: the model (clutch_sim) does the physics, msg_adapters.state_messag
 messages; this module wires subscriptions, publishers, services, parameters and the loop.
 """
 
+import gc
 import json
 import math
 import signal
@@ -33,6 +34,7 @@ from clutch_sim.session import Event, Session
 from clutch_sim.tables import TableRangeError
 from msg_adapters import state_messages
 from msg_adapters.diagnostics import diagnostics_message
+from msg_adapters.realtime import set_fifo_priority, set_timer_slack
 from msg_adapters.recorder import EVENTS_TOPIC, Recorder
 from msg_adapters.ros_parameters import current_values, declare_all, plain_value
 
@@ -51,7 +53,9 @@ class ClutchSimNode(Node):
         self.loop_health = LoopHealth(round(self.session.period_s * 1e9))
         self.stopped_reason = ""  # set when the plant cannot go on (table range error)
         self._recording_error = ""
-        self._joint_names = (self.params["joints.base_name"], self.params["joints.follower_name"])
+        self._state_messages = state_messages.StateMessages(
+            (self.params["joints.base_name"], self.params["joints.follower_name"]),
+            self.get_name())
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for name in COMMAND_NAMES:
             self.create_subscription(Float64, name, self._command_callback(name), reliable)
@@ -103,8 +107,7 @@ class ClutchSimNode(Node):
             self._publish(tick.sample)
 
     def _publish(self, sample) -> None:
-        messages = state_messages.state_messages(sample, self._joint_names, self.get_name())
-        for topic, message in messages.items():
+        for topic, message in self._state_messages.update(sample).items():
             self._state_publishers[topic].publish(message)
         if self._clock_publisher is not None:
             self._clock_publisher.publish(ClockMessage(clock=state_messages.stamp(sample.time_s)))
@@ -208,38 +211,42 @@ class ClutchSimNode(Node):
 
 
 class RealtimeLoop:
-    """Ticks the node every publish period on the steady clock, serving callbacks between
-    ticks. Sleeps in the executor until shortly before the deadline, then spins without
-    blocking to hit it; a deadline missed by a whole period or more is an overrun, and the
-    plant catches up so simulated time stays with wall time."""
+    """Ticks the node every publish period on the steady clock (bench/timing_study.py chose
+    this scheme on measurements): the executor serves callbacks and services until
+    GUARD_NS before the deadline, the rest is busy-waited, so a tick starts within a few µs
+    of its deadline. Commands that arrive in the guard window wait for the next tick. A
+    deadline missed by a whole period or more is an overrun; the plant then catches up so
+    simulated time stays with wall time. Recording is written right after the tick."""
 
-    WAKE_EARLY_NS = 150_000  # hand over from blocking waits to polling this long before
+    GUARD_NS = 300_000
 
     def __init__(self, node: ClutchSimNode, executor):
         self.node, self.executor = node, executor
         self.period_ns = round(node.session.period_s * 1e9)
 
     def run(self, keep_running) -> None:
-        deadline = time.monotonic_ns() + self.period_ns
-        health = self.node.loop_health
+        clock, period, guard = time.monotonic_ns, self.period_ns, self.GUARD_NS
+        health, recorder = self.node.loop_health, self.node.recorder
+        deadline = clock() + period
         while keep_running():
-            remaining = deadline - time.monotonic_ns()
-            if remaining > self.WAKE_EARLY_NS:
-                self.executor.spin_once(timeout_sec=(remaining - self.WAKE_EARLY_NS) * 1e-9)
+            remaining = deadline - clock()
+            if remaining > guard:
+                self.executor.spin_once(timeout_sec=(remaining - guard) * 1e-9)
                 continue
-            if remaining > 0:
-                self.executor.spin_once(timeout_sec=0.0)
-                continue
-            late_periods = -remaining // self.period_ns
-            health.record_tick(deadline - remaining, -remaining, late_periods)
+            now = clock()
+            while now < deadline:
+                now = clock()
+            late_periods = (now - deadline) // period
+            health.record_tick(now, now - deadline, late_periods)
             self.node.tick(1 + late_periods)
-            deadline += (1 + late_periods) * self.period_ns
-            if self.node.recorder is not None:
-                self.node.recorder.write_pending()  # in the time left before the deadline
+            deadline += (1 + late_periods) * period  # never re-anchored on `now`
+            if recorder is not None:
+                recorder.write_pending()
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
+    set_timer_slack(1)  # before rclpy.init, so the middleware's threads inherit it
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
     signal.signal(signal.SIGINT, lambda *_: stop.append("SIGINT"))
@@ -252,9 +259,20 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     executor = EventsExecutor()
     executor.add_node(node)
+    scheduling = ""
+    if node.mode == "realtime" and node.params["sim.realtime_priority"]:
+        priority = node.params["sim.realtime_priority"]
+        if set_fifo_priority(priority):
+            scheduling = f", SCHED_FIFO priority {priority}"
+        else:
+            node.get_logger().warning(
+                f"sim.realtime_priority {priority}: SCHED_FIFO not permitted (needs root or "
+                "CAP_SYS_NICE); running with normal scheduling")
+    gc.collect()
+    gc.freeze()  # what exists now is never scanned again: shorter collection pauses
     node.get_logger().info(
         f"running in {node.mode} mode: step {node.params['sim.step_rate']:g} Hz, publish "
-        f"{node.params['sim.publish_rate']:g} Hz")
+        f"{node.params['sim.publish_rate']:g} Hz{scheduling}")
     try:
         if node.mode == "realtime":
             RealtimeLoop(node, executor).run(lambda: not stop)

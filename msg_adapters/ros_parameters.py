@@ -10,13 +10,14 @@ from clutch_sim.parameter_schema import (
     ENUM,
     FLOAT,
     FLOAT_LIST,
+    INT,
     PARAMETERS,
     PATH,
     STRING,
     ParamSpec,
 )
 
-_TYPES = {FLOAT: ParameterType.PARAMETER_DOUBLE, FLOAT_LIST: ParameterType.PARAMETER_DOUBLE_ARRAY,
+_TYPES = {FLOAT: ParameterType.PARAMETER_DOUBLE, INT: ParameterType.PARAMETER_INTEGER, FLOAT_LIST: ParameterType.PARAMETER_DOUBLE_ARRAY,
           BOOL: ParameterType.PARAMETER_BOOL, ENUM: ParameterType.PARAMETER_STRING,
           STRING: ParameterType.PARAMETER_STRING, PATH: ParameterType.PARAMETER_STRING}
 _APPLIES = {"live": "takes effect at the next step",

@@ -1,4 +1,4 @@
-"""Model samples to ROS messages, built once per publish period."""
+"""Model samples to the node's state messages."""
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState, Temperature
@@ -7,6 +7,9 @@ from std_msgs.msg import Bool, Float64
 from clutch_sim.plant import Sample
 from clutch_sim.signals import BOOL_TOPICS, FLOAT_TOPICS, temperature_c
 
+STATE_TYPES = {"joint_states": JointState, **{t: Float64 for t in FLOAT_TOPICS},
+               **{t: Bool for t in BOOL_TOPICS}, "temperature": Temperature}
+
 
 def stamp(time_s: float) -> Time:
     """Simulated time as a ROS stamp (exact for any whole number of nanoseconds)."""
@@ -14,38 +17,30 @@ def stamp(time_s: float) -> Time:
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def joint_state(sample: Sample, base_name: str, follower_name: str, time: Time) -> JointState:
-    """Both shafts; effort is the clutch torque acting on that shaft (-tau_c on the base)."""
-    message = JointState()
-    message.header.stamp = time
-    message.name = [base_name, follower_name]
-    message.position = [sample.base_angle_rad, sample.follower_angle_rad]
-    message.velocity = [sample.base_speed_rad_s, sample.follower_speed_rad_s]
-    message.effort = [-sample.clutch_torque_nm, sample.clutch_torque_nm]
-    return message
+class StateMessages:
+    """The state messages of one publish period, keyed by relative topic name. The messages
+    are built once and updated in place for every sample (publishing serialises them at
+    once), which keeps a 1 kHz tick cheap. All carry the sample's simulated stamp."""
 
+    def __init__(self, joint_names: tuple[str, str], frame_id: str):
+        self.messages = {topic: kind() for topic, kind in STATE_TYPES.items()}
+        self.messages["joint_states"].name = list(joint_names)
+        self.messages["temperature"].header.frame_id = frame_id
 
-def temperature(sample: Sample, frame_id: str, time: Time) -> Temperature:
-    message = Temperature()
-    message.header.stamp = time
-    message.header.frame_id = frame_id
-    message.temperature = temperature_c(sample)
-    message.variance = 0.0
-    return message
-
-
-def state_messages(sample: Sample, joint_names: tuple[str, str], frame_id: str) -> dict:
-    """Every state message of one publish period, keyed by relative topic name, all
-    stamped with the sample's simulated time."""
-    time = stamp(sample.time_s)
-    messages = {"joint_states": joint_state(sample, *joint_names, time)}
-    for topic, field in FLOAT_TOPICS.items():
-        messages[topic] = Float64(data=float(getattr(sample, field)))
-    for topic, field in BOOL_TOPICS.items():
-        messages[topic] = Bool(data=bool(getattr(sample, field)))
-    messages["temperature"] = temperature(sample, frame_id, time)
-    return messages
-
-
-STATE_TYPES = {"joint_states": JointState, **{t: Float64 for t in FLOAT_TOPICS},
-               **{t: Bool for t in BOOL_TOPICS}, "temperature": Temperature}
+    def update(self, sample: Sample) -> dict:
+        """Fill the messages from `sample`; effort is the clutch torque acting on each shaft
+        (-tau_c on the base), the temperature in degrees Celsius."""
+        messages, time = self.messages, stamp(sample.time_s)
+        joints = messages["joint_states"]
+        joints.header.stamp = time
+        joints.position = [sample.base_angle_rad, sample.follower_angle_rad]
+        joints.velocity = [sample.base_speed_rad_s, sample.follower_speed_rad_s]
+        joints.effort = [-sample.clutch_torque_nm, sample.clutch_torque_nm]
+        for topic, field in FLOAT_TOPICS.items():
+            messages[topic].data = float(getattr(sample, field))
+        for topic, field in BOOL_TOPICS.items():
+            messages[topic].data = bool(getattr(sample, field))
+        temperature = messages["temperature"]
+        temperature.header.stamp = time
+        temperature.temperature = temperature_c(sample)
+        return messages

@@ -222,3 +222,28 @@ def test_recovery_after_sigkill_of_a_recording_node(lockstep_node, tmp_path):
     assert stamps and last_seen_ns - stamps[-1] < 1_000_000_000
     assert stamps == sorted(stamps) and len(stamps) > 1000
     assert run_cli("review", str(bag)).returncode == 0
+
+
+def test_recorded_bytes_decode_to_the_published_messages(tmp_path):
+    """The recorder encodes CDR itself; rclpy must read back exactly what the node publishes."""
+    from clutch_sim.parameters import validate
+    from clutch_sim.recorded_run import run_topic_names
+    from clutch_sim.session import Session
+    from msg_adapters.recorder import Recorder
+    from msg_adapters.state_messages import StateMessages
+
+    params = validate({"initial.base_speed": 123.25, "joints.base_name": "crank"})
+    session = Session(params)
+    session.receive("normal_force", 800.0)
+    session.tick()
+    tick = session.tick(3)
+    names = run_topic_names("/clutch", "clutch_sim")
+    recorder = Recorder(tmp_path / "b", overwrite=False, topic_names=names, params=params,
+                        run_info={})
+    recorder.record_tick(tick)
+    by_channel = {channel: data for channel, data, _ in recorder._pending}
+    published = StateMessages(("crank", "follower_shaft"), "clutch_sim").update(tick.sample)
+    for topic, message in published.items():
+        recorded = deserialize_message(by_channel[recorder._channels[topic]], type(message))
+        assert recorded == message, topic
+    recorder.close()
