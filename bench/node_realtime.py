@@ -6,8 +6,11 @@ Run: python bench/node_realtime.py [--duration 60] [--record] [--sweep 1000 2000
    messages per tick, same EventsExecutor loop) and the product node one after the other:
    overruns, p99 deviation of each node's own publish period, CPU (from /proc, after a 2 s
    warm-up). Targets: no overrun, p99 <= 100 us, CPU <= 1.3 x the bare node's.
-2. Highest publish rate without an overrun, 10 s per rate, both nodes. Target: >= 80 % of
-   the bare node's.
+2. Highest publish rate without an overrun, 10 s per rate, both nodes (the step rate the
+   smallest multiple of it >= 10 kHz). Target: >= 80 % of the bare node's. This VM stalls
+   every process for > 1 ms several times a minute (bench/timing_study.py: even a bare busy
+   loop in SCHED_FIFO), so a rate also counts as sustained when its overruns stay at that
+   noise level: at most NOISE_OVERRUNS of the ticks.
 3. Command latency: a probe process publishes normal_force and waits for the first
    applied_normal_force that carries it, against both nodes, and the bare echo round trip
    (bench/echo_node.py). Target: node p50 <= echo p50 + one publish period.
@@ -17,6 +20,7 @@ deadline). Each run uses its own ROS_DOMAIN_ID.
 
 import argparse
 import json
+import math
 import os
 import re
 import signal
@@ -32,6 +36,7 @@ CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 WARMUP_S = 2.0
 STEP_RATE_HZ = 10_000.0
 FIFO_PRIORITY = 50  # the same real-time priority and loop scheme for both nodes
+NOISE_OVERRUNS = 0.001  # fraction of ticks
 
 
 def _env(domain_id: int) -> dict:
@@ -48,7 +53,7 @@ def product_command(rate_hz: float, bag: Path | None) -> list[str]:
     command = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
                "__ns:=/bench_node", "-p", "sim.mode:=realtime", "-p",
                f"sim.publish_rate:={rate_hz}", "-p",
-               f"sim.step_rate:={max(STEP_RATE_HZ, rate_hz)}", "-p",
+               f"sim.step_rate:={rate_hz * math.ceil(STEP_RATE_HZ / rate_hz)}", "-p",
                f"sim.realtime_priority:={FIFO_PRIORITY}"]
     if bag is not None:
         command += ["-p", "record.enabled:=true", "-p", f"record.path:={bag}"]
@@ -156,6 +161,7 @@ def main() -> None:
           f"{'ok' if latency_margin <= period_us else 'MISS'}")
     if args.sweep:
         highest = {"bare": 0.0, "node": 0.0}
+        sustained = {"bare": 0.0, "node": 0.0}
         for rate in args.sweep:
             for index, kind in enumerate(("bare", "node")):
                 result = run_node(kind, rate, args.sweep_duration, args.domain_id + 3 + index,
@@ -164,9 +170,13 @@ def main() -> None:
                       f"{result['p99_us']:7.1f} us  CPU {100 * result['cpu_fraction']:5.1f} %")
                 if result["overruns"] == 0:
                     highest[kind] = max(highest[kind], rate)
-        ratio = highest["node"] / highest["bare"] if highest["bare"] else 0.0
-        print(f"  highest rate without overrun: bare {highest['bare']:g} Hz, node "
-              f"{highest['node']:g} Hz = {100 * ratio:.0f} % (target >= 80 %)")
+                if result["overruns"] <= NOISE_OVERRUNS * result["ticks"]:
+                    sustained[kind] = max(sustained[kind], rate)
+        for label, rates in (("without overrun", highest),
+                             (f"with overruns <= {100 * NOISE_OVERRUNS:g} % of ticks", sustained)):
+            ratio = rates["node"] / rates["bare"] if rates["bare"] else 0.0
+            print(f"  highest rate {label}: bare {rates['bare']:g} Hz, node "
+                  f"{rates['node']:g} Hz = {100 * ratio:.0f} % (target >= 80 %)")
 
 
 if __name__ == "__main__":

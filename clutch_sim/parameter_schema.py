@@ -41,6 +41,16 @@ class ParamSpec:
     def section(self) -> str:
         return self.name.split(".", 1)[0]
 
+    @property
+    def range_text(self) -> str:
+        """The bounds as text, e.g. '0 < value < 90' ('' when unbounded); for a list the
+        bound holds for every element."""
+        low = "" if self.minimum is None else (
+            f"{self.minimum:g} {'<' if self.minimum_exclusive else '<='} ")
+        high = "" if self.maximum is None else (
+            f" {'<' if self.maximum_exclusive else '<='} {self.maximum:g}")
+        return f"{low}value{high}" if low or high else ""
+
 
 def _positive(name, default, unit, description, applies=LIVE):
     return ParamSpec(name, FLOAT, default, unit, description, minimum=0.0,

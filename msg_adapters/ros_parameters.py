@@ -26,16 +26,18 @@ _APPLIES = {"live": "takes effect at the next step",
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """Description with unit, choices and when a change takes effect. Every parameter is
-    dynamically typed and carries no ROS range, so that `10000` in a params file is read as
-    10000.0 and every refusal, at start or from `ros2 param set`, comes from the one validator
-    with the same text."""
+    """Description with unit, choices and when a change takes effect; the range as
+    `additional_constraints` text. Every parameter is dynamically typed and carries no ROS
+    range that rclpy would enforce itself, so that `10000` in a params file is read as 10000.0
+    and every refusal, at start or from `ros2 param set`, comes from the one validator with
+    the same text."""
     unit = f" [{spec.unit}]" if spec.unit else ""
     choices = f" One of: {', '.join(spec.choices)}." if spec.choices else ""
     return ParameterDescriptor(
         name=spec.name, type=_TYPES[spec.kind],
         description=f"{spec.description}{unit}.{choices} {_APPLIES[spec.applies]}.",
-        read_only=spec.applies == AT_START, dynamic_typing=True)
+        additional_constraints=spec.range_text, read_only=spec.applies == AT_START,
+        dynamic_typing=True)
 
 
 def declare_all(node) -> None:

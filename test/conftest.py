@@ -33,10 +33,12 @@ def lockstep_node():
 
     started = []
 
-    def start(*ros_args: str, namespace: str = "/clutch", mode: str = "lockstep"):
+    def start(*ros_args: str, namespace: str = "/clutch", mode: str = "lockstep",
+              file_size_limit_bytes: int | None = None):
         domain_id = unique_domain_id()
         process = NodeProcess(domain_id, ["-r", f"__ns:={namespace}", "-p",
-                                          f"sim.mode:={mode}", *ros_args])
+                                          f"sim.mode:={mode}", *ros_args],
+                              file_size_limit_bytes)
         controller = Controller(domain_id, namespace)
         started.append((process, controller))
         controller.wait_ready(process)

@@ -45,11 +45,18 @@ def node_command(*ros_args: str) -> list[str]:
 class NodeProcess:
     """The node under test as its own process."""
 
-    def __init__(self, domain_id: int, ros_args: list[str]):
+    def __init__(self, domain_id: int, ros_args: list[str],
+                 file_size_limit_bytes: int | None = None):
+        """`file_size_limit_bytes` caps every file the node writes (RLIMIT_FSIZE, set by
+        util-linux prlimit, which then executes the node): past it writes fail as on a full
+        disk."""
+        command = node_command(*ros_args)
+        if file_size_limit_bytes is not None:
+            command = ["prlimit", f"--fsize={file_size_limit_bytes}", "--", *command]
         self.process = subprocess.Popen(
-            node_command(*ros_args), cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-            text=True, env={**os.environ, "ROS_DOMAIN_ID": str(domain_id),
-                            "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1"})
+            command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            env={**os.environ, "ROS_DOMAIN_ID": str(domain_id), "PYTHONPATH": str(ROOT),
+                 "PYTHONUNBUFFERED": "1"})
 
     def stop(self, sig: int = signal.SIGTERM, timeout_s: float = 5.0) -> tuple[int, float]:
         """Send `sig`; returns (exit code, seconds until it exited). Kills after timeout."""

@@ -234,3 +234,22 @@ def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
     sim_elapsed = sim_time({"joint_states": joint_states[-1]}) - sim_start
     assert sim_elapsed == pytest.approx(2.0, abs=0.1)
     assert not controller.call("step").success  # ~/step belongs to lockstep
+
+
+def test_parameters_are_declared_with_descriptors(lockstep_node):
+    from rcl_interfaces.srv import DescribeParameters
+
+    controller, _ = lockstep_node()
+    client = controller.node.create_client(
+        DescribeParameters, f"{controller.service_prefix}/describe_parameters")
+    controller.spin_until(client.service_is_ready, 20.0, "describe_parameters")
+    future = client.call_async(DescribeParameters.Request(
+        names=["geometry.outer_diameter", "geometry.half_angle", "sim.mode",
+               "friction.model"]))
+    controller.spin_until(future.done, 20.0, "describe_parameters answer")
+    outer, angle, mode, model = future.result().descriptors
+    assert "[m]" in outer.description and outer.additional_constraints == "0 < value"
+    assert "live" in outer.description or "next step" in outer.description
+    assert angle.additional_constraints == "0 < value < 90" and "[deg]" in angle.description
+    assert mode.read_only and "realtime, lockstep" in mode.description
+    assert "fixed, velocity, temperature, temperature_velocity" in model.description

@@ -247,3 +247,27 @@ def test_recorded_bytes_decode_to_the_published_messages(tmp_path):
         recorded = deserialize_message(by_channel[recorder._channels[topic]], type(message))
         assert recorded == message, topic
     recorder.close()
+
+
+def test_a_full_disk_stops_the_recording_not_the_plant(lockstep_node, tmp_path):
+    bag = tmp_path / "full"
+    controller, process = lockstep_node(
+        "-p", "record.enabled:=true", "-p", f"record.path:={bag}", "-p",
+        "initial.base_speed:=100.0", file_size_limit_bytes=20_000)
+
+    def recording_error():
+        return any(s.name.endswith("recording") and s.level == b"\x02"
+                   for a in controller.diagnostics for s in a.status)
+
+    deadline = time.monotonic() + 60.0
+    while not recording_error():
+        assert time.monotonic() < deadline, "the recording never failed"
+        controller.step(50)
+    message = next(s.message for a in controller.diagnostics for s in a.status
+                   if s.name.endswith("recording") and s.level == b"\x02")
+    assert "recording to" in message and "stopped" in message
+    before = controller.step()["joint_states"].header.stamp
+    after = controller.step(10)["joint_states"].header.stamp  # the plant goes on
+    assert (after.sec, after.nanosec) > (before.sec, before.nanosec)
+    assert process.stop()[0] == 0
+    assert not (bag / "metadata.yaml").exists()  # not passed off as a complete bag
