@@ -10,6 +10,7 @@ import argparse
 import statistics
 import time
 
+from clutch_sim.headless import settle_heap
 from clutch_sim.params_file import load_params
 from clutch_sim.plant import ClutchPlant, Inputs
 
@@ -28,6 +29,7 @@ def steps_per_second(params_path: str, seconds: float) -> float:
     params = load_params(params_path, {"initial.base_speed": 150.0})
     plant = ClutchPlant(params)
     plant.set_inputs(Inputs(normal_force_n=20.0, shift_force_n=20.0))
+    settle_heap()  # as the node and clutch-sim simulate do
     steps, start = 0, time.perf_counter()
     while time.perf_counter() - start < seconds:
         plant.advance(1000)

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import msg_adapters.ros_env  # noqa: F401
-from clutch_sim.headless import run_scenario, scenario_params
+from clutch_sim.headless import run_scenario, scenario_params, settle_heap
 from clutch_sim.params_file import load_params
 from clutch_sim.scenario import load_scenario
 from msg_adapters.simulate_command import start_recorder
@@ -35,6 +35,7 @@ def run_once(record: bool, work_dir: Path, index: int) -> tuple[float, float]:
         args = type("Args", (), {"record": work_dir / f"bag{index}", "overwrite": False})
         recorder = start_recorder(args, scenario_params(params, scenario), scenario)
         observers.append(recorder.headless_observer())
+    settle_heap()  # as clutch-sim simulate does before its run
     start, start_cpu = time.perf_counter(), time.process_time()
     run_scenario(params, scenario, *observers)
     if recorder:

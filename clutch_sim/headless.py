@@ -1,9 +1,19 @@
 """Running a scenario as fast as possible in simulated time, with the node's stepping."""
 
+import gc
+
 from clutch_sim.commands import COMMAND_NAMES
 from clutch_sim.parameters import Params
 from clutch_sim.scenario import Scenario
 from clutch_sim.session import Event, Session, TickObserver
+
+
+def settle_heap() -> None:
+    """Move everything loaded so far (ROS, numpy, the plant) out of the garbage collector's
+    sight: a run allocates many short-lived objects, and collections that rescan the whole
+    heap would otherwise cost a third of the run time (bench/simulate_record.py)."""
+    gc.collect()
+    gc.freeze()
 
 
 def scenario_params(params: Params, scenario: Scenario) -> Params:

@@ -4,7 +4,6 @@ A thin shell: the model (clutch_sim) does the physics, msg_adapters.state_messag
 messages; this module wires subscriptions, publishers, services, parameters and the loop.
 """
 
-import gc
 import json
 import math
 import signal
@@ -27,6 +26,7 @@ from std_srvs.srv import Trigger
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.bag import BagError
 from clutch_sim.commands import COMMAND_NAMES
+from clutch_sim.headless import settle_heap
 from clutch_sim.loop_health import LoopHealth
 from clutch_sim.parameter_schema import PARAMETERS_BY_NAME
 from clutch_sim.parameters import ParameterError, validate
@@ -268,8 +268,7 @@ def main(argv: list[str] | None = None) -> int:
             node.get_logger().warning(
                 f"sim.realtime_priority {priority}: SCHED_FIFO not permitted (needs root or "
                 "CAP_SYS_NICE); running with normal scheduling")
-    gc.collect()
-    gc.freeze()  # what exists now is never scanned again: shorter collection pauses
+    settle_heap()  # shorter collection pauses
     node.get_logger().info(
         f"running in {node.mode} mode: step {node.params['sim.step_rate']:g} Hz, publish "
         f"{node.params['sim.publish_rate']:g} Hz{scheduling}")

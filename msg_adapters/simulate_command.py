@@ -3,7 +3,7 @@
 import argparse
 
 from clutch_sim.csv_output import CsvSink
-from clutch_sim.headless import run_scenario, scenario_params
+from clutch_sim.headless import run_scenario, scenario_params, settle_heap
 from clutch_sim.params_file import load_params
 from clutch_sim.scenario import load_scenario
 from clutch_sim.summary import SummaryBuilder, format_summary
@@ -24,6 +24,7 @@ def simulate(args: argparse.Namespace) -> int:
     if args.record:
         recorder = start_recorder(args, scenario_params(params, scenario), scenario)
         observers.append(recorder.headless_observer())
+    settle_heap()
     try:
         run_scenario(params, scenario, *observers)
     except BaseException:
