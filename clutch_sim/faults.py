@@ -15,7 +15,9 @@ class FaultMonitor:
     enabled fault accepts whatever its automatic trigger.
     """
 
-    def __init__(self, params: Params):
+    def __init__(self, params: Params, start_time_s: float = 0.0):
+        """`start_time_s` > 0 for a plant reset while time goes on: a time trigger already
+        passed stays spent."""
         self.enabled = params["faults.enabled"]
         self.behavior = params["faults.behavior"]
         self._trigger = params["faults.trigger"]
@@ -23,7 +25,8 @@ class FaultMonitor:
         self._trigger_temperature_k = params["faults.trigger_temperature"]
         # Whether update() has anything to watch; the plant skips it otherwise.
         self.automatic = self.enabled and self._trigger != "external"
-        self._armed = True
+        self._armed = (self._trigger != "time" or start_time_s == 0.0
+                       or start_time_s < self._trigger_time_s)
         self.fired_at_s: list[float] = []
         self._set_active(False)
 

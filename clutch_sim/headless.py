@@ -4,7 +4,7 @@ import gc
 
 from clutch_sim.commands import COMMAND_NAMES
 from clutch_sim.parameters import Params
-from clutch_sim.scenario import Scenario
+from clutch_sim.scenario import Scenario, pop_due_events
 from clutch_sim.session import Event, Session, TickObserver
 
 
@@ -35,8 +35,8 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -
     last_sent: dict[str, float] = {}
     for _ in range(periods + 1):
         time_s = session.next_tick_time_s()
-        while pending and pending[0].time_s <= time_s + 1e-9 * session.period_s:
-            session.request(Event(pending.pop(0).action))
+        for event in pop_due_events(pending, time_s, session.period_s):
+            session.request(Event(event.action))
         inputs = scenario.inputs_at(time_s, session.params["plant.drive_torque"],
                                     session.params["plant.load_torque"])
         for name, value in zip(COMMAND_NAMES, inputs):

@@ -9,7 +9,8 @@ class ShiftLinkage:
     0 at the disengaged rest position); `position_m` is the signed physical position.
 
     Integrated with backward Euler on the linear spring-damper contacts, so it is stable for
-    any stiffness, damping and step: the contact set is taken at the start of the step.
+    any stiffness, damping and step: the contact set is taken at the start of the step, and
+    the ring is in contact only while it pushes.
     """
 
     def __init__(self, params: Params):
@@ -40,7 +41,7 @@ class ShiftLinkage:
         k, b = self.stiffness_n_m, self.damping_n_s_m
         force_n = self.engage_sign * shift_force_n
         resistance = self.mass_kg + dt_s * self.friction_n_s_m
-        if self.travel_m >= self.clearance_m:
+        if self.contact_force_n() > 0.0:  # pressing on the ring (a ring never pulls)
             resistance += dt_s * b + dt_s * dt_s * k
             force_n -= k * (self.travel_m - self.clearance_m)
         elif self.back_stop and self.travel_m < 0.0:

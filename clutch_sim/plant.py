@@ -86,7 +86,7 @@ class ClutchPlant:
         self.heat_j = 0.0
         self.conserving_port = params["geometry.shift_linkage_control"] == "conserving_port"
         self.linkage = ShiftLinkage(params)
-        self.faults = FaultMonitor(params)
+        self.faults = FaultMonitor(params, self.time_s)
         self._configure(params)
         self.inputs: Inputs | None = None
         self.set_inputs(Inputs(drive_torque_nm=params["plant.drive_torque"],
@@ -284,7 +284,7 @@ class ClutchPlant:
         """The outputs at the current instant, for the current inputs."""
         decision = self._decide()
         slip = self.follower_speed_rad_s - self.base_speed_rad_s
-        if decision.locked:
+        if self.locked:
             torque_nm = decision.constraint_torque_nm
         else:
             torque_nm = -decision.slip_direction * decision.kinetic_torque_nm - self._drag_nm_s * slip

@@ -2,7 +2,7 @@
 
 from dataclasses import dataclass, field
 
-from clutch_sim.parameters import Params
+from clutch_sim.parameters import ParameterError, Params
 from clutch_sim.recorded_run import RecordedRun
 from clutch_sim.session import Session, TickObserver
 from clutch_sim.signals import SIGNAL_NAMES, signals
@@ -41,8 +41,12 @@ def resimulate(run: RecordedRun, params: Params | None = None,
                *observers: TickObserver) -> Comparison:
     """Re-run the recorded commands and events, tick by tick at the recorded instants, with
     the recorded parameters (or `params`), comparing each output with the recorded one."""
-    session = Session(params or run.params,
-                      command_timeout_s=None if applies_command_timeout(run) else 0.0)
+    params = params or run.params
+    if params["sim.publish_rate"] != run.params["sim.publish_rate"]:
+        raise ParameterError("sim.publish_rate", params["sim.publish_rate"],
+                             f"must stay at the recorded {run.params['sim.publish_rate']:g} Hz "
+                             "to re-simulate the recorded ticks")
+    session = Session(params, command_timeout_s=None if applies_command_timeout(run) else 0.0)
     session.observers.extend(observers)
     period_ns = round(session.period_s * 1e9)
     comparison = Comparison()

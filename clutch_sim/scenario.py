@@ -9,10 +9,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from clutch_sim.commands import COMMAND_NAMES
 from clutch_sim.params_file import read_yaml
 from clutch_sim.plant import Inputs
 
-INPUT_NAMES = ("normal_force", "shift_force", "drive_torque", "load_torque")
 EVENT_ACTIONS = ("trigger_fault", "reset_fault", "reset")
 INITIAL_KEYS = {"base_speed": "initial.base_speed", "follower_speed": "initial.follower_speed",
                 "locked": "initial.locked"}
@@ -64,6 +64,15 @@ class Scenario:
                       value("drive_torque", default_drive_nm), value("load_torque", default_load_nm))
 
 
+def pop_due_events(pending: list[Event], time_s: float, period_s: float) -> list[Event]:
+    """Take from the time-sorted `pending` the events due at the tick at `time_s`: those at
+    or before it (within rounding of the tick times)."""
+    due = []
+    while pending and pending[0].time_s <= time_s + 1e-9 * period_s:
+        due.append(pending.pop(0))
+    return due
+
+
 def _number(where: str, value: object) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ScenarioError(f"{where}: expected a finite number, got {value!r}")
@@ -110,8 +119,8 @@ def _parse_inputs(inputs: object, source: str) -> dict[str, Profile]:
     profiles = {}
     for name, points in inputs.items():
         where = f"{source}: inputs.{name}"
-        if name not in INPUT_NAMES:
-            raise ScenarioError(f"{where}: not one of " + ", ".join(INPUT_NAMES))
+        if name not in COMMAND_NAMES:
+            raise ScenarioError(f"{where}: not one of " + ", ".join(COMMAND_NAMES))
         if not isinstance(points, list) or not points:
             raise ScenarioError(f"{where}: expected a non-empty list of [time, value] points")
         parsed = []

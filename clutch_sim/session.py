@@ -14,8 +14,6 @@ from clutch_sim.commands import CommandInputs
 from clutch_sim.parameters import Params
 from clutch_sim.plant import ClutchPlant, Sample
 
-EVENT_ACTIONS = ("trigger_fault", "reset_fault", "reset", "parameters")
-
 
 @dataclass(frozen=True)
 class Event:
@@ -92,13 +90,20 @@ class Session:
         self.ticks += 1
         events, self._pending_events = self._pending_events, []
         commands, self._pending_commands = self._pending_commands, []
-        for event in events:
-            self._apply(event)
-        time_s = self.time_s
-        for name, value in commands:
-            self.commands.receive(name, value, time_s)
-        self.plant.set_inputs(self.commands.inputs(time_s))
-        tick = Tick(time_s, periods, commands, events, self.plant.sample())
+        try:
+            for event in events:
+                self._apply(event)
+            time_s = self.time_s
+            for name, value in commands:
+                self.commands.receive(name, value, time_s)
+            self.plant.set_inputs(self.commands.inputs(time_s))
+            sample = self.plant.sample()
+        except Exception:
+            # Nothing is lost: a later tick (after a reset) applies them and records them.
+            self._pending_events = events + self._pending_events
+            self._pending_commands = commands + self._pending_commands
+            raise
+        tick = Tick(time_s, periods, commands, events, sample)
         for observer in self.observers:
             observer(tick)
         return tick

@@ -22,6 +22,17 @@ def _ros_value(value: object) -> str:
     return str(value).lower() if isinstance(value, bool) else repr(value)
 
 
+def _stop(node: subprocess.Popen) -> None:
+    """SIGINT (the node closes its bag), then a kill if it does not exit in time."""
+    if node.poll() is None:
+        node.send_signal(signal.SIGINT)
+    try:
+        node.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        node.kill()
+        node.wait()
+
+
 def demo(args: argparse.Namespace) -> int:
     scenario_path = Path(args.scenario or config_file("scenarios/engagement.yaml"))
     scenario = load_scenario(scenario_path)  # refuse a bad scenario before starting anything
@@ -45,10 +56,11 @@ def demo(args: argparse.Namespace) -> int:
         if driver.returncode != 0:
             print("[demo] the driver failed; see above", file=sys.stderr)
             return 1
+    except subprocess.TimeoutExpired:
+        print("[demo] the driver did not finish in time", file=sys.stderr)
+        return 1
     finally:
-        if node.poll() is None:
-            node.send_signal(signal.SIGINT)  # the node closes the bag on SIGINT
-        node.wait(timeout=20)
+        _stop(node)
     run = load_run(bag)
     result = review(run)
     print(result.format(str(bag)))

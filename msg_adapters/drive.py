@@ -12,7 +12,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from clutch_sim.scenario import load_scenario
+from clutch_sim.scenario import load_scenario, pop_due_events
 
 EVENT_SERVICES = {"trigger_fault": "trigger_fault", "reset_fault": "reset_fault",
                   "reset": "reset"}
@@ -44,19 +44,22 @@ class ScenarioDriver:
         period_ns = round(1e9 / rate_hz)
         start_ns = time.monotonic_ns()
         pending = list(self.scenario.events)
+        calls = []
         ticks = round(self.scenario.duration_s * rate_hz)
         for tick in range(ticks + 1):
             if not keep_running():
                 break
             time_s = tick * period_ns * 1e-9
-            while pending and pending[0].time_s <= time_s:
-                self.clients[pending.pop(0).action].call_async(Trigger.Request())
+            for event in pop_due_events(pending, time_s, period_ns * 1e-9):
+                calls.append(self.clients[event.action].call_async(Trigger.Request()))
             for name, publisher in self.publishers.items():
                 publisher.publish(Float64(data=self.scenario.profiles[name](time_s)))
             rclpy.spin_once(self.node, timeout_sec=0.0)  # service answers
             delay_ns = start_ns + (tick + 1) * period_ns - time.monotonic_ns()
             if delay_ns > 0:
                 time.sleep(delay_ns * 1e-9)
+        for call in calls:  # the node answers every event before the driver leaves
+            rclpy.spin_until_future_complete(self.node, call, timeout_sec=2.0)
         return (time.monotonic_ns() - start_ns) * 1e-9
 
 

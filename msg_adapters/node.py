@@ -73,8 +73,10 @@ class ClutchSimNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.recorder = self._start_recorder() if self.params["record.enabled"] else None
+        # An initial state outside a table with extrapolation 'error' is refused here, at
+        # start, like a bad parameter (TableRangeError), before any bag is created.
         self.last_sample = self.session.plant.sample()
+        self.recorder = self._start_recorder() if self.params["record.enabled"] else None
         # The state at t = 0. A lockstep node publishes only in answer to ~/step, so every
         # message a controller receives belongs to a call it made.
         self.tick(publish=self.mode == "realtime")
@@ -125,7 +127,10 @@ class ClutchSimNode(Node):
 
     def _on_reset(self, request, response):
         self.session.request(Event("reset"))
-        self.stopped_reason = ""
+        if self.stopped_reason:
+            # The stopped plant cannot advance: apply the reset now, at the same instant.
+            self.stopped_reason = ""
+            self.tick(periods=0, publish=self.mode == "realtime")
         response.success = True
         response.message = "initial state and no fault from the next tick; time goes on"
         return response
@@ -253,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.append("SIGTERM"))
     try:
         node = ClutchSimNode()
-    except ParameterError as error:
+    except (ParameterError, TableRangeError) as error:
         print(f"clutch_sim_node: invalid parameters: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

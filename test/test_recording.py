@@ -271,3 +271,11 @@ def test_a_full_disk_stops_the_recording_not_the_plant(lockstep_node, tmp_path):
     assert (after.sec, after.nanosec) > (before.sec, before.nanosec)
     assert process.stop()[0] == 0
     assert not (bag / "metadata.yaml").exists()  # not passed off as a complete bag
+
+
+def test_resimulate_refuses_a_changed_publish_rate(engagement_bag, tmp_path):
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    sim: {publish_rate: 500.0}\n")
+    result = run_cli("resimulate", str(engagement_bag), "--params", str(params))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "sim.publish_rate' = 500.0: must stay at the recorded 1000 Hz" in result.stderr
