@@ -30,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from msg_adapters.node import guard_window_ns
+
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
 CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
@@ -61,10 +63,11 @@ def product_command(rate_hz: float, bag: Path | None) -> list[str]:
 
 
 def bare_command(rate_hz: float, duration_s: float) -> list[str]:
+    guard_us = str(guard_window_ns(round(1e9 / rate_hz)) / 1000)  # the product's rule
     return [sys.executable, str(BENCH / "bare_node.py"), "--rate", str(rate_hz),
             "--duration", str(duration_s + WARMUP_S + 5.0), "--warmup", str(WARMUP_S),
             "--namespace", "/bench_node", "--scheme", "loop", "--executor", "events",
-            "--guard-us", "300", "--busy-us", "300", "--no-drain-at-tick", "--fifo-prio",
+            "--guard-us", guard_us, "--busy-us", guard_us, "--no-drain-at-tick", "--fifo-prio",
             str(FIFO_PRIORITY)]
 
 

@@ -215,22 +215,28 @@ class ClutchSimNode(Node):
             self.get_logger().info(f"bag closed: {self.recorder.bag_dir}")
 
 
+def guard_window_ns(period_ns: int) -> int:
+    """The busy-waited end of each period: 300 µs covers the executor's oversleep at p99.9
+    (bench/timing_study.py), but at most 30 % of the period, so that at high rates the busy
+    wait does not push a SCHED_FIFO loop into the kernel's real-time throttling (95 %)."""
+    return min(300_000, (3 * period_ns) // 10)
+
+
 class RealtimeLoop:
     """Ticks the node every publish period on the steady clock (bench/timing_study.py chose
-    this scheme on measurements): the executor serves callbacks and services until
-    GUARD_NS before the deadline, the rest is busy-waited, so a tick starts within a few µs
-    of its deadline. Commands that arrive in the guard window wait for the next tick. A
+    this scheme on measurements): the executor serves callbacks and services until the
+    guard window before the deadline, the rest is busy-waited, so a tick starts within a few
+    µs of its deadline. Commands that arrive in the guard window wait for the next tick. A
     deadline missed by a whole period or more is an overrun; the plant then catches up so
     simulated time stays with wall time. Recording is written right after the tick."""
-
-    GUARD_NS = 300_000
 
     def __init__(self, node: ClutchSimNode, executor):
         self.node, self.executor = node, executor
         self.period_ns = round(node.session.period_s * 1e9)
+        self.guard_ns = guard_window_ns(self.period_ns)
 
     def run(self, keep_running) -> None:
-        clock, period, guard = time.monotonic_ns, self.period_ns, self.GUARD_NS
+        clock, period, guard = time.monotonic_ns, self.period_ns, self.guard_ns
         health, recorder = self.node.loop_health, self.node.recorder
         deadline = clock() + period
         while keep_running():
