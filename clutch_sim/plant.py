@@ -63,6 +63,7 @@ class _Decision(NamedTuple):
     normal_force_n: float
     engaged: bool
     kinetic_torque_nm: float
+    static_limit_nm: float
     common_speed_rad_s: float
     constraint_torque_nm: float
 
@@ -181,7 +182,7 @@ class ClutchPlant:
         mode = next_mode(self.locked, slip, self._tolerance_rad_s, engaged, constraint_nm,
                          static_nm, self.faults.blocks_unlock)
         return _Decision(mode.locked, mode.slip_direction, normal_force_n, engaged, kinetic_nm,
-                         common, constraint_nm)
+                         static_nm, common, constraint_nm)
 
     def _step(self) -> None:
         decision = self._decide()
@@ -249,9 +250,10 @@ class ClutchPlant:
             wb_zero = wb + fraction * (wb_new - wb)
             wf_zero = wf + fraction * (wf_new - wf)
             common = (jb * wb_zero + jf * wf_zero) / (jb + jf)
-            static_nm = self._static_limit_nm(decision.normal_force_n)
-            if can_hold(decision.engaged, self._constraint_torque_nm(common), static_nm,
-                        self.faults.blocks_unlock):
+            # kS depends on temperature only, which holds over the step: the decision's
+            # static limit is the limit at zero slip.
+            if can_hold(decision.engaged, self._constraint_torque_nm(common),
+                        decision.static_limit_nm, self.faults.blocks_unlock):
                 self.base_angle_rad += fraction * dt * 0.5 * (wb + wb_zero)
                 self.follower_angle_rad += fraction * dt * 0.5 * (wf + wf_zero)
                 self._merge(wb_zero, wf_zero)
@@ -261,12 +263,6 @@ class ClutchPlant:
         self.base_angle_rad += dt * wb_new
         self.follower_angle_rad += dt * wf_new
         return max(0.0, friction_on_base_nm * 0.5 * (slip + slip_new) * dt)
-
-    def _static_limit_nm(self, normal_force_n: float) -> float:
-        if self.faults.blocks_power:
-            return 0.0
-        _, static = self._coefficients(self.temperature_k, 0.0)
-        return static * normal_force_n * self._radius_m
 
     def _add_heat(self, energy_j: float) -> None:
         self.heat_j += energy_j

@@ -64,11 +64,11 @@ class Session:
     def time_s(self) -> float:
         return self.plant.time_s
 
-    def next_tick_time_s(self, periods: int = 1) -> float:
-        """The time the next tick will sample at."""
+    def next_tick_time_s(self) -> float:
+        """The time the next one-period tick will sample at."""
         if self.ticks == 0:
             return self.time_s
-        return (self.plant.steps + periods * self.steps_per_period) / self.plant.step_rate_hz
+        return (self.plant.steps + self.steps_per_period) / self.plant.step_rate_hz
 
     def receive(self, name: str, value: float) -> None:
         """A command value, applied at the next tick (non-finite values are rejected then)."""

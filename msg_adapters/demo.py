@@ -14,12 +14,9 @@ from clutch_sim.review import review
 from clutch_sim.review_plot import write_review_plot
 from clutch_sim.scenario import load_scenario
 from msg_adapters.package_files import config_file
+from msg_adapters.ros_parameters import override_argument
 
 NAMESPACE = "/clutch"
-
-
-def _ros_value(value: object) -> str:
-    return str(value).lower() if isinstance(value, bool) else repr(value)
 
 
 def _stop(node: subprocess.Popen) -> None:
@@ -40,9 +37,9 @@ def demo(args: argparse.Namespace) -> int:
     plot = bag.with_name(bag.name + ".png")
     node_args = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
                  f"__ns:={NAMESPACE}", "-p", "sim.mode:=realtime", "-p", "record.enabled:=true",
-                 "-p", f"record.path:={bag}", "-p", f"record.overwrite:={_ros_value(args.overwrite)}"]
+                 "-p", f"record.path:={bag}", "-p", override_argument("record.overwrite", args.overwrite)]
     for name, value in scenario.initial_overrides.items():
-        node_args += ["-p", f"{name}:={_ros_value(value)}"]
+        node_args += ["-p", override_argument(name, value)]
     if args.params:
         node_args[4:4] = ["--params-file", str(args.params)]
     print(f"[demo] starting the clutch_sim node in {NAMESPACE} (realtime, recording to {bag})")

@@ -13,6 +13,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from clutch_sim.scenario import load_scenario, pop_due_events
+from msg_adapters.ros_parameters import override_argument
 
 EVENT_SERVICES = {"trigger_fault": "trigger_fault", "reset_fault": "reset_fault",
                   "reset": "reset"}
@@ -78,8 +79,8 @@ def drive(args: argparse.Namespace) -> int:
             return 2
         if scenario.initial_overrides:
             print("clutch-sim drive: the scenario's initial state is the node's to set: "
-                  + " ".join(f"-p {k}:={str(v).lower() if isinstance(v, bool) else v}"
-                           for k, v in scenario.initial_overrides.items()))
+                  + " ".join(f"-p {override_argument(k, v)}"
+                             for k, v in scenario.initial_overrides.items()))
         seconds = driver.run(args.rate, lambda: not stop)
         print(f"clutch-sim drive: played {args.scenario} ({scenario.duration_s:g} s of "
               f"inputs) in {seconds:.3f} s" + (" (stopped)" if stop else ""))

@@ -30,12 +30,13 @@ from clutch_sim.headless import settle_heap
 from clutch_sim.loop_health import LoopHealth
 from clutch_sim.parameter_schema import PARAMETERS_BY_NAME
 from clutch_sim.parameters import ParameterError, validate
+from clutch_sim.recorded_run import EVENTS_TOPIC
 from clutch_sim.session import Event, Session
 from clutch_sim.tables import TableRangeError
 from msg_adapters import state_messages
 from msg_adapters.diagnostics import diagnostics_message
 from msg_adapters.realtime import set_fifo_priority, set_timer_slack
-from msg_adapters.recorder import EVENTS_TOPIC, Recorder
+from msg_adapters.recorder import Recorder
 from msg_adapters.ros_parameters import current_values, declare_all, plain_value
 
 NODE_NAME = "clutch_sim"

@@ -56,3 +56,8 @@ def plain_value(value: object) -> object:
 
 def current_values(node) -> dict[str, object]:
     return {spec.name: plain_value(node.get_parameter(spec.name).value) for spec in PARAMETERS}
+
+
+def override_argument(name: str, value: object) -> str:
+    """`name:=value` as `--ros-args -p` takes it (booleans lower case)."""
+    return f"{name}:={str(value).lower() if isinstance(value, bool) else value}"
