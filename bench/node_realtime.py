@@ -1,16 +1,19 @@
 """The clutch_sim node in real time against a bare rclpy node, side by side in one run.
 
-Run: python bench/node_realtime.py [--duration 60] [--record] [--sweep 1000 2000 2500 5000]
+Run: python bench/node_realtime.py [--duration 60] [--record] [--sweep 1000 2000 ...] [--trials 3]
 
-1. 1 kHz publish (10 kHz step) for --duration s, the bare node (bench/bare_node.py, same 10
-   messages per tick, same EventsExecutor loop) and the product node one after the other:
-   overruns, p99 deviation of each node's own publish period, CPU (from /proc, after a 2 s
+1. 1 kHz publish (10 kHz step) for --duration s: the bare node (bench/bare_node.py, same 10
+   messages per tick, same EventsExecutor loop), the product node and the stall probe
+   (bench/stall_probe.py: the same loop with no work and no ROS) one after the other:
+   overruns (whole periods lost) and late ticks (ticks that lost any), counted alike for all
+   three, p99 deviation of each node's own publish period, CPU (from /proc, after a 2 s
    warm-up). Targets: no overrun, p99 <= 100 us, CPU <= 1.3 x the bare node's.
-2. Highest publish rate without an overrun, 10 s per rate, both nodes (the step rate the
-   smallest multiple of it >= 10 kHz). Target: >= 80 % of the bare node's. This VM stalls
-   every process for > 1 ms several times a minute (bench/timing_study.py: even a bare busy
-   loop in SCHED_FIFO), so a rate also counts as sustained when its overruns stay at that
-   noise level: at most NOISE_OVERRUNS of the ticks.
+2. Highest publish rate each node sustains, --trials rounds of --sweep-duration s per rate
+   (the step rate the smallest multiple of it >= 10 kHz). Target: >= 80 % of the bare node's.
+   This VM stops every process for > 1 ms several times a minute, so no rate runs free of
+   overruns; the probe, run in the same rounds, measures the periods the machine alone takes.
+   A rate counts as sustained when the loop's median share of lost periods is at most twice
+   the probe's plus NOISE_OVERRUNS, and every lower rate passed too.
 3. Command latency: a probe process publishes normal_force and waits for the first
    applied_normal_force that carries it, against both nodes, and the bare echo round trip
    (bench/echo_node.py). Target: node p50 <= echo p50 + one publish period.
@@ -24,6 +27,7 @@ import math
 import os
 import re
 import signal
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -38,7 +42,7 @@ CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 WARMUP_S = 2.0
 STEP_RATE_HZ = 10_000.0
 FIFO_PRIORITY = 50  # the same real-time priority and loop scheme for both nodes
-NOISE_OVERRUNS = 0.001  # fraction of ticks
+NOISE_OVERRUNS = 0.001  # fraction of ticks a loop may lose beyond twice what the probe loses
 
 
 def _env(domain_id: int) -> dict:
@@ -71,12 +75,22 @@ def bare_command(rate_hz: float, duration_s: float) -> list[str]:
             str(FIFO_PRIORITY)]
 
 
+def probe_command(rate_hz: float) -> list[str]:
+    guard_us = str(guard_window_ns(round(1e9 / rate_hz)) / 1000)
+    return [sys.executable, str(BENCH / "stall_probe.py"), "--rate", str(rate_hz),
+            "--duration", "1e6", "--warmup", str(WARMUP_S), "--guard-us", guard_us,
+            "--fifo-prio", str(FIFO_PRIORITY)]
+
+
 def run_node(kind: str, rate_hz: float, duration_s: float, domain_id: int,
              bag: Path | None = None, probe: bool = False) -> dict:
-    """Start one node, measure its CPU over `duration_s` after the warm-up (optionally with
-    the latency probe running against it), stop it with SIGINT and collect its statistics."""
-    command = product_command(rate_hz, bag) if kind == "node" else bare_command(
-        rate_hz, duration_s)
+    """Start one loop ("bare", "node" or the stall "probe"), measure its CPU over
+    `duration_s` after the warm-up (optionally with the latency probe running against it),
+    stop it with SIGINT and collect its statistics: overruns (whole periods lost) and
+    late_ticks (ticks that lost any), counted alike for all three."""
+    command = {"node": lambda: product_command(rate_hz, bag),
+               "bare": lambda: bare_command(rate_hz, duration_s),
+               "probe": lambda: probe_command(rate_hz)}[kind]()
     process = subprocess.Popen(command, cwd=ROOT, env=_env(domain_id), stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     try:
@@ -91,17 +105,22 @@ def run_node(kind: str, rate_hz: float, duration_s: float, domain_id: int,
         if process.poll() is None:
             process.kill()
             process.wait()
-    result = {"cpu_fraction": cpu_s / wall_s, "latency": latency}
+    result = {"cpu_fraction": cpu_s / wall_s, "latency": latency, "p99_us": math.nan}
     if kind == "node":
         match = re.search(r"loop statistics (\{.*\})", err)
         if not match:
             raise RuntimeError(f"no loop statistics from the node:\n{err[-2000:]}")
         stats = json.loads(match.group(1))
-        result.update(overruns=stats["overruns"], p99_us=stats["period_deviation_p99_us"],
-                      ticks=stats["ticks"])
+        result.update(overruns=stats["overruns"], late_ticks=stats["late_ticks"],
+                      p99_us=stats["period_deviation_p99_us"], ticks=stats["ticks"])
+    elif kind == "bare":
+        stats = json.loads(out.strip().splitlines()[-1])
+        # bare_node.py calls a late tick an overrun and counts the lost periods apart.
+        result.update(overruns=stats["skipped_periods"], late_ticks=stats["overruns"],
+                      p99_us=stats["dev_p99_us"], ticks=stats["ticks"])
     else:
         stats = json.loads(out.strip().splitlines()[-1])
-        result.update(overruns=stats["overruns"], p99_us=stats["dev_p99_us"],
+        result.update(overruns=stats["overruns"], late_ticks=stats["late_ticks"],
                       ticks=stats["ticks"])
     return result
 
@@ -129,13 +148,47 @@ def echo_round_trip(domain_id: int) -> dict:
             echo.kill()
 
 
+def _overrun_text(result: dict) -> str:
+    return f"overruns {result['overruns']:4} in {result['late_ticks']:3} late ticks"
+
+
+def sweep(args, bag) -> None:
+    """Each rate: `--trials` rounds of bare, node and probe, one after the other; the median
+    over the rounds of each loop's lost periods as a fraction of its ticks."""
+    kinds = ("bare", "node", "probe")
+    sustained, failed = {"bare": 0.0, "node": 0.0}, set()
+    for rate in sorted(args.sweep):
+        fractions = {kind: [] for kind in kinds}
+        for trial in range(args.trials):
+            for index, kind in enumerate(kinds):
+                result = run_node(kind, rate, args.sweep_duration, args.domain_id + 3 + index,
+                                  bag(f"sweep{rate:g}_{trial}") if kind == "node" else None)
+                fractions[kind].append(result["overruns"] / max(1, result["ticks"]))
+                print(f"  {rate:6g} Hz {kind:5} {_overrun_text(result)}  p99 "
+                      f"{result['p99_us']:7.1f} us  CPU {100 * result['cpu_fraction']:5.1f} %")
+        medians = {kind: statistics.median(values) for kind, values in fractions.items()}
+        print(f"  {rate:6g} Hz median lost periods: " + ", ".join(
+            f"{kind} {100 * medians[kind]:.3f} %" for kind in kinds))
+        for kind in ("bare", "node"):  # sustained: this rate and every lower one passed
+            if kind not in failed and medians[kind] <= 2 * medians["probe"] + NOISE_OVERRUNS:
+                sustained[kind] = rate
+            else:
+                failed.add(kind)
+    ratio = sustained["node"] / sustained["bare"] if sustained["bare"] else 0.0
+    print(f"  highest rate losing at most twice the probe's share of periods plus "
+          f"{100 * NOISE_OVERRUNS:g} %: bare {sustained['bare']:g} Hz, node {sustained['node']:g} Hz = "
+          f"{100 * ratio:.0f} % (target >= 80 %)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--duration", type=float, default=60.0, help="s at 1 kHz per node")
+    parser.add_argument("--duration", type=float, default=60.0, help="s at 1 kHz per loop")
     parser.add_argument("--record", action="store_true", help="the product node records")
-    parser.add_argument("--sweep", type=float, nargs="*", default=[1000, 2000, 2500, 5000],
+    parser.add_argument("--sweep", type=float, nargs="*",
+                        default=[1000, 2000, 4000, 6000, 8000, 10000, 12000, 15000],
                         help="publish rates for the highest-rate search, Hz")
     parser.add_argument("--sweep-duration", type=float, default=10.0)
+    parser.add_argument("--trials", type=int, default=3, help="rounds per sweep rate")
     parser.add_argument("--domain-id", type=int, default=90)
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="clutch_bench_"))
@@ -147,12 +200,14 @@ def main() -> None:
     print(f"1 kHz for {args.duration:g} s each{' (node recording)' if args.record else ''}")
     bare = run_node("bare", 1000.0, args.duration, args.domain_id, probe=True)
     node = run_node("node", 1000.0, args.duration, args.domain_id + 1, bag("run1k"), probe=True)
+    probe = run_node("probe", 1000.0, args.duration, args.domain_id + 2)
     echo = echo_round_trip(args.domain_id + 2)
     for name, result in (("bare", bare), ("node", node)):
-        print(f"  {name:5} overruns {result['overruns']:3}  period deviation p99 "
+        print(f"  {name:5} {_overrun_text(result)}  period deviation p99 "
               f"{result['p99_us']:6.1f} us  CPU {100 * result['cpu_fraction']:5.1f} % of a core"
               f"  command latency p50 {result['latency']['median_us']:7.1f} us "
               f"p99 {result['latency']['p99_us']:7.1f} us")
+    print(f"  probe {_overrun_text(probe)}  (the same loop with no work and no ROS)")
     print(f"  echo round trip p50 {echo['median_us']:.1f} us, p99 {echo['p99_us']:.1f} us")
     cpu_ratio = node["cpu_fraction"] / bare["cpu_fraction"]
     latency_margin = node["latency"]["median_us"] - echo["median_us"]
@@ -163,23 +218,7 @@ def main() -> None:
           f"{'ok' if cpu_ratio <= 1.3 else 'MISS'}, latency "
           f"{'ok' if latency_margin <= period_us else 'MISS'}")
     if args.sweep:
-        highest = {"bare": 0.0, "node": 0.0}
-        sustained = {"bare": 0.0, "node": 0.0}
-        for rate in args.sweep:
-            for index, kind in enumerate(("bare", "node")):
-                result = run_node(kind, rate, args.sweep_duration, args.domain_id + 3 + index,
-                                  bag(f"sweep{rate:g}") if kind == "node" else None)
-                print(f"  {rate:6g} Hz {kind:5} overruns {result['overruns']:4}  p99 "
-                      f"{result['p99_us']:7.1f} us  CPU {100 * result['cpu_fraction']:5.1f} %")
-                if result["overruns"] == 0:
-                    highest[kind] = max(highest[kind], rate)
-                if result["overruns"] <= NOISE_OVERRUNS * result["ticks"]:
-                    sustained[kind] = max(sustained[kind], rate)
-        for label, rates in (("without overrun", highest),
-                             (f"with overruns <= {100 * NOISE_OVERRUNS:g} % of ticks", sustained)):
-            ratio = rates["node"] / rates["bare"] if rates["bare"] else 0.0
-            print(f"  highest rate {label}: bare {rates['bare']:g} Hz, node "
-                  f"{rates['node']:g} Hz = {100 * ratio:.0f} % (target >= 80 %)")
+        sweep(args, bag)
 
 
 if __name__ == "__main__":

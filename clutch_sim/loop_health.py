@@ -12,23 +12,33 @@ class LoopHealth:
     def __init__(self, period_ns: int):
         self.period_ns = period_ns
         self.ticks = 0
-        self.overruns = 0
+        self.overruns = 0  # whole periods lost
+        self.late_ticks = 0  # ticks that lost one or more periods: one per stall
         self.worst_lateness_ns = 0
+        self.behind_periods = 0  # periods simulated time is behind wall time
         self._window_ticks = 0
         self._previous_start_ns: int | None = None
         self._deviation_counts = array("q", bytes(8 * (HISTOGRAM_LIMIT_US + 1)))
 
-    def record_tick(self, start_ns: int, lateness_ns: int, missed_periods: int) -> None:
+    def record_tick(self, start_ns: int, lateness_ns: int, missed_periods: int,
+                    behind_periods: int = 0) -> None:
         """A tick that started at `start_ns`, `lateness_ns` after its deadline, having
-        skipped `missed_periods` whole periods (overruns)."""
+        skipped `missed_periods` whole periods (overruns), leaving simulated time
+        `behind_periods` periods behind wall time."""
         self.ticks += 1
         self._window_ticks += 1
         self.overruns += missed_periods
+        self.late_ticks += missed_periods > 0
         self.worst_lateness_ns = max(self.worst_lateness_ns, lateness_ns)
+        self.behind_periods = behind_periods
         if self._previous_start_ns is not None and not missed_periods:
             deviation_us = abs(start_ns - self._previous_start_ns - self.period_ns) // 1000
             self._deviation_counts[min(deviation_us, HISTOGRAM_LIMIT_US)] += 1
         self._previous_start_ns = start_ns
+
+    def behind_ms(self) -> float:
+        """How far simulated time is behind wall time, ms (0 while the plant keeps up)."""
+        return self.behind_periods * self.period_ns / 1e6
 
     def take_window_ticks(self) -> int:
         """Ticks since the previous call (the achieved rate over a 1 s diagnostics period)."""
@@ -47,8 +57,9 @@ class LoopHealth:
         return 0
 
     def statistics(self) -> dict[str, float]:
-        return {"ticks": self.ticks, "overruns": self.overruns,
+        return {"ticks": self.ticks, "overruns": self.overruns, "late_ticks": self.late_ticks,
                 "worst_lateness_us": self.worst_lateness_ns / 1000.0,
+                "behind_wall_time_ms": self.behind_ms(),
                 "period_deviation_p50_us": self.period_deviation_percentile_us(0.50),
                 "period_deviation_p99_us": self.period_deviation_percentile_us(0.99),
                 "period_deviation_max_us": self.period_deviation_percentile_us(1.0)}

@@ -37,11 +37,15 @@ def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth,
         **{f"rejected.{k}": v for k, v in sorted(commands.rejected.items())},
         **{f"timeouts.{k}": v for k, v in sorted(commands.timeouts.items())}})
     loop_level = warn if loop.overruns else ok
-    loop_status = _status(prefix + "loop", loop_level,
-                          f"{mode}, {loop.overruns} overruns", {
+    loop_message = f"{mode}, {loop.overruns} overruns"
+    if loop.behind_periods:
+        loop_message += f", simulated time {loop.behind_ms():g} ms behind wall time"
+    loop_status = _status(prefix + "loop", loop_level, loop_message, {
                               "mode": mode, "achieved_rate_hz": loop.take_window_ticks(),
                               "ticks": loop.ticks, "overruns": loop.overruns,
-                              "worst_lateness_us": loop.worst_lateness_ns / 1000.0})
+                              "late_ticks": loop.late_ticks,
+                              "worst_lateness_us": loop.worst_lateness_ns / 1000.0,
+                              "behind_wall_time_ms": loop.behind_ms()})
     recording = _status(prefix + "recording", error if recording_error else ok,
                         recording_error or "ok", {})
     message = DiagnosticArray(status=[clutch, inputs, loop_status, recording])

@@ -16,14 +16,22 @@ def test_period_deviation_percentiles_and_overruns():
     assert health.period_deviation_percentile_us(0.50) == 0
     assert health.period_deviation_percentile_us(0.99) == 50
     assert health.period_deviation_percentile_us(1.0) == 400
-    # A tick that lost two whole periods: two overruns, its period not in the histogram.
+    # A tick that lost two whole periods: two overruns in one late tick, its period not in
+    # the histogram.
     start += 3 * PERIOD_NS
     health.record_tick(start, 2 * PERIOD_NS, 2)
     statistics = health.statistics()
-    assert statistics["overruns"] == 2 and statistics["ticks"] == 102
+    assert statistics["overruns"] == 2 and statistics["late_ticks"] == 1
+    assert statistics["ticks"] == 102
     assert statistics["worst_lateness_us"] == 2000.0
     assert statistics["period_deviation_max_us"] == 400
     assert health.take_window_ticks() == 102 and health.take_window_ticks() == 0
+    assert statistics["behind_wall_time_ms"] == 0.0
+    # A plant that could not catch up: simulated time 3 periods behind, then caught up.
+    health.record_tick(start + PERIOD_NS, 0, 0, behind_periods=3)
+    assert health.statistics()["behind_wall_time_ms"] == 3.0
+    health.record_tick(start + 2 * PERIOD_NS, 0, 0)
+    assert health.behind_ms() == 0.0
 
 
 def test_no_periods_yet():

@@ -236,6 +236,28 @@ def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
     assert not controller.call("step").success  # ~/step belongs to lockstep
 
 
+def test_a_realtime_node_that_cannot_keep_up_still_serves_commands_and_services(
+        lockstep_node):
+    # 1,000 steps per 0.1 ms period take milliseconds: every tick is late, so the loop never
+    # has time left before a deadline; it must still serve the executor now and then.
+    controller, process = lockstep_node("-p", "sim.publish_rate:=10000.0", "-p",
+                                        "sim.step_rate:=10000000.0", mode="realtime")
+    applied = controller.received["applied_normal_force"]
+    controller.publish("normal_force", 123.0)
+    controller.spin_until(lambda: applied and applied[-1].data == 123.0, 20.0,
+                          "the command in the state")
+    response = controller.call("step")
+    assert not response.success and "lockstep" in response.message
+    # The plant falls behind wall time (each tick advances at most 10 periods) and says so.
+    controller.spin_until(lambda: controller.diagnostics, 20.0, "diagnostics")
+    loop = next(status for status in controller.diagnostics[-1].status
+                if status.name.endswith("loop"))
+    values = {item.key: item.value for item in loop.values}
+    assert float(values["behind_wall_time_ms"]) > 0.0 and "behind wall time" in loop.message
+    code, seconds = process.stop(signal.SIGTERM)  # ticks stay short however far behind
+    assert code == 0 and seconds < 1.0
+
+
 def test_parameters_are_declared_with_descriptors(lockstep_node):
     from rcl_interfaces.srv import DescribeParameters
 
