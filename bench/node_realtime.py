@@ -12,8 +12,8 @@ Run: python bench/node_realtime.py [--duration 60] [--record] [--sweep 1000 2000
    (the step rate the smallest multiple of it >= 10 kHz). Target: >= 80 % of the bare node's.
    This VM stops every process for > 1 ms several times a minute, so no rate runs free of
    overruns; the probe, run in the same rounds, measures the periods the machine alone takes.
-   A rate counts as sustained when the loop's median share of lost periods is at most twice
-   the probe's plus NOISE_OVERRUNS, and every lower rate passed too.
+   A rate counts as sustained when the loop's median share of lost periods exceeds the
+   probe's by at most NOISE_OVERRUNS, and every lower rate passed too.
 3. Command latency: a probe process publishes normal_force and waits for the first
    applied_normal_force that carries it, against both nodes, and the bare echo round trip
    (bench/echo_node.py). Target: node p50 <= echo p50 + one publish period.
@@ -42,7 +42,10 @@ CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 WARMUP_S = 2.0
 STEP_RATE_HZ = 10_000.0
 FIFO_PRIORITY = 50  # the same real-time priority and loop scheme for both nodes
-NOISE_OVERRUNS = 0.001  # fraction of ticks a loop may lose beyond twice what the probe loses
+# Share of periods a loop may lose beyond the probe's and still count as keeping up: the
+# rounds of one loop at one rate differ by up to about 1 % of periods on this VM (the node
+# at 4 kHz: 0.15 to 1.4 %), while a loop that cannot keep up loses several % and more.
+NOISE_OVERRUNS = 0.01
 
 
 def _env(domain_id: int) -> dict:
@@ -170,13 +173,13 @@ def sweep(args, bag) -> None:
         print(f"  {rate:6g} Hz median lost periods: " + ", ".join(
             f"{kind} {100 * medians[kind]:.3f} %" for kind in kinds))
         for kind in ("bare", "node"):  # sustained: this rate and every lower one passed
-            if kind not in failed and medians[kind] <= 2 * medians["probe"] + NOISE_OVERRUNS:
+            if kind not in failed and medians[kind] - medians["probe"] <= NOISE_OVERRUNS:
                 sustained[kind] = rate
             else:
                 failed.add(kind)
     ratio = sustained["node"] / sustained["bare"] if sustained["bare"] else 0.0
-    print(f"  highest rate losing at most twice the probe's share of periods plus "
-          f"{100 * NOISE_OVERRUNS:g} %: bare {sustained['bare']:g} Hz, node {sustained['node']:g} Hz = "
+    print(f"  highest rate losing at most {100 * NOISE_OVERRUNS:g} % of periods more than the "
+          f"probe: bare {sustained['bare']:g} Hz, node {sustained['node']:g} Hz = "
           f"{100 * ratio:.0f} % (target >= 80 %)")
 
 
