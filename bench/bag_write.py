@@ -9,6 +9,9 @@ per bag). Prints the median over the repeats for 12- and 120-byte payloads, and 
 messages of a recorded bag if ``--replay`` names one (e.g. from ``clutch-sim simulate
 --record``; they are repeated, later in time, up to ``--messages``).
 Budget: about 0.7 us per message (the bag layer gets about 15 ms per 10,000 messages).
+Also the longest single pause: the same messages written the way the node records, one
+``write_batch`` of TICK_MESSAGES messages per tick, chunk finishing included; a real-time
+loop has to fit the longest one into the idle part of a period.
 
 Synthetic payloads cycle over four topics and are CDR: the encapsulation header, then
 float64 values that differ in every message. ``state`` (default) is like a recorded clutch
@@ -39,6 +42,8 @@ START_NS = 1_700_000_000_000_000_000
 STEP_NS = 100_000
 """Log time step between synthetic messages, in nanoseconds: 10,000 per simulated second."""
 TARGET_US = 0.7
+TICK_MESSAGES = 14
+"""Messages the node records per tick (states and commands)."""
 CDR_HEADER = b"\0\1\0\0"
 """CDR encapsulation header: little-endian plain CDR."""
 STATE_VARYING_VALUES = 6
@@ -107,6 +112,27 @@ def microseconds_per_message(
     return elapsed_s / len(calls) * 1e6
 
 
+def longest_batch_us(
+    bag_dir: Path, topics: Topics, messages: Messages, compression: str
+) -> float:
+    """Write ``messages`` into a new bag in ``bag_dir`` in batches of TICK_MESSAGES; return
+    the longest batch in us."""
+    writer = BagWriter(bag_dir, compression=compression)
+    channels = {
+        name: writer.add_topic(name, type_name, schema_text, [qos_profile()])
+        for name, (type_name, schema_text) in topics.items()
+    }
+    calls = [(channels[topic], data, log_time_ns) for topic, data, log_time_ns in messages]
+    longest_s = 0.0
+    for start in range(0, len(calls), TICK_MESSAGES):
+        batch = calls[start:start + TICK_MESSAGES]
+        begin = time.perf_counter()
+        writer.write_batch(batch)
+        longest_s = max(longest_s, time.perf_counter() - begin)
+    writer.close()
+    return longest_s * 1e6
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--messages", type=int, default=50_000, help="per measurement")
@@ -122,12 +148,15 @@ def main() -> None:
     if args.replay:
         cases[f"replay of {args.replay.name}"] = recorded_messages(args.replay, args.messages)
     results: dict[str, list[float]] = {name: [] for name in cases}
+    pauses: dict[str, list[float]] = {name: [] for name in cases}
     with tempfile.TemporaryDirectory() as work:
         for repeat in range(args.repeats):  # interleaved, so machine noise hits all alike
             for index, (name, (topics, messages)) in enumerate(cases.items()):
                 bag_dir = Path(work) / f"bag_{index}_{repeat}"
                 us = microseconds_per_message(bag_dir, topics, messages, args.compression)
                 results[name].append(us)
+                pauses[name].append(longest_batch_us(Path(work) / f"batched_{index}_{repeat}",
+                                                     topics, messages, args.compression))
     print(
         f"BagWriter.write: {args.compression}, {args.content} payloads, "
         f"{args.messages} messages, median of {args.repeats}"
@@ -137,7 +166,8 @@ def main() -> None:
         verdict = "meets" if median <= TARGET_US else "MISSES"
         print(
             f"{name}: {median:6.3f} us/message "
-            f"(min {min(values):.3f}; {verdict} the {TARGET_US} us budget)"
+            f"(min {min(values):.3f}; {verdict} the {TARGET_US} us budget); longest "
+            f"{TICK_MESSAGES}-message batch {statistics.median(pauses[name]):7.1f} us"
         )
 
 

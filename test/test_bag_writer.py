@@ -450,7 +450,7 @@ MESSAGE_RECORD_PREFIX_SIZE = 1 + 8 + 2 + 4 + 8 + 8
 """Bytes of a Message record before its data: opcode, length, channel, sequence, times."""
 
 
-def write_large_bag(bag_dir, count=24_000):
+def write_large_bag(bag_dir, count=24_000, compression="zstd"):
     """A closed bag of ``count`` 132-byte messages on two topics, several chunks long.
 
     Every 1000th message has a log time 5 ms before its predecessors, so log times are not
@@ -458,7 +458,7 @@ def write_large_bag(bag_dir, count=24_000):
     order.
     """
     written = []
-    with BagWriter(bag_dir) as writer:
+    with BagWriter(bag_dir, compression=compression) as writer:
         channels = {
             topic: writer.add_topic(topic, FLOAT64, message_definition(FLOAT64), [qos_profile()])
             for topic in ("/a", "/b")
@@ -511,6 +511,26 @@ def test_mcap_indexed_read_equals_a_streaming_read(large_bag):
     assert statistics.message_end_time == max(m[1] for m in written)
     assert (statistics.schema_count, statistics.channel_count) == (1, 2)
     assert statistics.metadata_count == len(summary.metadata_indexes) == 1
+
+
+@pytest.mark.parametrize("compression", ["lz4", "none"])
+def test_other_compressions_over_several_chunks(tmp_path, compression):
+    # Chunks are compressed block by block as messages arrive: every block must decode.
+    written = write_large_bag(tmp_path / "bag", count=20_000, compression=compression)
+    with open(tmp_path / "bag" / "bag_0.mcap", "rb") as stream:
+        reader = make_reader(stream)
+        chunk_indexes = reader.get_summary().chunk_indexes
+        read = [(c.topic, m.log_time, m.publish_time, m.data)
+                for _, c, m in reader.iter_messages(log_time_order=False)]
+        for chunk_index in chunk_indexes:
+            chunk = read_record_at(stream, chunk_index.chunk_start_offset)
+            assert get_chunk_data_stream(chunk, validate_crc=True)[1] == chunk.uncompressed_size
+    assert len(chunk_indexes) >= 3
+    assert {c.compression for c in chunk_indexes} == {"" if compression == "none" else "lz4"}
+    assert read == written
+    with AnyReader([tmp_path / "bag"]) as any_reader:
+        assert sorted(bytes(raw) for _, _, raw in any_reader.messages()) == sorted(
+            data for *_, data in written)
 
 
 def test_rosbags_reads_a_bag_of_several_chunks(large_bag):

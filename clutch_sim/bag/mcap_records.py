@@ -11,12 +11,16 @@ It writes only what a rosbag2 bag needs, in this layout::
     Footer Magic
 
 Every CRC is filled in: each chunk's CRC32 of its uncompressed records, the data section CRC
-and the summary CRC. Integers are little-endian, times are uint64 nanoseconds, offsets and
-lengths are in bytes from the start of the file.
+(computed once, by :meth:`ChunkedMcapWriter.finish` reading the file back, so that writing a
+chunk does not pay for it) and the summary CRC. Integers are little-endian,
+times are uint64 nanoseconds, offsets and lengths are in bytes from the start of the file.
 
 Speed: :meth:`ChunkedMcapWriter.write` appends one message record to an in-memory chunk and
-its (log time, offset) to the channel's message index and does nothing else; counting, time
-ranges, compression and index records are done once per chunk.
+its (log time, offset) to the channel's message index. Every COMPRESS_BLOCK_SIZE bytes the
+pending records are compressed into the chunk's compressed stream, so the work is spread
+evenly over the writes: finishing a chunk only ends the stream and writes it out, which keeps
+a real-time writer's pauses short. Counting, time ranges and index records are done once per
+chunk.
 """
 
 from __future__ import annotations
@@ -34,8 +38,12 @@ import zstandard
 MAGIC = b"\x89MCAP0\r\n"
 """Magic bytes at the start and the end of an MCAP file."""
 
-CHUNK_SIZE = 1024 * 1024
-"""Default size limit of a chunk's uncompressed records, in bytes."""
+CHUNK_SIZE = 768 * 1024
+"""Default size limit of a chunk's uncompressed records, in bytes (rosbag2's default)."""
+
+COMPRESS_BLOCK_SIZE = 16 * 1024
+"""Bytes of pending records compressed at once (about 40 us of zstd): compressing
+a whole 1 MiB chunk at its end took up to 3 ms, a lost period or more of a 1 kHz loop."""
 
 ZSTD_LEVEL = 1
 """zstd compression level of the chunks: the ``Default`` level of the MCAP C++ writer that
@@ -103,22 +111,28 @@ class ChunkedMcapWriter:
         :raises OSError: when the file cannot be created.
         :raises ValueError: for an unknown compression.
         """
-        self._compress = _compressor(compression)
+        self._new_compressor = _compressor_factory(compression)
         self._compression = compression
         self._chunk_size = chunk_size
         # The file stays open until finish() or abandon(), so no context manager here.
+        self._path = path
         self._stream = open(path, "wb")  # noqa: SIM115
         self._offset = 0
         """File offset of the next byte written, in bytes."""
-        self._data_crc = 0
-        """CRC32 of the data section written so far."""
         self._schemas: list[bytes] = []
         self._channels: list[bytes] = []
         self._chunk_indexes: list[bytes] = []
         self._metadata_indexes: list[bytes] = []
         """Encoded records for the summary section, in file order."""
         self._records = bytearray()
-        """Uncompressed records of the open chunk."""
+        """Records of the open chunk not compressed yet."""
+        self._chunk_compressor = self._new_compressor()
+        self._compressed = bytearray()
+        """The open chunk's compressed records so far."""
+        self._compressed_size = 0
+        """Bytes of the open chunk's records already compressed (before compression)."""
+        self._chunk_crc = 0
+        """CRC32 of the open chunk's records already compressed."""
         self._message_indexes: dict[int, array[int]] = {}
         """Per channel id: log time (ns) and chunk offset (bytes) of each message in the open
         chunk, as uint64 ``time0, offset0, time1, offset1, ...``: the Message Index entries."""
@@ -163,7 +177,7 @@ class ChunkedMcapWriter:
         records = self._records
         index = self._message_indexes[channel_id]
         index.append(log_time_ns)
-        index.append(len(records))
+        index.append(self._compressed_size + len(records))
         records += _pack_message_prefix(
             _OP_MESSAGE,
             _MESSAGE_FIELDS_SIZE + len(data),
@@ -173,8 +187,10 @@ class ChunkedMcapWriter:
             publish_time_ns,
         )
         records += data
-        if len(records) >= self._chunk_size:
+        if self._compressed_size + len(records) >= self._chunk_size:
             self._finish_chunk()
+        elif len(records) >= COMPRESS_BLOCK_SIZE:
+            self._compress_pending()
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Write a Metadata record ``name`` (outside any chunk) and index it."""
@@ -203,7 +219,8 @@ class ChunkedMcapWriter:
     def finish(self) -> None:
         """Finish the open chunk; write Data End, the summary and the footer; close the file."""
         self._finish_chunk()
-        self._write(_record(_OP_DATA_END, _U32.pack(self._data_crc)))
+        self._stream.flush()
+        self._write(_record(_OP_DATA_END, _U32.pack(_file_crc(self._path, self._offset))))
         summary_start = self._offset
         summary, summary_offset_start = self._summary_section(summary_start)
         footer_prefix = _FOOTER_PREFIX.pack(
@@ -217,28 +234,39 @@ class ChunkedMcapWriter:
         """Close the file without finishing it; the open chunk is lost."""
         self._stream.close()
 
-    def _write(self, data: bytes | bytearray) -> None:
-        """Append ``data`` to the data section, keeping its offset and CRC up to date."""
+    def _write(self, data: bytes | bytearray | array[int]) -> None:
+        """Append ``data`` to the data section, keeping its offset up to date."""
         self._stream.write(data)
-        self._offset += len(data)
-        self._data_crc = zlib.crc32(data, self._data_crc)
+        self._offset += memoryview(data).nbytes
+
+    def _compress_pending(self) -> None:
+        """Move the pending records into the open chunk's compressed stream."""
+        records = self._records
+        self._chunk_crc = zlib.crc32(records, self._chunk_crc)
+        self._compressed_size += len(records)
+        self._compressed += self._chunk_compressor.compress(records)
+        self._records = bytearray()
 
     def _finish_chunk(self) -> None:
         """Write the open chunk and its Message Index records, if it holds a message."""
-        records = self._records
-        if not records:
+        if not self._records and not self._compressed_size:
             return
+        self._compress_pending()
+        compressed = self._compressed
+        compressed += self._chunk_compressor.finish()
+        uncompressed_size = self._compressed_size
         indexes = [(cid, index) for cid, index in self._message_indexes.items() if index]
         start_ns, end_ns = _time_range(index for _, index in indexes)
-        compressed = self._compress(records)
         chunk_start = self._offset
-        self._write(_chunk_prefix(start_ns, end_ns, records, self._compression, len(compressed)))
+        self._write(_chunk_prefix(start_ns, end_ns, uncompressed_size, self._chunk_crc,
+                                  self._compression, len(compressed)))
         self._write(compressed)
         index_start = self._offset
         index_offsets = {}
         for channel_id, index in indexes:
             index_offsets[channel_id] = self._offset
-            self._write(_message_index(channel_id, index))
+            for part in _message_index(channel_id, index):
+                self._write(part)
             self._chunk_message_counts[channel_id] += len(index) // 2
             self._message_indexes[channel_id] = array("Q")
         self._chunk_indexes.append(
@@ -251,11 +279,13 @@ class ChunkedMcapWriter:
                 message_index_length=self._offset - index_start,
                 compression=self._compression,
                 compressed_size=len(compressed),
-                uncompressed_size=len(records),
+                uncompressed_size=uncompressed_size,
             )
         )
         self._chunk_time_range = _union(self._chunk_time_range, (start_ns, end_ns))
-        self._records = bytearray()
+        self._chunk_compressor = self._new_compressor()
+        self._compressed = bytearray()
+        self._compressed_size = self._chunk_crc = 0
 
     def _statistics(self) -> bytes:
         """Return the Statistics record of the file as written so far."""
@@ -295,22 +325,71 @@ class ChunkedMcapWriter:
         return data + offsets, summary_start + len(data)
 
 
-def _compressor(compression: str) -> Callable[[bytes | bytearray], bytes | bytearray]:
-    """Return the function that compresses a chunk's records for ``compression``."""
-    if compression == "zstd":
-        return zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress
-    if compression == "lz4":
+class _ZstdStream:
+    """One zstd frame: each compress() call ends a block, so its output is complete."""
+
+    _context = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
+
+    def __init__(self) -> None:
+        self._stream = self._context.compressobj()
+
+    def compress(self, data: bytes | bytearray) -> bytes:
+        return self._stream.compress(data) + self._stream.flush(
+            zstandard.COMPRESSOBJ_FLUSH_BLOCK)
+
+    def finish(self) -> bytes:
+        return self._stream.flush(zstandard.COMPRESSOBJ_FLUSH_FINISH)
+
+
+class _Lz4Stream:
+    """One lz4 frame, its header given with the first output."""
+
+    def __init__(self) -> None:
         import lz4.frame  # imported only when used: lz4 is an optional dependency
 
-        return lz4.frame.compress
-    if compression == "":
-        return _uncompressed
-    raise ValueError(f"unknown MCAP chunk compression {compression!r}")
+        self._stream = lz4.frame.LZ4FrameCompressor(auto_flush=True)
+        self._header = self._stream.begin()
+
+    def compress(self, data: bytes | bytearray) -> bytes:
+        output, self._header = self._header + self._stream.compress(data), b""
+        return output
+
+    def finish(self) -> bytes:
+        output, self._header = self._header + self._stream.flush(), b""
+        return output
 
 
-def _uncompressed(records: bytes | bytearray) -> bytes | bytearray:
-    """Return ``records`` unchanged (chunk compression ``""``)."""
-    return records
+class _Uncompressed:
+    """Chunk compression ``""``: the records as they are."""
+
+    def compress(self, data: bytes | bytearray) -> bytes:
+        return bytes(data)
+
+    def finish(self) -> bytes:
+        return b""
+
+
+_ChunkStream = _ZstdStream | _Lz4Stream | _Uncompressed
+
+
+def _compressor_factory(compression: str) -> Callable[[], _ChunkStream]:
+    """Return what makes one chunk's compressed stream for ``compression``."""
+    streams = {"zstd": _ZstdStream, "lz4": _Lz4Stream, "": _Uncompressed}
+    if compression not in streams:
+        raise ValueError(f"unknown MCAP chunk compression {compression!r}")
+    return streams[compression]
+
+
+def _file_crc(path: Path, size: int) -> int:
+    """CRC32 of the first ``size`` bytes of the file at ``path``, read in 1 MiB blocks."""
+    crc = 0
+    with open(path, "rb") as stream:
+        while size > 0:
+            block = stream.read(min(size, 1 << 20))
+            if not block:
+                raise OSError(f"{path} ends {size} bytes early")
+            crc, size = zlib.crc32(block, crc), size - len(block)
+    return crc
 
 
 def _time_range(indexes: Iterable[array[int]]) -> tuple[int, int] | None:
@@ -356,26 +435,36 @@ def _u16_u64_map(mapping: dict[int, int]) -> bytes:
 
 
 def _chunk_prefix(
-    start_ns: int, end_ns: int, records: bytearray, compression: str, compressed_size: int
+    start_ns: int,
+    end_ns: int,
+    uncompressed_size: int,
+    uncompressed_crc: int,
+    compression: str,
+    compressed_size: int,
 ) -> bytes:
     """Return a Chunk record up to its compressed records, which follow it in the file.
 
-    :param compressed_size: length of the compressed records, in bytes.
+    :param uncompressed_size: length of the records before compression, in bytes
+        (``uncompressed_crc``: their CRC32; ``compressed_size``: length after).
     """
     fields = (
-        _CHUNK_FIELDS.pack(start_ns, end_ns, len(records), zlib.crc32(records))
+        _CHUNK_FIELDS.pack(start_ns, end_ns, uncompressed_size, uncompressed_crc)
         + _string(compression)
         + _U64.pack(compressed_size)
     )
     return _RECORD_PREFIX.pack(_OP_CHUNK, len(fields) + compressed_size) + fields
 
 
-def _message_index(channel_id: int, index: array[int]) -> bytes:
-    """Return a Message Index record for ``log time ns, offset, ...`` uint64 entries."""
+def _message_index(channel_id: int, index: array[int]) -> tuple[bytes, array[int]]:
+    """Return a Message Index record for ``log time ns, offset, ...`` uint64 entries as its
+    fields and its entries, to be written one after the other: copying the entries (16 bytes
+    per message of the chunk) into one record would cost more than writing them."""
     if sys.byteorder == "big":
         index = array("Q", index)
         index.byteswap()
-    return _record(_OP_MESSAGE_INDEX, _U16.pack(channel_id) + _u32_bytes(index.tobytes()))
+    entries_size = index.itemsize * len(index)
+    fields = _U16.pack(channel_id) + _U32.pack(entries_size)
+    return _RECORD_PREFIX.pack(_OP_MESSAGE_INDEX, len(fields) + entries_size) + fields, index
 
 
 def _chunk_index(
