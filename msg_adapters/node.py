@@ -35,7 +35,7 @@ from clutch_sim.session import Event, Session
 from clutch_sim.tables import TableRangeError
 from msg_adapters import state_messages
 from msg_adapters.diagnostics import diagnostics_message
-from msg_adapters.realtime import set_fifo_priority, set_timer_slack
+from msg_adapters.realtime import keep_heap_resident, set_fifo_priority, set_timer_slack
 from msg_adapters.recorder import Recorder
 from msg_adapters.ros_parameters import current_values, declare_all, plain_value
 
@@ -274,6 +274,7 @@ class RealtimeLoop:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     set_timer_slack(1)  # before rclpy.init, so the middleware's threads inherit it
+    keep_heap_resident()  # before rclpy.init, so the middleware's buffers follow it too
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
     signal.signal(signal.SIGINT, lambda *_: stop.append("SIGINT"))

@@ -1,10 +1,14 @@
 """Process settings that make a 1 kHz Python loop regular on Linux (bench/timing_study.py
-measured them): 1 ns timer slack and, where allowed, SCHED_FIFO for the loop thread."""
+measured them): 1 ns timer slack, a heap that keeps its pages and, where allowed,
+SCHED_FIFO for the loop thread."""
 
 import ctypes
 import os
 
 _PR_SET_TIMERSLACK = 29
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+_MMAP_THRESHOLD_MAX_BYTES = 32 * 1024 * 1024  # glibc's ceiling on 64-bit
 
 
 def set_timer_slack(slack_ns: int) -> bool:
@@ -17,6 +21,20 @@ def set_timer_slack(slack_ns: int) -> bool:
     try:
         libc = ctypes.CDLL(None, use_errno=True)
         return libc.prctl(_PR_SET_TIMERSLACK, int(slack_ns), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def keep_heap_resident() -> bool:
+    """Tell glibc's malloc to serve blocks up to 32 MiB from the heap and never give freed
+    memory back to the kernel, so buffers that come and go (a bag's chunks) reuse pages that
+    are already mapped. Otherwise each one is a fresh mmap whose first touch faults every
+    page in, which on this VM made growing a 768 KiB buffer take 0.5 ms instead of 0.1 ms.
+    Returns whether both settings took (False off glibc)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return (libc.mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD_MAX_BYTES) == 1
+                and libc.mallopt(_M_TRIM_THRESHOLD, 1 << 30) == 1)
     except (OSError, AttributeError):
         return False
 
