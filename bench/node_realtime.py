@@ -108,23 +108,23 @@ def run_node(kind: str, rate_hz: float, duration_s: float, domain_id: int,
         if process.poll() is None:
             process.kill()
             process.wait()
-    result = {"cpu_fraction": cpu_s / wall_s, "latency": latency, "p99_us": math.nan}
+    result = {"cpu_fraction": cpu_s / wall_s, "latency": latency}
+    if kind == "bare":
+        stats = json.loads(out.strip().splitlines()[-1])
+        # bare_node.py calls a late tick an overrun and counts the lost periods apart.
+        result.update(overruns=stats["skipped_periods"], late_ticks=stats["overruns"],
+                      p99_us=stats["dev_p99_us"], ticks=stats["ticks"])
+        return result
+    # The node logs, and the probe prints, clutch_sim.loop_health statistics.
     if kind == "node":
         match = re.search(r"loop statistics (\{.*\})", err)
         if not match:
             raise RuntimeError(f"no loop statistics from the node:\n{err[-2000:]}")
         stats = json.loads(match.group(1))
-        result.update(overruns=stats["overruns"], late_ticks=stats["late_ticks"],
-                      p99_us=stats["period_deviation_p99_us"], ticks=stats["ticks"])
-    elif kind == "bare":
-        stats = json.loads(out.strip().splitlines()[-1])
-        # bare_node.py calls a late tick an overrun and counts the lost periods apart.
-        result.update(overruns=stats["skipped_periods"], late_ticks=stats["overruns"],
-                      p99_us=stats["dev_p99_us"], ticks=stats["ticks"])
     else:
         stats = json.loads(out.strip().splitlines()[-1])
-        result.update(overruns=stats["overruns"], late_ticks=stats["late_ticks"],
-                      ticks=stats["ticks"])
+    result.update(overruns=stats["overruns"], late_ticks=stats["late_ticks"],
+                  p99_us=stats["period_deviation_p99_us"], ticks=stats["ticks"])
     return result
 
 
@@ -210,7 +210,8 @@ def main() -> None:
               f"{result['p99_us']:6.1f} us  CPU {100 * result['cpu_fraction']:5.1f} % of a core"
               f"  command latency p50 {result['latency']['median_us']:7.1f} us "
               f"p99 {result['latency']['p99_us']:7.1f} us")
-    print(f"  probe {_overrun_text(probe)}  (the same loop with no work and no ROS)")
+    print(f"  probe {_overrun_text(probe)}  period deviation p99 {probe['p99_us']:6.1f} us  (the "
+          "same loop with no work and no ROS)")
     print(f"  echo round trip p50 {echo['median_us']:.1f} us, p99 {echo['p99_us']:.1f} us")
     cpu_ratio = node["cpu_fraction"] / bare["cpu_fraction"]
     latency_margin = node["latency"]["median_us"] - echo["median_us"]

@@ -7,8 +7,8 @@ deadline grid, a timed wait until the guard window, then a busy-wait), but the w
 plain sleep and the tick does nothing. Whatever periods this loop loses, the machine took:
 a vCPU that the hypervisor stops, or wakes late from a sleep. bench/node_realtime.py runs it
 beside the bare and the product node so their overruns can be read against it. Prints one
-JSON line: ticks, overruns (whole periods lost), late_ticks (ticks that lost any) and the
-longest gap seen between two clock reads of the busy-wait.
+JSON line: the node's loop statistics (clutch_sim.loop_health: ticks, overruns, late_ticks,
+period deviation, ...) and the longest gap seen between two clock reads of the busy-wait.
 """
 
 import argparse
@@ -16,6 +16,7 @@ import json
 import signal
 import time
 
+from clutch_sim.loop_health import LoopHealth
 from msg_adapters.realtime import set_fifo_priority, set_timer_slack
 
 
@@ -27,7 +28,7 @@ def run(period_ns: int, guard_ns: int, duration_s: float, warmup_s: float) -> di
     start = clock()
     measure_from, end = start + round(warmup_s * 1e9), start + round(
         (warmup_s + duration_s) * 1e9)
-    ticks = overruns = late_ticks = longest_gap_ns = 0
+    health, longest_gap_ns = None, 0  # counted from the end of the warm-up
     deadline = start + period_ns
     while not stop:
         remaining = deadline - clock()
@@ -40,13 +41,13 @@ def run(period_ns: int, guard_ns: int, duration_s: float, warmup_s: float) -> di
         if now >= end:
             break
         lost = (now - deadline) // period_ns
-        if now >= measure_from:
-            ticks, overruns, late_ticks = ticks + 1, overruns + lost, late_ticks + (lost > 0)
-        else:
-            longest_gap_ns = 0
+        if health is None and now >= measure_from:
+            health, longest_gap_ns = LoopHealth(period_ns), 0
+        if health is not None:
+            health.record_tick(now, now - deadline, lost)
         deadline += (1 + lost) * period_ns
-    return {"ticks": ticks, "overruns": overruns, "late_ticks": late_ticks,
-            "longest_busy_gap_us": longest_gap_ns / 1000.0}
+    report = (health or LoopHealth(period_ns)).statistics()
+    return {**report, "longest_busy_gap_us": longest_gap_ns / 1000.0}
 
 
 def main() -> None:

@@ -254,10 +254,10 @@ class RealtimeLoop:
                 self.executor.spin_once(timeout_sec=(remaining - guard) * 1e-9)
                 served_ns = clock()
                 continue
-            if clock() - served_ns > SERVE_EXECUTOR_NS:
-                self.executor.spin_once(timeout_sec=0.0)
-                served_ns = clock()
             now = clock()
+            if now - served_ns > SERVE_EXECUTOR_NS:
+                self.executor.spin_once(timeout_sec=0.0)
+                now = served_ns = clock()
             while now < deadline:
                 now = clock()
             late_periods = (now - deadline) // period

@@ -129,10 +129,10 @@ class ChunkedMcapWriter:
         self._chunk_compressor = self._new_compressor()
         self._compressed = bytearray()
         """The open chunk's compressed records so far."""
-        self._compressed_size = 0
-        """Bytes of the open chunk's records already compressed (before compression)."""
+        self._chunk_uncompressed_size = 0
+        """Bytes of the open chunk's records already fed to the compressor."""
         self._chunk_crc = 0
-        """CRC32 of the open chunk's records already compressed."""
+        """CRC32 of those records."""
         self._message_indexes: dict[int, array[int]] = {}
         """Per channel id: log time (ns) and chunk offset (bytes) of each message in the open
         chunk, as uint64 ``time0, offset0, time1, offset1, ...``: the Message Index entries."""
@@ -177,7 +177,7 @@ class ChunkedMcapWriter:
         records = self._records
         index = self._message_indexes[channel_id]
         index.append(log_time_ns)
-        index.append(self._compressed_size + len(records))
+        index.append(self._chunk_uncompressed_size + len(records))
         records += _pack_message_prefix(
             _OP_MESSAGE,
             _MESSAGE_FIELDS_SIZE + len(data),
@@ -187,7 +187,7 @@ class ChunkedMcapWriter:
             publish_time_ns,
         )
         records += data
-        if self._compressed_size + len(records) >= self._chunk_size:
+        if self._chunk_uncompressed_size + len(records) >= self._chunk_size:
             self._finish_chunk()
         elif len(records) >= COMPRESS_BLOCK_SIZE:
             self._compress_pending()
@@ -243,21 +243,21 @@ class ChunkedMcapWriter:
         """Move the pending records into the open chunk's compressed stream."""
         records = self._records
         self._chunk_crc = zlib.crc32(records, self._chunk_crc)
-        self._compressed_size += len(records)
+        self._chunk_uncompressed_size += len(records)
         self._compressed += self._chunk_compressor.compress(records)
         self._records = bytearray()
 
     def _finish_chunk(self) -> None:
         """Write the open chunk and its Message Index records, if it holds a message."""
-        if not self._records and not self._compressed_size:
+        if not self._records and not self._chunk_uncompressed_size:
             return
         self._compress_pending()
         compressed = self._compressed
         compressed += self._chunk_compressor.finish()
-        uncompressed_size = self._compressed_size
         indexes = [(cid, index) for cid, index in self._message_indexes.items() if index]
         start_ns, end_ns = _time_range(index for _, index in indexes)
         chunk_start = self._offset
+        uncompressed_size = self._chunk_uncompressed_size
         self._write(_chunk_prefix(start_ns, end_ns, uncompressed_size, self._chunk_crc,
                                   self._compression, len(compressed)))
         self._write(compressed)
@@ -285,7 +285,7 @@ class ChunkedMcapWriter:
         self._chunk_time_range = _union(self._chunk_time_range, (start_ns, end_ns))
         self._chunk_compressor = self._new_compressor()
         self._compressed = bytearray()
-        self._compressed_size = self._chunk_crc = 0
+        self._chunk_uncompressed_size = self._chunk_crc = 0
 
     def _statistics(self) -> bytes:
         """Return the Statistics record of the file as written so far."""
