@@ -9,9 +9,9 @@ per bag). Prints the median over the repeats for 12- and 120-byte payloads, and 
 messages of a recorded bag if ``--replay`` names one (e.g. from ``clutch-sim simulate
 --record``; they are repeated, later in time, up to ``--messages``).
 Budget: about 0.7 us per message (the bag layer gets about 15 ms per 10,000 messages).
-Also the longest single pause: the same messages written the way the node records, one
-``write_batch`` of TICK_MESSAGES messages per tick, chunk finishing included; a real-time
-loop has to fit the longest one into the idle part of a period.
+Also the same messages written the way the node records, one ``write_batch`` of
+TICK_MESSAGES messages per tick: their cost per message, and the longest single batch, chunk
+finishing included, which a real-time loop has to fit into the idle part of a period.
 
 Synthetic payloads cycle over four topics and are CDR: the encapsulation header, then
 float64 values that differ in every message. ``state`` (default) is like a recorded clutch
@@ -112,25 +112,29 @@ def microseconds_per_message(
     return elapsed_s / len(calls) * 1e6
 
 
-def longest_batch_us(
+def batched_us(
     bag_dir: Path, topics: Topics, messages: Messages, compression: str
-) -> float:
-    """Write ``messages`` into a new bag in ``bag_dir`` in batches of TICK_MESSAGES; return
-    the longest batch in us."""
+) -> tuple[float, float]:
+    """Write ``messages`` into a new bag in ``bag_dir`` with ``write_batch``, TICK_MESSAGES at
+    a time; return the cost per message (the final flush included) and the longest batch, in
+    us."""
     writer = BagWriter(bag_dir, compression=compression)
     channels = {
         name: writer.add_topic(name, type_name, schema_text, [qos_profile()])
         for name, (type_name, schema_text) in topics.items()
     }
-    calls = [(channels[topic], data, log_time_ns) for topic, data, log_time_ns in messages]
+    calls = [(channels[topic], data, log_ns, log_ns) for topic, data, log_ns in messages]
+    batches = [calls[start:start + TICK_MESSAGES] for start in range(0, len(calls), TICK_MESSAGES)]
     longest_s = 0.0
-    for start in range(0, len(calls), TICK_MESSAGES):
-        batch = calls[start:start + TICK_MESSAGES]
+    start_s = time.perf_counter()
+    for batch in batches:
         begin = time.perf_counter()
         writer.write_batch(batch)
         longest_s = max(longest_s, time.perf_counter() - begin)
+    writer.flush()
+    elapsed_s = time.perf_counter() - start_s
     writer.close()
-    return longest_s * 1e6
+    return elapsed_s / len(calls) * 1e6, longest_s * 1e6
 
 
 def main() -> None:
@@ -148,6 +152,7 @@ def main() -> None:
     if args.replay:
         cases[f"replay of {args.replay.name}"] = recorded_messages(args.replay, args.messages)
     results: dict[str, list[float]] = {name: [] for name in cases}
+    batched: dict[str, list[float]] = {name: [] for name in cases}
     pauses: dict[str, list[float]] = {name: [] for name in cases}
     with tempfile.TemporaryDirectory() as work:
         for repeat in range(args.repeats):  # interleaved, so machine noise hits all alike
@@ -155,20 +160,25 @@ def main() -> None:
                 bag_dir = Path(work) / f"bag_{index}_{repeat}"
                 us = microseconds_per_message(bag_dir, topics, messages, args.compression)
                 results[name].append(us)
-                pauses[name].append(longest_batch_us(Path(work) / f"batched_{index}_{repeat}",
-                                                     topics, messages, args.compression))
+                per_message_us, longest_us = batched_us(
+                    Path(work) / f"batched_{index}_{repeat}", topics, messages, args.compression)
+                batched[name].append(per_message_us)
+                pauses[name].append(longest_us)
     print(
-        f"BagWriter.write: {args.compression}, {args.content} payloads, "
-        f"{args.messages} messages, median of {args.repeats}"
+        f"BagWriter: {args.compression}, {args.content} payloads, {args.messages} messages, "
+        f"median of {args.repeats}; budget {TARGET_US} us/message"
     )
     for name, values in results.items():
-        median = statistics.median(values)
-        verdict = "meets" if median <= TARGET_US else "MISSES"
+        write_us, batch_us = statistics.median(values), statistics.median(batched[name])
         print(
-            f"{name}: {median:6.3f} us/message "
-            f"(min {min(values):.3f}; {verdict} the {TARGET_US} us budget); longest "
-            f"{TICK_MESSAGES}-message batch {statistics.median(pauses[name]):7.1f} us"
+            f"{name}: write {write_us:6.3f} us/message ({_verdict(write_us)}), write_batch "
+            f"of {TICK_MESSAGES} {batch_us:6.3f} us/message ({_verdict(batch_us)}), longest "
+            f"batch {statistics.median(pauses[name]):7.1f} us"
         )
+
+
+def _verdict(us_per_message: float) -> str:
+    return "meets" if us_per_message <= TARGET_US else "MISSES"
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ sorted order per definition, depth first, and each is preceded by a newline.
 
 ``.msg`` files are found with ``ament_index_python`` (``<share>/<pkg>/msg/<Name>.msg``).
 No rclpy import, so this works anywhere the message packages' share directories are on the
-ament index (set ``AMENT_PREFIX_PATH``).
+ament index (``AMENT_PREFIX_PATH``, which ``msg_adapters.ros_env`` sets for wheel installs).
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ import re
 from pathlib import Path
 
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+import msg_adapters.ros_env  # noqa: F401  (the ament index of a wheel install)
 
 DELIMITER_LINE = "=" * 80
 

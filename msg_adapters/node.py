@@ -33,11 +33,11 @@ from clutch_sim.parameters import ParameterError, validate
 from clutch_sim.recorded_run import EVENTS_TOPIC
 from clutch_sim.session import Event, Session
 from clutch_sim.tables import TableRangeError
-from msg_adapters import state_messages
 from msg_adapters.diagnostics import diagnostics_message
 from msg_adapters.realtime import keep_heap_resident, set_fifo_priority, set_timer_slack
 from msg_adapters.recorder import Recorder
 from msg_adapters.ros_parameters import current_values, declare_all, plain_value
+from msg_adapters.state_messages import STATE_TYPES, StateEncoder
 
 NODE_NAME = "clutch_sim"
 
@@ -54,19 +54,20 @@ class ClutchSimNode(Node):
         self.loop_health = LoopHealth(round(self.session.period_s * 1e9))
         self.stopped_reason = ""  # set when the plant cannot go on (table range error)
         self._recording_error = ""
-        self._state_messages = state_messages.StateMessages(
+        self._state_encoder = StateEncoder(
             (self.params["joints.base_name"], self.params["joints.follower_name"]),
-            self.get_name())
+            self.get_name(), with_clock=self.params["sim.publish_clock"])
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for name in COMMAND_NAMES:
             self.create_subscription(Float64, name, self._command_callback(name), reliable)
         self._state_publishers = {
             topic: self.create_publisher(kind, topic, reliable)
-            for topic, kind in state_messages.STATE_TYPES.items()}
+            for topic, kind in STATE_TYPES.items()}
+        if self.params["sim.publish_clock"]:
+            self._state_publishers["clock"] = self.create_publisher(ClockMessage, "/clock",
+                                                                    reliable)
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                             reliable)
-        self._clock_publisher = (self.create_publisher(ClockMessage, "/clock", reliable)
-                                 if self.params["sim.publish_clock"] else None)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
         self.create_service(Trigger, "~/trigger_fault", self._on_trigger_fault)
@@ -103,17 +104,13 @@ class ClutchSimNode(Node):
             self.stopped_reason = f"plant stopped at t = {self.session.time_s:.4f} s: {error}"
             self.get_logger().error(self.stopped_reason)
             return
+        states = self._state_encoder.encode(tick.sample)
         if self.recorder is not None:
-            self.recorder.record_tick(tick)
+            self.recorder.record_tick(tick, states)
         self.last_sample = tick.sample
         if publish:
-            self._publish(tick.sample)
-
-    def _publish(self, sample) -> None:
-        for topic, message in self._state_messages.update(sample).items():
-            self._state_publishers[topic].publish(message)
-        if self._clock_publisher is not None:
-            self._clock_publisher.publish(ClockMessage(clock=state_messages.stamp(sample.time_s)))
+            for role, data in states.items():
+                self._state_publishers[role].publish(data)  # bytes: published as they are
 
     # Services: requests take effect at the next tick, like commands ----------------------
     def _on_step(self, request, response):
@@ -180,21 +177,18 @@ class ClutchSimNode(Node):
         path = self.params["record.path"] or datetime.now().strftime(
             "clutch_sim_%Y_%m_%d-%H_%M_%S")
         topics = {name: self.resolve_topic_name(name) for name in COMMAND_NAMES}
-        topics.update({name: publisher.topic_name
-                       for name, publisher in self._state_publishers.items()})
+        topics.update({role: publisher.topic_name
+                       for role, publisher in self._state_publishers.items()})
         topics[EVENTS_TOPIC] = f"{self.get_fully_qualified_name()}/{EVENTS_TOPIC}"
         topics["diagnostics"] = "/diagnostics"
-        extra_types = {"diagnostics": DiagnosticArray}
-        if self._clock_publisher is not None:
-            topics["clock"], extra_types["clock"] = "/clock", ClockMessage
+        extra_types = {"diagnostics": DiagnosticArray, "clock": ClockMessage}
         try:
             recorder = Recorder(path, overwrite=self.params["record.overwrite"],
                                 topic_names=topics, extra_types=extra_types, params=self.params,
                                 run_info={"source": "node", "mode": self.mode,
                                           "command_timeout": "applies",
                                           "namespace": self.get_namespace(),
-                                          "node": self.get_name()},
-                                frame_id=self.get_name())
+                                          "node": self.get_name()})
         except (BagError, OSError) as error:
             self._recording_error = f"not recording: {error}"
             self.get_logger().error(self._recording_error)

@@ -27,10 +27,9 @@ from clutch_sim.recorded_run import (
     METADATA_STATISTICS,
 )
 from clutch_sim.session import Tick, TickObserver
-from clutch_sim.signals import BOOL_TOPICS, FLOAT_TOPICS, temperature_c
 from msg_adapters import cdr
 from msg_adapters.definitions import message_definition, type_description_hash
-from msg_adapters.state_messages import STATE_TYPES
+from msg_adapters.state_messages import STATE_TYPES, StateEncoder
 
 
 def type_name(message_class) -> str:
@@ -45,13 +44,13 @@ class Recorder:
     def __init__(self, bag_dir: str | Path, *, overwrite: bool, topic_names: dict[str, str],
                  extra_types: dict | None = None, params: Params, run_info: dict[str, str],
                  scenario_document: dict | None = None, frame_id: str = "clutch_sim"):
-        """`frame_id` is the Temperature frame the node stamps (its name)."""
-        self._joint_encoder = cdr.JointStateEncoder(
-            (params["joints.base_name"], params["joints.follower_name"]))
-        self._temperature_encoder = cdr.TemperatureEncoder(frame_id)
+        """`frame_id` is the Temperature frame of headless runs' states (see
+        headless_observer)."""
+        self._joint_names = (params["joints.base_name"], params["joints.follower_name"])
+        self._frame_id = frame_id
         self.writer = BagWriter(bag_dir, overwrite=overwrite)
         self.error = ""
-        self._pending: list[tuple[int, bytes, int]] = []
+        self._pending: list[tuple[int, bytes, int, int]] = []  # BagWriter.write_batch's
         try:
             self._start(topic_names, extra_types or {}, params, run_info, scenario_document)
         except BaseException:
@@ -81,46 +80,38 @@ class Recorder:
     def bag_dir(self) -> Path:
         return self.writer.bag_dir
 
-    def record_tick(self, tick: Tick) -> None:
-        """Queue what a tick applied (at its time) and the states it published, encoded to
-        CDR at once (the same bytes as the published messages, see state_messages)."""
+    def record_tick(self, tick: Tick, states: dict[str, bytes]) -> None:
+        """Queue what a tick applied (at its time) and the states it published, `states` as
+        StateEncoder.encode gives them."""
         if self.error:
             return
         time_ns = round(tick.time_s * 1e9)
-        sec, nanosec = divmod(time_ns, 1_000_000_000)
         queue, channels = self._pending, self._channels
         for event in tick.events:
             payload = {"action": event.action, **({"changes": event.changes}
                                                   if event.changes else {})}
             queue.append((channels[EVENTS_TOPIC], cdr.encode_string(json.dumps(payload)),
-                          time_ns))
+                          time_ns, time_ns))
         for name, value in tick.commands:
-            queue.append((channels[name], cdr.encode_float64(value), time_ns))
-        sample = tick.sample
-        queue.append((channels["joint_states"], self._joint_encoder.encode(
-            sec, nanosec, (sample.base_angle_rad, sample.follower_angle_rad),
-            (sample.base_speed_rad_s, sample.follower_speed_rad_s),
-            (-sample.clutch_torque_nm, sample.clutch_torque_nm)), time_ns))
-        for topic, field in FLOAT_TOPICS.items():
-            queue.append((channels[topic], cdr.encode_float64(getattr(sample, field)), time_ns))
-        for topic, field in BOOL_TOPICS.items():
-            queue.append((channels[topic], cdr.encode_bool(getattr(sample, field)), time_ns))
-        queue.append((channels["temperature"], self._temperature_encoder.encode(
-            sec, nanosec, temperature_c(sample), 0.0), time_ns))
-        if "clock" in channels:
-            queue.append((channels["clock"], cdr.encode_clock(sec, nanosec), time_ns))
+            queue.append((channels[name], cdr.encode_float64(value), time_ns, time_ns))
+        for role, data in states.items():
+            queue.append((channels[role], data, time_ns, time_ns))
 
     def headless_observer(self) -> TickObserver:
         """A tick observer for runs without a node: record each tick and write it at once."""
+        encoder = StateEncoder(self._joint_names, self._frame_id,
+                               with_clock="clock" in self._channels)
+
         def record(tick: Tick) -> None:
-            self.record_tick(tick)
+            self.record_tick(tick, encoder.encode(tick.sample))
             self.write_pending()
         return record
 
     def record_message(self, role: str, message, time_ns: int) -> None:
         """Queue another message (e.g. diagnostics), serialised by rclpy."""
         if not self.error:
-            self._pending.append((self._channels[role], serialize_message(message), time_ns))
+            self._pending.append((self._channels[role], serialize_message(message), time_ns,
+                                  time_ns))
 
     def write_pending(self) -> None:
         """Serialise and write everything queued; on a write failure, stop recording."""

@@ -224,28 +224,58 @@ def test_recovery_after_sigkill_of_a_recording_node(lockstep_node, tmp_path):
     assert run_cli("review", str(bag)).returncode == 0
 
 
-def test_recorded_bytes_decode_to_the_published_messages(tmp_path):
-    """The recorder encodes CDR itself; rclpy must read back exactly what the node publishes."""
+def test_the_published_and_recorded_bytes_decode_to_the_state_messages(tmp_path):
+    """The node publishes and records CDR it encodes itself: rclpy must read back the
+    messages a hand-built rclpy node would publish for the same sample."""
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState, Temperature
+    from std_msgs.msg import Bool, Float64
+
     from clutch_sim.parameters import validate
     from clutch_sim.recorded_run import run_topic_names
     from clutch_sim.session import Session
     from msg_adapters.recorder import Recorder
-    from msg_adapters.state_messages import StateMessages
+    from msg_adapters.state_messages import StateEncoder
 
     params = validate({"initial.base_speed": 123.25, "joints.base_name": "crank"})
     session = Session(params)
     session.receive("normal_force", 800.0)
     session.tick()
     tick = session.tick(3)
-    names = run_topic_names("/clutch", "clutch_sim")
+    sample = tick.sample
+    states = StateEncoder(("crank", "follower_shaft"), "clutch_sim",
+                          with_clock=True).encode(sample)
+    nanoseconds = round(sample.time_s * 1e9)
+    stamp = Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
+    assert (stamp.sec, stamp.nanosec) == (0, 3_000_000)  # 3 publish periods of 1 ms
+    joints = JointState(name=["crank", "follower_shaft"],
+                        position=[sample.base_angle_rad, sample.follower_angle_rad],
+                        velocity=[sample.base_speed_rad_s, sample.follower_speed_rad_s],
+                        effort=[-sample.clutch_torque_nm, sample.clutch_torque_nm])
+    joints.header.stamp = stamp
+    temperature = Temperature(temperature=sample.temperature_k - 273.15)
+    temperature.header.stamp, temperature.header.frame_id = stamp, "clutch_sim"
+    expected = {"joint_states": joints, "temperature": temperature, "clock": Clock(clock=stamp),
+                "clutch_torque": Float64(data=sample.clutch_torque_nm),
+                "slip": Float64(data=sample.slip_rad_s),
+                "applied_normal_force": Float64(data=sample.normal_force_n),
+                "power": Float64(data=sample.power_w),
+                "shift_position": Float64(data=sample.shift_position_m),
+                "locked": Bool(data=sample.locked), "engaged": Bool(data=sample.engaged),
+                "faulted": Bool(data=sample.faulted)}
+    assert sample.clutch_torque_nm != 0.0 and sample.engaged
+    for role, message in expected.items():
+        assert deserialize_message(states[role], type(message)) == message, role
+    assert set(states) == {*STATE_TYPES, "clock"}
+
+    names = {**run_topic_names("/clutch", "clutch_sim"), "clock": "/clock"}
     recorder = Recorder(tmp_path / "b", overwrite=False, topic_names=names, params=params,
-                        run_info={})
-    recorder.record_tick(tick)
-    by_channel = {channel: data for channel, data, _ in recorder._pending}
-    published = StateMessages(("crank", "follower_shaft"), "clutch_sim").update(tick.sample)
-    for topic, message in published.items():
-        recorded = deserialize_message(by_channel[recorder._channels[topic]], type(message))
-        assert recorded == message, topic
+                        run_info={}, extra_types={"clock": Clock})
+    recorder.record_tick(tick, states)
+    recorded = {channel: data for channel, data, *_ in recorder._pending}
+    for role in states:
+        assert recorded[recorder._channels[role]] is states[role], role
     recorder.close()
 
 

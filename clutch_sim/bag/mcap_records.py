@@ -169,28 +169,33 @@ class ChunkedMcapWriter:
         return channel_id
 
     def write(self, channel_id: int, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
-        """Add one message (times in nanoseconds) to the open chunk.
+        """Add one message (times in nanoseconds) to the open chunk; see :meth:`write_batch`."""
+        self.write_batch(((channel_id, data, log_time_ns, publish_time_ns),))
 
-        Finishes the chunk once it holds ``chunk_size`` bytes. ``channel_id`` must come from
-        :meth:`add_channel` (else KeyError).
+    def write_batch(self, messages: Iterable[tuple[int, bytes, int, int]]) -> None:
+        """Add ``(channel_id, data, log_time_ns, publish_time_ns)`` messages to the open chunk,
+        in order: one call per batch saves a real-time writer about a quarter of the cost.
+
+        Finishes the chunk once it holds ``chunk_size`` bytes. Every ``channel_id`` must come
+        from :meth:`add_channel` (else KeyError).
         """
-        records = self._records
-        index = self._message_indexes[channel_id]
-        index.append(log_time_ns)
-        index.append(self._chunk_uncompressed_size + len(records))
-        records += _pack_message_prefix(
-            _OP_MESSAGE,
-            _MESSAGE_FIELDS_SIZE + len(data),
-            channel_id,
-            0,  # sequence: rosbag2 does not record one
-            log_time_ns,
-            publish_time_ns,
-        )
-        records += data
-        if self._chunk_uncompressed_size + len(records) >= self._chunk_size:
-            self._finish_chunk()
-        elif len(records) >= COMPRESS_BLOCK_SIZE:
-            self._compress_pending()
+        indexes, pack = self._message_indexes, _pack_message_prefix
+        records, fed_size = self._records, self._chunk_uncompressed_size
+        for channel_id, data, log_time_ns, publish_time_ns in messages:
+            index = indexes[channel_id]
+            index.append(log_time_ns)
+            index.append(fed_size + len(records))
+            # sequence 0: rosbag2 does not record one
+            records += pack(_OP_MESSAGE, _MESSAGE_FIELDS_SIZE + len(data), channel_id, 0,
+                            log_time_ns, publish_time_ns)
+            records += data
+            if fed_size + len(records) >= self._chunk_size:
+                self._finish_chunk()
+            elif len(records) >= COMPRESS_BLOCK_SIZE:
+                self._compress_pending()
+            else:
+                continue
+            records, fed_size = self._records, self._chunk_uncompressed_size
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Write a Metadata record ``name`` (outside any chunk) and index it."""

@@ -239,36 +239,27 @@ class BagWriter:
         :param publish_time_ns: publish time in nanoseconds; defaults to ``log_time_ns``.
         :raises BagError: for an unknown channel, a negative time, or a closed bag.
         """
-        if self._state is not _OPEN:
-            self._check_open()
         if publish_time_ns is None:
             publish_time_ns = log_time_ns
-        if log_time_ns < 0 or publish_time_ns < 0 or channel_id not in self._channel_ids:
-            raise BagError(
-                f"invalid message for bag {self.bag_dir}: channel {channel_id}, "
-                f"log time {log_time_ns} ns, publish time {publish_time_ns} ns"
-            )
-        self._state = _BUSY
-        self._file.write(channel_id, cdr_bytes, log_time_ns, publish_time_ns)
-        now_s = monotonic()
-        if now_s >= self._next_flush_s:
-            self._flush_chunk(now_s)
-        self._state = _OPEN
+        self.write_batch([(channel_id, cdr_bytes, log_time_ns, publish_time_ns)])
 
-    def write_batch(self, messages: list[tuple[int, bytes, int]]) -> None:
-        """Write `(channel_id, cdr_bytes, log_time_ns)` messages, publish time = log time:
-        the same as :meth:`write` for each, with the checks of the bag state and of the
-        flush deadline done once for the batch."""
+    def write_batch(self, messages: list[tuple[int, bytes, int, int]]) -> None:
+        """Write ``(channel_id, cdr_bytes, log_time_ns, publish_time_ns)`` messages: the same
+        as :meth:`write` for each, with the checks of the bag state and of the flush deadline
+        done once for the batch.
+
+        :raises BagError: as :meth:`write`, before any message of the batch is written.
+        """
         if self._state is not _OPEN:
             self._check_open()
-        for channel_id, _, log_time_ns in messages:
-            if log_time_ns < 0 or channel_id not in self._channel_ids:
-                raise BagError(f"invalid message for bag {self.bag_dir}: channel {channel_id}, "
-                               f"log time {log_time_ns} ns")
+        for channel_id, _, log_time_ns, publish_time_ns in messages:
+            if log_time_ns < 0 or publish_time_ns < 0 or channel_id not in self._channel_ids:
+                raise BagError(
+                    f"invalid message for bag {self.bag_dir}: channel {channel_id}, "
+                    f"log time {log_time_ns} ns, publish time {publish_time_ns} ns"
+                )
         self._state = _BUSY
-        write = self._file.write
-        for channel_id, data, log_time_ns in messages:
-            write(channel_id, data, log_time_ns, log_time_ns)
+        self._file.write_batch(messages)
         now_s = monotonic()
         if now_s >= self._next_flush_s:
             self._flush_chunk(now_s)
