@@ -1,8 +1,9 @@
 """Model samples to the node's state messages, serialised once as CDR.
 
 The node publishes these bytes as they are (rclpy's `publish` takes serialised bytes and
-skips converting and serialising a message, about 2 us of a 3-7 us publish), and the
-recorder records the same bytes, so a tick encodes its states once for both.
+then skips converting and serialising a message object, which took about half of a tick,
+bench/node_tick.py), and the recorder records the same bytes: a tick encodes its states once
+for both.
 """
 
 from sensor_msgs.msg import JointState, Temperature

@@ -40,6 +40,30 @@ def test_engagement_locks_at_the_closed_form_time_and_speed(lockstep_node):
     assert state["power"].data == 0.0 and state["slip"].data == 0.0
 
 
+def test_state_headers_joint_names_and_clock_are_those_of_the_tick(lockstep_node):
+    """The node publishes CDR it encodes itself: every header field must arrive, and /clock
+    (sim.publish_clock) must carry the states' stamp."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    controller, _ = lockstep_node("-p", "sim.publish_clock:=true", "-p",
+                                  "joints.base_name:=crank")
+    clocks = []
+    controller.node.create_subscription(
+        Clock, "/clock", clocks.append,
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    controller.spin_until(lambda: controller.node.count_publishers("/clock") > 0, 20.0,
+                          "the /clock publisher")
+    state = controller.step(3)
+    controller.spin_until(lambda: clocks and clocks[-1].clock == state["joint_states"].header.stamp,
+                          10.0, "the /clock of the last step")
+    joints, temperature = state["joint_states"], state["temperature"]
+    assert joints.name == ["crank", "follower_shaft"] and joints.header.frame_id == ""
+    assert temperature.header.frame_id == "clutch_sim" and temperature.variance == 0.0
+    assert (joints.header.stamp.sec, joints.header.stamp.nanosec) == (0, 3_000_000)
+    assert temperature.header.stamp == joints.header.stamp
+
+
 def test_drive_torque_above_the_static_limit_unlocks(lockstep_node):
     controller, _ = lockstep_node("-p", "initial.locked:=true")
     controller.publish("normal_force", 500.0)
