@@ -251,6 +251,11 @@ def test_signals_stop_the_node_cleanly_within_a_second(lockstep_node, sig):
 
 def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
     controller, _ = lockstep_node(mode="realtime")
+    # Only joint_states: a Python controller taking all ten state topics at 1 kHz falls
+    # behind on a loaded machine, and the last stamp it has seen would lag wall time.
+    for subscription in list(controller.node.subscriptions):
+        if not subscription.topic_name.endswith("/joint_states"):
+            controller.node.destroy_subscription(subscription)
     joint_states = controller.received["joint_states"]
     controller.spin_until(lambda: len(joint_states) > 10, 10.0, "realtime state")
     wall_start, sim_start = time.monotonic(), sim_time({"joint_states": joint_states[-1]})
