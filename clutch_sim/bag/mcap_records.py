@@ -19,8 +19,8 @@ Speed: :meth:`ChunkedMcapWriter.write` appends one message record to an in-memor
 its (log time, offset) to the channel's message index. Every COMPRESS_BLOCK_SIZE bytes the
 pending records are compressed into the chunk's compressed stream, so the work is spread
 evenly over the writes: finishing a chunk only ends the stream and writes it out, which keeps
-a real-time writer's pauses short. Counting, time ranges and index records are done once per
-chunk.
+a real-time writer's pauses short. The chunk's time range is kept as messages arrive;
+counting and index records are done once per chunk.
 """
 
 from __future__ import annotations
@@ -32,7 +32,6 @@ from array import array
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-import numpy
 import zstandard
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -83,6 +82,8 @@ _FOOTER_PREFIX = struct.Struct("<BQQQ")
 _FOOTER_CONTENT_SIZE = 8 + 8 + 4
 
 _pack_message_prefix = _MESSAGE_PREFIX.pack
+_NO_TIME_RANGE = (1 << 64, -1)
+"""Smallest and largest log time (ns) of no message: any message's time narrows it."""
 
 
 class ChunkedMcapWriter:
@@ -140,6 +141,9 @@ class ChunkedMcapWriter:
         """Per channel id: messages in finished chunks."""
         self._chunk_time_range: tuple[int, int] | None = None
         """Smallest and largest log time (ns) in finished chunks."""
+        self._open_time_range = _NO_TIME_RANGE
+        """Smallest and largest log time (ns) in the open chunk, kept as messages arrive:
+        finding them in the message indexes took over 0.1 ms per chunk."""
         self._write(MAGIC + _record(_OP_HEADER, _string(profile) + _string(library)))
 
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
@@ -181,21 +185,32 @@ class ChunkedMcapWriter:
         """
         indexes, pack = self._message_indexes, _pack_message_prefix
         records, fed_size = self._records, self._chunk_uncompressed_size
-        for channel_id, data, log_time_ns, publish_time_ns in messages:
-            index = indexes[channel_id]
-            index.append(log_time_ns)
-            index.append(fed_size + len(records))
-            # sequence 0: rosbag2 does not record one
-            records += pack(_OP_MESSAGE, _MESSAGE_FIELDS_SIZE + len(data), channel_id, 0,
-                            log_time_ns, publish_time_ns)
-            records += data
-            if fed_size + len(records) >= self._chunk_size:
-                self._finish_chunk()
-            elif len(records) >= COMPRESS_BLOCK_SIZE:
-                self._compress_pending()
-            else:
-                continue
-            records, fed_size = self._records, self._chunk_uncompressed_size
+        start_ns, end_ns = self._open_time_range
+        try:
+            for channel_id, data, log_time_ns, publish_time_ns in messages:
+                # Comparisons, not min() and max(): two calls fewer per message.
+                if log_time_ns < start_ns:  # noqa: PLR1730
+                    start_ns = log_time_ns
+                if log_time_ns > end_ns:  # noqa: PLR1730
+                    end_ns = log_time_ns
+                index = indexes[channel_id]
+                index.append(log_time_ns)
+                index.append(fed_size + len(records))
+                # sequence 0: rosbag2 does not record one
+                records += pack(_OP_MESSAGE, _MESSAGE_FIELDS_SIZE + len(data), channel_id, 0,
+                                log_time_ns, publish_time_ns)
+                records += data
+                if fed_size + len(records) >= self._chunk_size:
+                    self._open_time_range = (start_ns, end_ns)
+                    self._finish_chunk()
+                    start_ns, end_ns = _NO_TIME_RANGE
+                elif len(records) >= COMPRESS_BLOCK_SIZE:
+                    self._compress_pending()
+                else:
+                    continue
+                records, fed_size = self._records, self._chunk_uncompressed_size
+        finally:
+            self._open_time_range = (start_ns, end_ns)
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Write a Metadata record ``name`` (outside any chunk) and index it."""
@@ -218,7 +233,8 @@ class ChunkedMcapWriter:
 
     def log_time_range(self) -> tuple[int, int] | None:
         """Smallest and largest log time (ns) written so far, or None without messages."""
-        open_range = _time_range(self._message_indexes.values())
+        start_ns, end_ns = self._open_time_range
+        open_range = None if end_ns < start_ns else (start_ns, end_ns)
         return _union(self._chunk_time_range, open_range)
 
     def finish(self) -> None:
@@ -260,7 +276,7 @@ class ChunkedMcapWriter:
         compressed = self._compressed
         compressed += self._chunk_compressor.finish()
         indexes = [(cid, index) for cid, index in self._message_indexes.items() if index]
-        start_ns, end_ns = _time_range(index for _, index in indexes)
+        start_ns, end_ns = self._open_time_range
         chunk_start = self._offset
         uncompressed_size = self._chunk_uncompressed_size
         self._write(_chunk_prefix(start_ns, end_ns, uncompressed_size, self._chunk_crc,
@@ -288,6 +304,7 @@ class ChunkedMcapWriter:
             )
         )
         self._chunk_time_range = _union(self._chunk_time_range, (start_ns, end_ns))
+        self._open_time_range = _NO_TIME_RANGE
         self._chunk_compressor = self._new_compressor()
         self._compressed = bytearray()
         self._chunk_uncompressed_size = self._chunk_crc = 0
@@ -395,15 +412,6 @@ def _file_crc(path: Path, size: int) -> int:
                 raise OSError(f"{path} ends {size} bytes early")
             crc, size = zlib.crc32(block, crc), size - len(block)
     return crc
-
-
-def _time_range(indexes: Iterable[array[int]]) -> tuple[int, int] | None:
-    """Smallest and largest log time (ns) in ``time, offset, ...`` message indexes."""
-    # numpy views of the arrays: min() and max() of Python would box every entry.
-    times = [numpy.frombuffer(index, dtype=numpy.uint64)[0::2] for index in indexes if index]
-    if not times:
-        return None
-    return int(min(t.min() for t in times)), int(max(t.max() for t in times))
 
 
 def _union(a: tuple[int, int] | None, b: tuple[int, int] | None) -> tuple[int, int] | None:
