@@ -92,15 +92,21 @@ def recorded_messages(bag_dir: Path, count: int) -> tuple[Topics, Messages]:
     return topics, messages
 
 
-def microseconds_per_message(
-    bag_dir: Path, topics: Topics, messages: Messages, compression: str
-) -> float:
-    """Write ``messages`` into a new bag in ``bag_dir``; return the cost per message in us."""
+def open_bag(bag_dir: Path, topics: Topics, compression: str) -> tuple[BagWriter, dict[str, int]]:
+    """A new bag in ``bag_dir`` with ``topics``; the writer and each topic's channel id."""
     writer = BagWriter(bag_dir, compression=compression)
     channels = {
         name: writer.add_topic(name, type_name, schema_text, [qos_profile()])
         for name, (type_name, schema_text) in topics.items()
     }
+    return writer, channels
+
+
+def microseconds_per_message(
+    bag_dir: Path, topics: Topics, messages: Messages, compression: str
+) -> float:
+    """Write ``messages`` into a new bag in ``bag_dir``; return the cost per message in us."""
+    writer, channels = open_bag(bag_dir, topics, compression)
     calls = [(channels[topic], data, log_time_ns) for topic, data, log_time_ns in messages]
     write = writer.write
     start = time.perf_counter()
@@ -118,11 +124,7 @@ def batched_us(
     """Write ``messages`` into a new bag in ``bag_dir`` with ``write_batch``, TICK_MESSAGES at
     a time; return the cost per message (the final flush included) and the longest batch, in
     us."""
-    writer = BagWriter(bag_dir, compression=compression)
-    channels = {
-        name: writer.add_topic(name, type_name, schema_text, [qos_profile()])
-        for name, (type_name, schema_text) in topics.items()
-    }
+    writer, channels = open_bag(bag_dir, topics, compression)
     calls = [(channels[topic], data, log_ns, log_ns) for topic, data, log_ns in messages]
     batches = [calls[start:start + TICK_MESSAGES] for start in range(0, len(calls), TICK_MESSAGES)]
     longest_s = 0.0

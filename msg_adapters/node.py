@@ -54,9 +54,8 @@ class ClutchSimNode(Node):
         self.loop_health = LoopHealth(round(self.session.period_s * 1e9))
         self.stopped_reason = ""  # set when the plant cannot go on (table range error)
         self._recording_error = ""
-        self._state_encoder = StateEncoder(
-            (self.params["joints.base_name"], self.params["joints.follower_name"]),
-            self.get_name(), with_clock=self.params["sim.publish_clock"])
+        self._state_encoder = StateEncoder(self.params, self.get_name(),
+                                           with_clock=self.params["sim.publish_clock"])
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for name in COMMAND_NAMES:
             self.create_subscription(Float64, name, self._command_callback(name), reliable)

@@ -46,8 +46,7 @@ class Recorder:
                  scenario_document: dict | None = None, frame_id: str = "clutch_sim"):
         """`frame_id` is the Temperature frame of headless runs' states (see
         headless_observer)."""
-        self._joint_names = (params["joints.base_name"], params["joints.follower_name"])
-        self._frame_id = frame_id
+        self._params, self._frame_id = params, frame_id
         self.writer = BagWriter(bag_dir, overwrite=overwrite)
         self.error = ""
         self._pending: list[tuple[int, bytes, int, int]] = []  # BagWriter.write_batch's
@@ -99,7 +98,7 @@ class Recorder:
 
     def headless_observer(self) -> TickObserver:
         """A tick observer for runs without a node: record each tick and write it at once."""
-        encoder = StateEncoder(self._joint_names, self._frame_id,
+        encoder = StateEncoder(self._params, self._frame_id,
                                with_clock="clock" in self._channels)
 
         def record(tick: Tick) -> None:

@@ -9,6 +9,7 @@ for both.
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
+from clutch_sim.parameters import Params
 from clutch_sim.plant import Sample
 from clutch_sim.signals import BOOL_TOPICS, FLOAT_TOPICS, temperature_c
 from msg_adapters import cdr
@@ -22,9 +23,11 @@ class StateEncoder:
     state topic names of STATE_TYPES, and 'clock' (rosgraph_msgs/Clock) if `with_clock`.
     All carry the sample's simulated stamp."""
 
-    def __init__(self, joint_names: tuple[str, str], frame_id: str, with_clock: bool = False):
-        """`frame_id` is the Temperature header's frame (JointState's stays empty)."""
-        self._joint_encoder = cdr.JointStateEncoder(joint_names)
+    def __init__(self, params: Params, frame_id: str, with_clock: bool = False):
+        """Joint names from `params`; `frame_id` is the Temperature header's frame
+        (JointState's stays empty)."""
+        self._joint_encoder = cdr.JointStateEncoder(
+            (params["joints.base_name"], params["joints.follower_name"]))
         self._temperature_encoder = cdr.TemperatureEncoder(frame_id)
         self._with_clock = with_clock
 

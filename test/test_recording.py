@@ -244,8 +244,7 @@ def test_the_published_and_recorded_bytes_decode_to_the_state_messages(tmp_path)
     session.tick()
     tick = session.tick(3)
     sample = tick.sample
-    states = StateEncoder(("crank", "follower_shaft"), "clutch_sim",
-                          with_clock=True).encode(sample)
+    states = StateEncoder(params, "clutch_sim", with_clock=True).encode(sample)
     nanoseconds = round(sample.time_s * 1e9)
     stamp = Time(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)
     assert (stamp.sec, stamp.nanosec) == (0, 3_000_000)  # 3 publish periods of 1 ms

@@ -203,7 +203,7 @@ class ChunkedMcapWriter:
                 if fed_size + len(records) >= self._chunk_size:
                     self._open_time_range = (start_ns, end_ns)
                     self._finish_chunk()
-                    start_ns, end_ns = _NO_TIME_RANGE
+                    start_ns, end_ns = self._open_time_range  # the new chunk's
                 elif len(records) >= COMPRESS_BLOCK_SIZE:
                     self._compress_pending()
                 else:
@@ -384,8 +384,8 @@ class _Lz4Stream:
 class _Uncompressed:
     """Chunk compression ``""``: the records as they are."""
 
-    def compress(self, data: bytes | bytearray) -> bytes:
-        return bytes(data)
+    def compress(self, data: bytes | bytearray) -> bytes | bytearray:
+        return data  # no copy: the writer appends it to the chunk and drops its own buffer
 
     def finish(self) -> bytes:
         return b""
