@@ -25,7 +25,7 @@ setup(
         ("share/" + package_name + "/config/scenarios", glob("config/scenarios/*.yaml")),
         ("share/" + package_name + "/launch", glob("launch/*.py")),
     ],
-    python_requires=">=3.10",
+    python_requires=">=3.11",
     install_requires=["setuptools", "numpy", "pyyaml", "mcap>=1.6", "mcap-ros2-support>=0.5",
                       "zstandard", "lz4", "matplotlib"],
     extras_require={
@@ -41,7 +41,7 @@ setup(
     entry_points={
         "console_scripts": [
             "clutch_sim_node = msg_adapters.node:main",
-            "clutch-sim = msg_adapters.cli:main",
+            "clutch-sim = msg_adapters.cli.main:main",
         ],
     },
 )

@@ -62,10 +62,10 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
-from msg_adapters.realtime import set_fifo_priority, set_timer_slack
+from msg_adapters.scheduling import set_fifo_priority, set_timer_slack
 
 #: Command topics (std_msgs/Float64) the product subscribes to; relative names (named after
-#: the fields of ``clutch_sim.plant.Inputs``).
+#: the fields of ``clutch_sim.model.plant.Inputs``).
 COMMAND_TOPICS = ("normal_force", "shift_force", "drive_torque", "load_torque")
 #: State topics (std_msgs/Float64) published every tick; relative names.
 FLOAT_TOPICS = ("clutch_torque", "slip", "applied_normal_force", "power", "shift_position")
@@ -274,7 +274,7 @@ class BareNode:
 
     def drain_commands(self) -> None:
         """Take all pending command messages without an executor (``poll`` scheme)."""
-        for topic, sub in zip(COMMAND_TOPICS, self.subs):
+        for topic, sub in zip(COMMAND_TOPICS, self.subs, strict=True):
             handle = sub.handle
             while True:
                 taken = handle.take_message(sub.msg_type, sub.raw)
@@ -295,10 +295,10 @@ class BareNode:
         js.effort = [cmd["drive_torque"], cmd["load_torque"]]
         self.joint_pub.publish(js)
         values = (0.3 * cmd["normal_force"], 0.1, cmd["normal_force"], 42.0, cmd["shift_force"])
-        for pub, msg, value in zip(self.float_pubs, self.float_msgs, values):
+        for pub, msg, value in zip(self.float_pubs, self.float_msgs, values, strict=True):
             msg.data = value
             pub.publish(msg)
-        for pub, msg in zip(self.bool_pubs, self.bool_msgs):
+        for pub, msg in zip(self.bool_pubs, self.bool_msgs, strict=True):
             msg.data = bool(k & 1)
             pub.publish(msg)
         tm = self.temp_msg
@@ -446,7 +446,8 @@ def main(argv=None) -> int:
             "period_us": bare.period_ns / 1e3,
             "guard_us": args.guard_us if args.scheme == "loop" else None,
             "busy_us": args.busy_us if args.scheme != "timer" else None,
-            "drain_at_tick": args.scheme == "poll" or (args.scheme == "loop" and args.drain_at_tick),
+            "drain_at_tick": (args.scheme == "poll"
+                              or (args.scheme == "loop" and args.drain_at_tick)),
             "timerslack_ns": read_timer_slack(),
             "timerslack_set": slack_set,
             "gc": args.gc,

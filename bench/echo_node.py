@@ -27,7 +27,7 @@ from std_msgs.msg import Float64
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bare_node import StopFlag
 
-from msg_adapters.realtime import set_timer_slack
+from msg_adapters.scheduling import set_timer_slack
 
 
 def main(argv=None) -> int:

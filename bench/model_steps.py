@@ -10,9 +10,9 @@ import argparse
 import statistics
 import time
 
-from clutch_sim.headless import settle_heap
-from clutch_sim.params_file import load_params
-from clutch_sim.plant import ClutchPlant, Inputs
+from clutch_sim.config.params_file import load_params
+from clutch_sim.model.plant import ClutchPlant, Inputs
+from clutch_sim.run.headless import settle_heap
 
 CASES = {
     "fixed": "config/cone_clutch.yaml",

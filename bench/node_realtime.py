@@ -34,7 +34,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from msg_adapters.node import guard_window_ns
+from msg_adapters.realtime_loop import guard_window_ns
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
@@ -115,7 +115,7 @@ def run_node(kind: str, rate_hz: float, duration_s: float, domain_id: int,
         result.update(overruns=stats["skipped_periods"], late_ticks=stats["overruns"],
                       p99_us=stats["dev_p99_us"], ticks=stats["ticks"])
         return result
-    # The node logs, and the probe prints, clutch_sim.loop_health statistics.
+    # The node logs, and the probe prints, clutch_sim.run.loop_health statistics.
     if kind == "node":
         match = re.search(r"loop statistics (\{.*\})", err)
         if not match:

@@ -20,7 +20,7 @@ import rclpy
 from rclpy.parameter import Parameter
 
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
-from clutch_sim.headless import settle_heap
+from clutch_sim.run.headless import settle_heap
 from msg_adapters.node import ClutchSimNode
 
 BLOCK_TICKS = 1000

@@ -15,10 +15,10 @@ import time
 from pathlib import Path
 
 import msg_adapters.ros_env  # noqa: F401
-from clutch_sim.headless import run_scenario, scenario_params, settle_heap
-from clutch_sim.params_file import load_params
-from clutch_sim.scenario import load_scenario
-from msg_adapters.simulate_command import start_recorder
+from clutch_sim.config.params_file import load_params
+from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
+from clutch_sim.run.scenario import load_scenario
+from msg_adapters.cli.simulate import start_recorder
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "config" / "scenarios" / "engagement.yaml"

@@ -2,12 +2,12 @@
 
 Run: python bench/stall_probe.py --rate 1000 --duration 60 [--guard-us 300] [--fifo-prio 50]
 
-The same loop as msg_adapters.node.RealtimeLoop (1 ns timer slack, SCHED_FIFO, a fixed
+The same loop as msg_adapters.realtime_loop.RealtimeLoop (1 ns timer slack, SCHED_FIFO, a fixed
 deadline grid, a timed wait until the guard window, then a busy-wait), but the wait is a
 plain sleep and the tick does nothing. Whatever periods this loop loses, the machine took:
 a vCPU that the hypervisor stops, or wakes late from a sleep. bench/node_realtime.py runs it
 beside the bare and the product node so their overruns can be read against it. Prints one
-JSON line: the node's loop statistics (clutch_sim.loop_health: ticks, overruns, late_ticks,
+JSON line: the node's loop statistics (clutch_sim.run.loop_health: ticks, overruns, late_ticks,
 period deviation, ...) and the longest gap seen between two clock reads of the busy-wait.
 """
 
@@ -16,8 +16,8 @@ import json
 import signal
 import time
 
-from clutch_sim.loop_health import LoopHealth
-from msg_adapters.realtime import set_fifo_priority, set_timer_slack
+from clutch_sim.run.loop_health import LoopHealth
+from msg_adapters.scheduling import set_fifo_priority, set_timer_slack
 
 
 def run(period_ns: int, guard_ns: int, duration_s: float, warmup_s: float) -> dict:

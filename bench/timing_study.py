@@ -357,7 +357,7 @@ def measure_noise(seconds: float, fifo: bool = False) -> dict:
     result = {
         "fifo": fifo_ok,
         "seconds": seconds,
-        "stalls_by_min_us": dict(zip(map(str, buckets), counts)),
+        "stalls_by_min_us": dict(zip(map(str, buckets), counts, strict=True)),
         "stalls_over_100us_per_s": sum(counts[2:]) / seconds,
         "stalls_over_1ms": sum(counts[5:]),
         "largest_stall_us": largest / 1e3,

@@ -2,8 +2,8 @@
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-from clutch_sim.commands import CommandHealth
-from clutch_sim.loop_health import LoopHealth
+from clutch_sim.run.commands import CommandHealth
+from clutch_sim.run.loop_health import LoopHealth
 
 
 def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticStatus:

@@ -1,14 +1,14 @@
 """The clutch_sim node: the plant on ROS 2 topics, in real time or in lockstep.
 
-A thin shell: the model (clutch_sim) does the physics, msg_adapters.state_messages builds the
-messages; this module wires subscriptions, publishers, services, parameters and the loop.
+A thin shell: the model (clutch_sim) does the physics, msg_adapters.messages.state_messages
+builds the messages, realtime_loop and lockstep_loop tick it; this module wires
+subscriptions, publishers, services and parameters, and main() picks the loop.
 """
 
 import json
 import math
 import signal
 import sys
-import time
 from datetime import datetime
 
 import rclpy
@@ -25,19 +25,22 @@ from std_srvs.srv import Trigger
 
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.bag import BagError
-from clutch_sim.commands import COMMAND_NAMES
-from clutch_sim.headless import settle_heap
-from clutch_sim.loop_health import LoopHealth
-from clutch_sim.parameter_schema import PARAMETERS_BY_NAME
-from clutch_sim.parameters import ParameterError, validate
-from clutch_sim.recorded_run import EVENTS_TOPIC
-from clutch_sim.session import Event, Session
-from clutch_sim.tables import TableRangeError
+from clutch_sim.config.parameters import ParameterError, validate
+from clutch_sim.config.schema import PARAMETERS_BY_NAME
+from clutch_sim.model.tables import TableRangeError
+from clutch_sim.run.commands import COMMAND_NAMES
+from clutch_sim.run.headless import settle_heap
+from clutch_sim.run.loop_health import LoopHealth
+from clutch_sim.run.recording_names import EVENTS_TOPIC
+from clutch_sim.run.session import Event, Session
+from clutch_sim.sim_time import to_ns
 from msg_adapters.diagnostics import diagnostics_message
-from msg_adapters.realtime import keep_heap_resident, set_fifo_priority, set_timer_slack
+from msg_adapters.lockstep_loop import LockstepLoop
+from msg_adapters.messages.state_messages import STATE_TYPES, StateEncoder
+from msg_adapters.realtime_loop import RealtimeLoop
 from msg_adapters.recorder import Recorder
 from msg_adapters.ros_parameters import current_values, declare_all, plain_value
-from msg_adapters.state_messages import STATE_TYPES, StateEncoder
+from msg_adapters.scheduling import keep_heap_resident, set_fifo_priority, set_timer_slack
 
 NODE_NAME = "clutch_sim"
 
@@ -51,7 +54,7 @@ class ClutchSimNode(Node):
         self.params = validate(current_values(self))
         self.mode = self.params["sim.mode"]
         self.session = Session(self.params)
-        self.loop_health = LoopHealth(round(self.session.period_s * 1e9))
+        self.loop_health = LoopHealth(to_ns(self.session.period_s))
         self.stopped_reason = ""  # set when the plant cannot go on (table range error)
         self._recording_error = ""
         self._state_encoder = StateEncoder(self.params, self.get_name(),
@@ -167,7 +170,7 @@ class ClutchSimNode(Node):
         self._diagnostics_publisher.publish(message)
         if self.recorder is not None:
             self.recorder.record_message("diagnostics", message,
-                                         round(self.session.time_s * 1e9))
+                                         to_ns(self.session.time_s))
 
     # Recording ----------------------------------------------------------------------------
     def _start_recorder(self):
@@ -209,61 +212,6 @@ class ClutchSimNode(Node):
             self.get_logger().info(f"bag closed: {self.recorder.bag_dir}")
 
 
-def guard_window_ns(period_ns: int) -> int:
-    """The busy-waited end of each period: 300 µs covers the executor's oversleep at p99.9
-    (bench/timing_study.py), but at most 30 % of the period, so that at high rates the busy
-    wait does not push a SCHED_FIFO loop into the kernel's real-time throttling (95 %)."""
-    return min(300_000, (3 * period_ns) // 10)
-
-
-MAX_CATCH_UP_PERIODS = 10  # plant periods one tick may advance after the loop fell behind
-SERVE_EXECUTOR_NS = 10_000_000  # however late the loop runs, callbacks wait at most this
-
-
-class RealtimeLoop:
-    """Ticks the node every publish period on the steady clock (bench/timing_study.py chose
-    this scheme on measurements): the executor serves callbacks and services until the
-    guard window before the deadline, the rest is busy-waited, so a tick starts within a few
-    µs of its deadline. Commands that arrive in the guard window wait for the next tick. A
-    deadline missed by a whole period or more is an overrun. The plant then catches up, so
-    simulated time stays with wall time, but by at most MAX_CATCH_UP_PERIODS per tick: a
-    plant too slow for its step rate falls behind (diagnostics show by how much) instead of
-    ticks growing without bound. A loop that is always late still serves the executor every
-    SERVE_EXECUTOR_NS. Recording is written right after the tick."""
-
-    def __init__(self, node: ClutchSimNode, executor):
-        self.node, self.executor = node, executor
-        self.period_ns = round(node.session.period_s * 1e9)
-        self.guard_ns = guard_window_ns(self.period_ns)
-
-    def run(self, keep_running) -> None:
-        clock, period, guard = time.monotonic_ns, self.period_ns, self.guard_ns
-        health, recorder = self.node.loop_health, self.node.recorder
-        deadline = clock() + period
-        served_ns, owed_periods = clock(), 0
-        while keep_running():
-            remaining = deadline - clock()
-            if remaining > guard:
-                self.executor.spin_once(timeout_sec=(remaining - guard) * 1e-9)
-                served_ns = clock()
-                continue
-            now = clock()
-            if now - served_ns > SERVE_EXECUTOR_NS:
-                self.executor.spin_once(timeout_sec=0.0)
-                now = served_ns = clock()
-            while now < deadline:
-                now = clock()
-            late_periods = (now - deadline) // period
-            owed_periods += 1 + late_periods
-            periods = min(owed_periods, MAX_CATCH_UP_PERIODS)
-            owed_periods -= periods
-            health.record_tick(now, now - deadline, late_periods, owed_periods)
-            self.node.tick(periods)
-            deadline += (1 + late_periods) * period  # never re-anchored on `now`
-            if recorder is not None:
-                recorder.write_pending()
-
-
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     set_timer_slack(1)  # before rclpy.init, so the middleware's threads inherit it
@@ -293,14 +241,10 @@ def main(argv: list[str] | None = None) -> int:
     node.get_logger().info(
         f"running in {node.mode} mode: step {node.params['sim.step_rate']:g} Hz, publish "
         f"{node.params['sim.publish_rate']:g} Hz{scheduling}")
+    loop = RealtimeLoop(node, executor) if node.mode == "realtime" else LockstepLoop(node,
+                                                                                      executor)
     try:
-        if node.mode == "realtime":
-            RealtimeLoop(node, executor).run(lambda: not stop)
-        else:
-            while not stop:
-                executor.spin_once(timeout_sec=0.1)
-                if node.recorder is not None:
-                    node.recorder.write_pending()
+        loop.run(lambda: not stop)
     finally:
         if node.mode == "realtime":
             node.get_logger().info(

@@ -17,19 +17,20 @@ from std_msgs.msg import Float64, String
 
 from clutch_sim import __version__
 from clutch_sim.bag import BagError, BagWriter, qos_profile
-from clutch_sim.commands import COMMAND_NAMES
-from clutch_sim.parameters import Params
-from clutch_sim.recorded_run import (
+from clutch_sim.config.parameters import Params
+from clutch_sim.run.commands import COMMAND_NAMES
+from clutch_sim.run.recording_names import (
     EVENTS_TOPIC,
     METADATA_PARAMETERS,
     METADATA_RUN,
     METADATA_SCENARIO,
     METADATA_STATISTICS,
 )
-from clutch_sim.session import Tick, TickObserver
-from msg_adapters import cdr
-from msg_adapters.definitions import message_definition, type_description_hash
-from msg_adapters.state_messages import STATE_TYPES, StateEncoder
+from clutch_sim.run.session import Tick, TickObserver
+from clutch_sim.sim_time import to_ns
+from msg_adapters.messages import cdr
+from msg_adapters.messages.definitions import message_definition, type_description_hash
+from msg_adapters.messages.state_messages import STATE_TYPES, StateEncoder
 
 
 def type_name(message_class) -> str:
@@ -84,7 +85,7 @@ class Recorder:
         StateEncoder.encode gives them."""
         if self.error:
             return
-        time_ns = round(tick.time_s * 1e9)
+        time_ns = to_ns(tick.time_s)
         queue, channels = self._pending, self._channels
         for event in tick.events:
             payload = {"action": event.action, **({"changes": event.changes}

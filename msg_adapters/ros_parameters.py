@@ -4,7 +4,7 @@ import array
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 
-from clutch_sim.parameter_schema import (
+from clutch_sim.config.schema import (
     AT_START,
     BOOL,
     ENUM,
@@ -17,9 +17,10 @@ from clutch_sim.parameter_schema import (
     ParamSpec,
 )
 
-_TYPES = {FLOAT: ParameterType.PARAMETER_DOUBLE, INT: ParameterType.PARAMETER_INTEGER, FLOAT_LIST: ParameterType.PARAMETER_DOUBLE_ARRAY,
-          BOOL: ParameterType.PARAMETER_BOOL, ENUM: ParameterType.PARAMETER_STRING,
-          STRING: ParameterType.PARAMETER_STRING, PATH: ParameterType.PARAMETER_STRING}
+_TYPES = {FLOAT: ParameterType.PARAMETER_DOUBLE, INT: ParameterType.PARAMETER_INTEGER,
+          FLOAT_LIST: ParameterType.PARAMETER_DOUBLE_ARRAY, BOOL: ParameterType.PARAMETER_BOOL,
+          ENUM: ParameterType.PARAMETER_STRING, STRING: ParameterType.PARAMETER_STRING,
+          PATH: ParameterType.PARAMETER_STRING}
 _APPLIES = {"live": "takes effect at the next step",
             "on_reset": "takes effect at the next ~/reset",
             "at_start": "read-only while running"}

@@ -17,8 +17,8 @@ from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
 
 from clutch_sim.bag import BagError, BagWriter, qos_profile, recover
-from msg_adapters.cli import main
-from msg_adapters.definitions import message_definition, type_description_hash
+from msg_adapters.cli.main import main
+from msg_adapters.messages.definitions import message_definition, type_description_hash
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 FLOAT64 = "std_msgs/msg/Float64"
@@ -31,7 +31,7 @@ WRITER_CHILD = textwrap.dedent(
     """
     import struct, sys, time
     from clutch_sim.bag import BagWriter, qos_profile
-    from msg_adapters.definitions import message_definition
+    from msg_adapters.messages.definitions import message_definition
 
     writer = BagWriter(sys.argv[1], flush_interval_s=0.5)
     channel = writer.add_topic(

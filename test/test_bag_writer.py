@@ -39,10 +39,14 @@ from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64, Header
 
 from clutch_sim.bag import BagError, BagWriter, qos_profile
+from clutch_sim.bag.bag_file import McapBagFile
 from clutch_sim.bag.mcap_records import CHUNK_SIZE
 from clutch_sim.bag.metadata import qos_profiles_yaml
-from clutch_sim.bag.writer import McapBagFile
-from msg_adapters.definitions import DELIMITER_LINE, message_definition, type_description_hash
+from msg_adapters.messages.definitions import (
+    DELIMITER_LINE,
+    message_definition,
+    type_description_hash,
+)
 
 START_NS = 1_700_000_000_123_456_789
 STEP_NS = 1_000_000  # 1 ms of simulated time between messages
@@ -146,7 +150,7 @@ def test_rosbags_reads_every_message_field_by_field(written_bag):
         assert reader.start_time == START_NS
         assert reader.end_time == messages[-1][1] + 1  # rosbags reports end as last + 1 ns
     assert len(read) == len(messages)
-    for (topic, log_ns, _, expected), (got_topic, got_ns, got) in zip(messages, read):
+    for (topic, log_ns, _, expected), (got_topic, got_ns, got) in zip(messages, read, strict=True):
         assert (got_topic, got_ns) == (topic, log_ns)
         assert_same_message(expected, got, topic)
 
@@ -168,7 +172,7 @@ def test_mcap_ros2_decodes_every_message_field_by_field(written_bag):
         decoded = list(reader.iter_decoded_messages(log_time_order=False))
     assert len(decoded) == len(messages)
     for (topic, log_ns, publish_ns, expected), (schema, channel, record, got) in zip(
-        messages, decoded
+        messages, decoded, strict=True
     ):
         assert (channel.topic, schema.name) == (topic, TOPICS[topic][0])
         assert (record.log_time, record.publish_time) == (log_ns, publish_ns)
@@ -668,7 +672,7 @@ def test_uncompressed_chunks(tmp_path):
         chunks = reader.get_summary().chunk_indexes
         decoded = [m.decoded_message for m in reader.iter_decoded_messages()]
     assert {c.compression for c in chunks} == {""}
-    for (topic, *_, expected), got in zip(messages, decoded):
+    for (topic, *_, expected), got in zip(messages, decoded, strict=True):
         assert_same_message(expected, got, topic)
 
 

@@ -1,5 +1,6 @@
-"""msg_adapters.cdr against rclpy.serialization: same length, same bytes wherever rmw_fastrtps
-writes data, zeros where it leaves padding uninitialised; deserialize_message round trip."""
+"""msg_adapters.messages.cdr against rclpy.serialization: same length, same bytes wherever
+rmw_fastrtps writes data, zeros where it leaves padding uninitialised; deserialize_message
+round trip."""
 
 import math
 import random
@@ -14,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64, String
 
-from msg_adapters import cdr
+from msg_adapters.messages import cdr
 
 SEED = 20240611
 INT32 = (-(2**31), -1, 0, 1, 2**31 - 1)

@@ -2,9 +2,9 @@
 
 import pytest
 
-from clutch_sim.geometry import effective_radius_m
-from clutch_sim.parameters import validate
-from clutch_sim.plant import ClutchPlant, Inputs
+from clutch_sim.config.parameters import validate
+from clutch_sim.model.geometry import effective_radius_m
+from clutch_sim.model.plant import ClutchPlant, Inputs
 
 RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
 

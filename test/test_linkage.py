@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from clutch_sim.parameters import validate
-from clutch_sim.plant import ClutchPlant, Inputs
+from clutch_sim.config.parameters import validate
+from clutch_sim.model.plant import ClutchPlant, Inputs
 
 BASE = {"geometry.shift_linkage_control": "conserving_port"}
 

@@ -1,6 +1,6 @@
 """Loop statistics from known tick times."""
 
-from clutch_sim.loop_health import LoopHealth
+from clutch_sim.run.loop_health import LoopHealth
 
 PERIOD_NS = 1_000_000
 

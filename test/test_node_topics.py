@@ -8,7 +8,7 @@ import pytest
 from node_harness import NodeProcess, sim_time, speeds, unique_domain_id
 from rcl_interfaces.msg import ParameterType, ParameterValue
 
-from clutch_sim.geometry import effective_radius_m
+from clutch_sim.model.geometry import effective_radius_m
 
 RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
 PERIOD_S = 0.001

@@ -7,7 +7,7 @@ from conftest import ROOT
 
 CHILD = """
 import ctypes
-from msg_adapters.realtime import keep_heap_resident, set_timer_slack
+from msg_adapters.scheduling import keep_heap_resident, set_timer_slack
 libc = ctypes.CDLL(None)
 PR_GET_TIMERSLACK = 30
 assert set_timer_slack(1)

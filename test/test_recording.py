@@ -14,8 +14,8 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
-from clutch_sim.geometry import effective_radius_m
-from msg_adapters.state_messages import STATE_TYPES
+from clutch_sim.model.geometry import effective_radius_m
+from msg_adapters.messages.state_messages import STATE_TYPES
 
 RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
 STATE_TOPICS = sorted(f"/clutch/{name}" for name in STATE_TYPES)
@@ -232,11 +232,11 @@ def test_the_published_and_recorded_bytes_decode_to_the_state_messages(tmp_path)
     from sensor_msgs.msg import JointState, Temperature
     from std_msgs.msg import Bool, Float64
 
-    from clutch_sim.parameters import validate
-    from clutch_sim.recorded_run import run_topic_names
-    from clutch_sim.session import Session
+    from clutch_sim.config.parameters import validate
+    from clutch_sim.run.recording_names import run_topic_names
+    from clutch_sim.run.session import Session
+    from msg_adapters.messages.state_messages import StateEncoder
     from msg_adapters.recorder import Recorder
-    from msg_adapters.state_messages import StateEncoder
 
     params = validate({"initial.base_speed": 123.25, "joints.base_name": "crank"})
     session = Session(params)

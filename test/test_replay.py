@@ -27,7 +27,7 @@ from rosgraph_msgs.msg import Clock
 
 from clutch_sim.bag import BagError
 from clutch_sim.bag.reader import read_bag
-from msg_adapters.replay import load_schedule, message_class
+from msg_adapters.bag_player import load_schedule, message_class
 
 try:  # the C++ executor: a callback runs ~0.1 ms sooner, so arrival times are sharper
     from rclpy.experimental import EventsExecutor as _Executor

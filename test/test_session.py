@@ -2,9 +2,9 @@
 
 import pytest
 
-from clutch_sim.parameters import validate
-from clutch_sim.session import Event, Session
-from clutch_sim.tables import TableRangeError
+from clutch_sim.config.parameters import validate
+from clutch_sim.model.tables import TableRangeError
+from clutch_sim.run.session import Event, Session
 
 
 def test_a_reset_recovers_a_plant_stopped_by_a_table_range_error():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.interpolate import Akima1DInterpolator, RegularGridInterpolator
 
-from clutch_sim.tables import Table1D, Table2D, TableRangeError
+from clutch_sim.model.tables import Table1D, Table2D, TableRangeError
 
 TOLERANCE = {"rtol": 1e-12, "atol": 1e-12}
 MODES = [(i, e) for i in ("linear", "smooth") for e in ("linear", "nearest", "error")]
@@ -202,7 +202,7 @@ def test_2d_smooth_matches_separable_makima(rows, columns):
     table = Table2D("t", "r", "c", row_xs, column_xs, z, "smooth", "error")
     row_queries = rng.uniform(row_xs[0], row_xs[-1], 150)
     column_queries = rng.uniform(column_xs[0], column_xs[-1], 150)
-    for r, c in zip(row_queries, column_queries):
+    for r, c in zip(row_queries, column_queries, strict=True):
         expected = oracle_2d(row_xs, column_xs, z, "smooth", "error", r, c)
         assert table(r, c) == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
@@ -236,7 +236,7 @@ def test_2d_extrapolation_per_dimension_matches_the_oracle(interpolation, extrap
         (row_outside, column_outside),
     ]
     for rows, columns in cases:
-        for r, c in zip(rows, columns):
+        for r, c in zip(rows, columns, strict=True):
             expected = oracle_2d(row_xs, column_xs, z, interpolation, extrapolation, r, c)
             assert table(r, c) == pytest.approx(expected, rel=1e-12, abs=1e-11)
 

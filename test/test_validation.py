@@ -5,9 +5,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-from clutch_sim.parameter_schema import PARAMETERS
-from clutch_sim.parameters import ParameterError, validate
-from clutch_sim.params_file import ConfigFileError, load_params
+from clutch_sim.config.parameters import ParameterError, validate
+from clutch_sim.config.params_file import ConfigFileError, load_params
+from clutch_sim.config.schema import PARAMETERS
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 
@@ -113,7 +113,7 @@ def test_defaults_are_valid_and_integers_are_accepted_as_floats():
 
 def test_shipped_config_lists_every_parameter_with_its_default():
     document = yaml.safe_load((CONFIG / "cone_clutch.yaml").read_text())
-    from clutch_sim.params_file import flatten
+    from clutch_sim.config.params_file import flatten
 
     values = flatten(document["/**"]["ros__parameters"])
     assert set(values) == {spec.name for spec in PARAMETERS}

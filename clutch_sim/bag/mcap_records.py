@@ -117,7 +117,7 @@ class ChunkedMcapWriter:
         self._chunk_size = chunk_size
         # The file stays open until finish() or abandon(), so no context manager here.
         self._path = path
-        self._stream = open(path, "wb")  # noqa: SIM115
+        self._stream = open(path, "wb")
         self._offset = 0
         """File offset of the next byte written, in bytes."""
         self._schemas: list[bytes] = []
@@ -189,9 +189,9 @@ class ChunkedMcapWriter:
         try:
             for channel_id, data, log_time_ns, publish_time_ns in messages:
                 # Comparisons, not min() and max(): two calls fewer per message.
-                if log_time_ns < start_ns:  # noqa: PLR1730
+                if log_time_ns < start_ns:
                     start_ns = log_time_ns
-                if log_time_ns > end_ns:  # noqa: PLR1730
+                if log_time_ns > end_ns:
                     end_ns = log_time_ns
                 index = indexes[channel_id]
                 index.append(log_time_ns)

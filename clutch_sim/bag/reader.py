@@ -11,7 +11,8 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from clutch_sim.bag.writer import BagError
+from clutch_sim.bag.errors import BagError
+from clutch_sim.bag.layout import find_mcap_file
 
 
 @dataclass
@@ -32,21 +33,11 @@ class RecordedBag:
         return self.topics.get(topic, [])
 
 
-def mcap_file(bag_dir: str | Path) -> Path:
-    bag_dir = Path(bag_dir)
-    if not bag_dir.is_dir():
-        raise BagError(f"bag {bag_dir}: no such directory")
-    files = sorted(bag_dir.glob("*.mcap"))
-    if not files:
-        raise BagError(f"bag {bag_dir}: no .mcap file in it")
-    return files[0]
-
-
 def read_bag(bag_dir: str | Path, topics: set[str] | None = None,
              keep_raw: bool = False) -> RecordedBag:
     """All messages (of `topics`, if given), per topic in the order they were written (for
     our recordings that is also log-time order)."""
-    path = mcap_file(bag_dir)
+    path = find_mcap_file(bag_dir)
     bag = RecordedBag(Path(bag_dir))
     try:
         with open(path, "rb") as stream:

@@ -35,6 +35,9 @@ from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 from mcap.writer import MCAP0_MAGIC
 
+from clutch_sim.bag.bag_file import McapBagFile
+from clutch_sim.bag.errors import BagError
+from clutch_sim.bag.layout import INCOMPLETE_SUFFIX, RECOVERING_SUFFIX, find_mcap_file
 from clutch_sim.bag.metadata import (
     METADATA_FILE_NAME,
     ROSBAG2_MCAP_METADATA_NAME,
@@ -43,12 +46,6 @@ from clutch_sim.bag.metadata import (
     parse_qos_profiles_yaml,
     write_metadata_yaml,
 )
-from clutch_sim.bag.writer import BagError, McapBagFile, mcap_file_name
-
-INCOMPLETE_SUFFIX = ".incomplete"
-"""Suffix of the kept original of a recovered MCAP file."""
-RECOVERING_SUFFIX = ".recovering"
-"""Suffix of the MCAP file while it is being rebuilt."""
 
 _CORRUPT_DATA_ERRORS = (
     McapError,
@@ -81,7 +78,8 @@ class RecoveryReport:
     def describe(self) -> str:
         """One line for the command line, e.g. ``recovered 3 messages (/a: 3) into DIR``."""
         topics = ", ".join(f"{name}: {n}" for name, n in self.messages_per_topic.items())
-        line = f"recovered {self.total_messages} messages ({topics or 'no topics'}) into {self.bag_dir}"
+        line = (f"recovered {self.total_messages} messages ({topics or 'no topics'}) "
+                f"into {self.bag_dir}")
         if self.already_complete:
             line += " (the bag was already complete and was left unchanged)"
         return line
@@ -96,7 +94,7 @@ def recover(bag_dir: str | os.PathLike) -> RecoveryReport:
     bag_dir = Path(os.path.abspath(bag_dir))
     if not bag_dir.is_dir():
         raise BagError(f"bag directory {bag_dir} does not exist")
-    source = _find_mcap_file(bag_dir)
+    source = find_mcap_file(bag_dir)
     try:
         summary = _complete_summary(source)
         if summary is not None:
@@ -104,20 +102,6 @@ def recover(bag_dir: str | os.PathLike) -> RecoveryReport:
         return _rebuild(bag_dir, source)
     except OSError as error:
         raise BagError(f"cannot recover {source}: {error.strerror or error}") from None
-
-
-def _find_mcap_file(bag_dir: Path) -> Path:
-    """Return ``<basename>_0.mcap`` of ``bag_dir``, or its only ``*_0.mcap`` file."""
-    expected = bag_dir / mcap_file_name(bag_dir)
-    if expected.is_file():
-        return expected
-    candidates = sorted(p for p in bag_dir.glob("*_0.mcap") if p.is_file())
-    if len(candidates) != 1:
-        found = "no" if not candidates else f"{len(candidates)}"
-        raise BagError(
-            f"{found} *_0.mcap files in bag directory {bag_dir}; expected {expected.name}"
-        )
-    return candidates[0]
 
 
 def _complete_summary(path: Path) -> Summary | None:

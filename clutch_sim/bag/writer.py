@@ -30,122 +30,21 @@ from time import monotonic
 from types import TracebackType
 from typing import TYPE_CHECKING
 
-from clutch_sim import __version__
-from clutch_sim.bag.mcap_records import ChunkedMcapWriter
-from clutch_sim.bag.metadata import (
-    ROSBAG2_MCAP_METADATA_NAME,
-    BagSummary,
-    TopicCount,
-    qos_profiles_yaml,
-    serialized_metadata,
-    write_metadata_yaml,
-)
+from clutch_sim.bag.bag_file import COMPRESSION, McapBagFile
+from clutch_sim.bag.errors import BagError
+from clutch_sim.bag.layout import is_bag_file, mcap_file_name
+from clutch_sim.bag.metadata import write_metadata_yaml
+from clutch_sim.bag.recover import recover
 
 if TYPE_CHECKING:
     from typing import Self
 
-LIBRARY = f"clutch_sim/{__version__}"
-"""Library string of the MCAP header."""
-
-_PROFILE = "ros2"
-_SCHEMA_ENCODING = "ros2msg"
-_MESSAGE_ENCODING = "cdr"
-
-_COMPRESSION = {"zstd": "zstd", "lz4": "lz4", "none": ""}
-"""BagWriter's compression names and the MCAP chunk compression each stands for."""
 _TYPE_NAME = re.compile(r"[A-Za-z0-9_]+/(?:msg|srv|action)/[A-Za-z0-9_]+")
-_BAG_FILE_NAME = re.compile(
-    r"(metadata\.yaml|\.metadata\.yaml\.tmp|.*\.mcap(\.incomplete|\.recovering)?)"
-)
 
 _OPEN = "open"
 _BUSY = "busy"
 """A write, flush or registration is in progress, or one failed part-way."""
 _CLOSED = "closed"
-
-
-class BagError(Exception):
-    """A bag cannot be written or recovered; the message names the operation and the path."""
-
-
-def mcap_file_name(bag_dir: str | os.PathLike) -> str:
-    """Return the MCAP file name rosbag2 uses in ``bag_dir``: ``<basename>_0.mcap``."""
-    return f"{Path(os.path.abspath(bag_dir)).name}_0.mcap"
-
-
-class McapBagFile(ChunkedMcapWriter):
-    """One MCAP file in rosbag2's layout being written, with what rosbag2's metadata needs.
-
-    Package-internal building block of :class:`BagWriter` and of recovery; it does no
-    directory handling, no time-based flushing and no state checks. Messages go through the
-    inherited :meth:`~ChunkedMcapWriter.write` (channel id, CDR bytes, log time and
-    publish time in nanoseconds), as do :meth:`~ChunkedMcapWriter.add_metadata`,
-    :meth:`~ChunkedMcapWriter.flush` and :meth:`~ChunkedMcapWriter.abandon`.
-    """
-
-    def __init__(self, path: Path, compression: str, *, file_name: str) -> None:
-        """Create ``path`` (truncating it) and write the MCAP header.
-
-        :param compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
-        :param file_name: name of the file in the bag metadata; differs from
-            ``path.name`` while a file is written under a temporary name.
-        :raises OSError: when the file cannot be created.
-        """
-        super().__init__(
-            path, profile=_PROFILE, library=LIBRARY, compression=_COMPRESSION[compression]
-        )
-        self.flush()  # the header reaches the OS at once, so even an early kill is an MCAP
-        self.path = path
-        self.file_name = file_name
-        self._schema_ids: dict[str, int] = {}
-        self._topics: dict[int, TopicCount] = {}
-
-    @property
-    def topic_names(self) -> set[str]:
-        """Names of the topics added so far."""
-        return {topic.name for topic in self._topics.values()}
-
-    def add_topic(
-        self,
-        name: str,
-        type_name: str,
-        schema_text: str,
-        qos_profiles: list[dict],
-        type_description_hash: str = "",
-    ) -> int:
-        """Register the schema (once per type) and a channel for ``name``; return its id."""
-        schema_id = self._schema_ids.get(type_name)
-        if schema_id is None:
-            schema_id = self.add_schema(type_name, _SCHEMA_ENCODING, schema_text.encode("utf-8"))
-            self._schema_ids[type_name] = schema_id
-        channel_metadata = {
-            "offered_qos_profiles": qos_profiles_yaml(qos_profiles),
-            "topic_type_hash": type_description_hash,
-        }
-        channel_id = self.add_channel(name, _MESSAGE_ENCODING, schema_id, channel_metadata)
-        self._topics[channel_id] = TopicCount(
-            name, type_name, list(qos_profiles), 0, type_description_hash
-        )
-        return channel_id
-
-    def summary(self) -> BagSummary:
-        """Return the counts and time range written so far."""
-        counts = self.message_counts()
-        topics = [
-            TopicCount(t.name, t.type_name, t.qos_profiles, counts[cid], t.type_description_hash)
-            for cid, t in self._topics.items()
-        ]
-        start_ns, end_ns = self.log_time_range() or (None, None)
-        return BagSummary(self.file_name, topics, start_ns, end_ns)
-
-    def finish(self) -> BagSummary:
-        """Write rosbag2's metadata record, the MCAP summary and footer; close the file."""
-        summary = self.summary()
-        self.add_metadata(
-            ROSBAG2_MCAP_METADATA_NAME, {"serialized_metadata": serialized_metadata(summary)}
-        )
-        super().finish()
-        return summary
 
 
 class BagWriter:
@@ -170,7 +69,7 @@ class BagWriter:
         :raises BagError: when the directory exists (without ``overwrite``) or cannot be
             created, or an argument is invalid.
         """
-        if compression not in _COMPRESSION:
+        if compression not in COMPRESSION:
             raise BagError(f"unknown compression {compression!r} for bag {bag_dir}")
         if not flush_interval_s > 0:
             raise BagError(f"flush_interval_s must be > 0 for bag {bag_dir}")
@@ -204,7 +103,7 @@ class BagWriter:
 
         :param name: topic name, e.g. ``/clutch/torque``; each topic once.
         :param type_name: message type, e.g. ``std_msgs/msg/Float64``.
-        :param schema_text: full ``ros2msg`` definition (see ``msg_adapters.definitions``).
+        :param schema_text: full ``ros2msg`` definition (see ``msg_adapters.messages.definitions``).
         :param qos_profiles: offered QoS profiles, e.g. ``[qos_profile()]``.
         :param type_description_hash: optional ``RIHS01_...`` hash of the type.
         :raises BagError: for a duplicate topic, a malformed type name or a closed bag.
@@ -332,9 +231,6 @@ class BagWriter:
 
     def _salvage(self) -> None:
         """Close after an interrupted write: keep the complete chunks on disk, rebuild indexes."""
-        # Imported here because recover builds on this module.
-        from clutch_sim.bag.recover import recover
-
         try:
             self._file.abandon()
         except OSError:
@@ -364,7 +260,7 @@ def _remove_old_bag(bag_dir: Path) -> None:
     """Delete ``bag_dir`` if it holds nothing but bag files, else raise BagError."""
     if bag_dir.is_symlink() or not bag_dir.is_dir():
         raise BagError(f"cannot overwrite {bag_dir}: it is not a directory")
-    foreign = sorted(p.name for p in bag_dir.iterdir() if not _is_bag_file(p))
+    foreign = sorted(p.name for p in bag_dir.iterdir() if not is_bag_file(p))
     if foreign:
         examples = ", ".join(foreign[:3])
         raise BagError(
@@ -374,8 +270,3 @@ def _remove_old_bag(bag_dir: Path) -> None:
         shutil.rmtree(bag_dir)
     except OSError as error:
         raise BagError(f"cannot remove old bag directory {bag_dir}: {error.strerror}") from None
-
-
-def _is_bag_file(path: Path) -> bool:
-    """Whether ``path`` is a file a bag directory holds (metadata or MCAP, also leftovers)."""
-    return path.is_file() and _BAG_FILE_NAME.fullmatch(path.name) is not None

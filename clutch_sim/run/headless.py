@@ -1,0 +1,47 @@
+"""Running a scenario as fast as possible in simulated time, with the node's stepping."""
+
+import gc
+
+from clutch_sim.config.parameters import Params
+from clutch_sim.run.commands import COMMAND_NAMES
+from clutch_sim.run.scenario import Scenario, pop_due_events
+from clutch_sim.run.session import Event, Session, TickObserver
+
+
+def settle_heap() -> None:
+    """Move everything loaded so far (ROS, numpy, the plant) out of the garbage collector's
+    sight: a run allocates many short-lived objects, and collections that rescan the whole
+    heap would otherwise cost a third of the run time (bench/simulate_record.py)."""
+    gc.collect()
+    gc.freeze()
+
+
+def scenario_params(params: Params, scenario: Scenario) -> Params:
+    """The parameters with the scenario's initial-state overrides applied (validated)."""
+    return params.replace(scenario.initial_overrides) if scenario.initial_overrides else params
+
+
+def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -> Session:
+    """Step through the scenario, one tick per publish period including t = 0.
+
+    At each tick the scenario's inputs at that instant are the commands (sent only when
+    they change: a command holds), and events fire at the first tick at or after their time.
+    Returns the session at the end of the run.
+    """
+    session = Session(scenario_params(params, scenario), command_timeout_s=0.0)
+    session.observers.extend(observers)
+    periods = round(scenario.duration_s / session.period_s)
+    pending = list(scenario.events)
+    last_sent: dict[str, float] = {}
+    for _ in range(periods + 1):
+        time_s = session.next_tick_time_s()
+        for event in pop_due_events(pending, time_s, session.period_s):
+            session.request(Event(event.action))
+        inputs = scenario.inputs_at(time_s, session.params["plant.drive_torque"],
+                                    session.params["plant.load_torque"])
+        for name, value in zip(COMMAND_NAMES, inputs, strict=True):
+            if last_sent.get(name) != value:
+                session.receive(name, value)
+                last_sent[name] = value
+        session.tick()
+    return session

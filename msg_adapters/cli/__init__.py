@@ -1,0 +1,1 @@
+"""`clutch-sim`, the command line: `main` dispatches to one module per subcommand."""
