@@ -1,23 +1,9 @@
-"""Shared helpers: running the project's console commands as real processes."""
-
-import os
-import subprocess
-import sys
-from pathlib import Path
+"""Fixtures shared by every test: the CLI as a process, and lockstep nodes with a
+controller-like client. Paths and process helpers live in support.py."""
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / "config"
-
-
-def run_cli(*args: str, timeout_s: float = 120.0, cwd: Path | None = None,
-            env: dict | None = None) -> subprocess.CompletedProcess:
-    """`clutch-sim ARGS` in a fresh interpreter, with a hard timeout."""
-    return subprocess.run([sys.executable, "-m", "msg_adapters.cli", *args], cwd=cwd or ROOT,
-                          capture_output=True, text=True, timeout=timeout_s,
-                          env={**os.environ, "PYTHONPATH": str(ROOT), **(env or {})},
-                          check=False)
+from support import NodeProcess, run_cli, unique_domain_id
 
 
 @pytest.fixture
@@ -29,7 +15,7 @@ def cli():
 def lockstep_node():
     """Factory: start a lockstep node in namespace /clutch with extra ROS args, return a
     ready Controller. Everything is stopped at the end of the test."""
-    from node_harness import Controller, NodeProcess, unique_domain_id
+    from node_harness import Controller
 
     started = []
 

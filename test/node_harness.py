@@ -1,16 +1,10 @@
-"""A real clutch_sim node process and a controller-like client talking to it over topics.
+"""A controller-like client talking to a real clutch_sim node process over topics.
 
 Each harness gets its own ROS domain id, so tests run in parallel without cross-talk. Every
 wait has a timeout and every process a hard kill, so nothing hangs CI.
 """
 
-import itertools
-import os
-import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -24,55 +18,11 @@ from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
 
 import msg_adapters.ros_env  # noqa: F401
+from support import NodeProcess
 
-ROOT = Path(__file__).resolve().parents[1]
 STATE_TOPICS = {"joint_states": JointState, "clutch_torque": Float64, "slip": Float64,
                 "applied_normal_force": Float64, "power": Float64, "shift_position": Float64,
                 "locked": Bool, "engaged": Bool, "faulted": Bool, "temperature": Temperature}
-_domain_counter = itertools.count()
-
-
-def unique_domain_id() -> int:
-    """Distinct per xdist worker and per harness: 100-159 for worker 0, 160-219 for gw1."""
-    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:] or 0)
-    return 100 + 60 * (worker % 2) + next(_domain_counter) % 60
-
-
-def node_command(*ros_args: str) -> list[str]:
-    return [sys.executable, "-m", "msg_adapters.node", "--ros-args", *ros_args]
-
-
-class NodeProcess:
-    """The node under test as its own process."""
-
-    def __init__(self, domain_id: int, ros_args: list[str],
-                 file_size_limit_bytes: int | None = None):
-        """`file_size_limit_bytes` caps every file the node writes (RLIMIT_FSIZE, set by
-        util-linux prlimit, which then executes the node): past it writes fail as on a full
-        disk."""
-        command = node_command(*ros_args)
-        if file_size_limit_bytes is not None:
-            command = ["prlimit", f"--fsize={file_size_limit_bytes}", "--", *command]
-        self.process = subprocess.Popen(
-            command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            env={**os.environ, "ROS_DOMAIN_ID": str(domain_id), "PYTHONPATH": str(ROOT),
-                 "PYTHONUNBUFFERED": "1"})
-
-    def stop(self, sig: int = signal.SIGTERM, timeout_s: float = 5.0) -> tuple[int, float]:
-        """Send `sig`; returns (exit code, seconds until it exited). Kills after timeout."""
-        start = time.monotonic()
-        if self.process.poll() is None:
-            self.process.send_signal(sig)
-        try:
-            code = self.process.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            code = self.process.wait(timeout=5)
-        return code, time.monotonic() - start
-
-    def output(self) -> tuple[str, str]:
-        out, err = self.process.communicate(timeout=5)
-        return out, err
 
 
 class Controller:

@@ -19,8 +19,8 @@ from rosbags.highlevel import AnyReader
 from clutch_sim.bag import BagError, BagWriter, qos_profile, recover
 from msg_adapters.cli.main import main
 from msg_adapters.messages.definitions import message_definition, type_description_hash
+from support import child_env
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
 FLOAT64 = "std_msgs/msg/Float64"
 KILL_WINDOW_NS = 1_000_000_000  # data up to 1 s before the kill must survive
 CHILD_TIMEOUT_S = 20.0
@@ -92,7 +92,7 @@ def write_float_bag(bag_dir, count, **options):
 
 def kill_writer_after(bag_dir, seconds):
     """Run WRITER_CHILD on ``bag_dir``, SIGKILL it after ``seconds``; return the kill time (ns)."""
-    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))
+    env = child_env()
     child = subprocess.Popen(
         [sys.executable, "-c", WRITER_CHILD, str(bag_dir)],
         env=env,

@@ -1,6 +1,5 @@
 """Every validation rule: one message naming the parameter, the value and the rule."""
 
-from pathlib import Path
 
 import pytest
 import yaml
@@ -8,8 +7,7 @@ import yaml
 from clutch_sim.config.parameters import ParameterError, validate
 from clutch_sim.config.params_file import ConfigFileError, load_params
 from clutch_sim.config.schema import PARAMETERS
-
-CONFIG = Path(__file__).resolve().parents[1] / "config"
+from support import CONFIG
 
 TEMPERATURE_MODEL = {"friction.model": "temperature"}
 MATRIX_MODEL = {"friction.model": "temperature_velocity"}

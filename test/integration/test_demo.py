@@ -2,8 +2,7 @@
 
 import json
 
-from conftest import run_cli
-from node_harness import unique_domain_id
+from support import run_cli, unique_domain_id
 
 
 def test_demo_engages_locks_heats_up_and_leaves_bag_and_plot(tmp_path):

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import CONFIG, run_cli
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message
@@ -16,6 +15,7 @@ from rosbags.highlevel import AnyReader
 
 from clutch_sim.model.geometry import effective_radius_m
 from msg_adapters.messages.state_messages import STATE_TYPES
+from support import CONFIG, run_cli
 
 RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
 STATE_TOPICS = sorted(f"/clutch/{name}" for name in STATE_TYPES)

@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from conftest import ROOT
+from support import ROOT, child_env
 
 CHILD = """
 import ctypes
@@ -23,6 +23,6 @@ print(libc.sbrk(0) - before >= len(block))
 
 def test_timer_slack_and_resident_heap_take_effect():
     done = subprocess.run([sys.executable, "-c", CHILD], cwd=ROOT, capture_output=True,
-                          text=True, timeout=60, check=False, env={"PYTHONPATH": str(ROOT)})
+                          text=True, timeout=60, check=False, env=child_env())
     assert done.returncode == 0, done.stderr
     assert done.stdout.split() == ["1", "True", "True"]

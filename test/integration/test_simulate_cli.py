@@ -3,9 +3,9 @@
 import csv
 
 import pytest
-from conftest import CONFIG
 
 from clutch_sim.run.scenario import ScenarioError, parse_scenario
+from support import CONFIG
 
 HEADER = ("time,base_speed,follower_speed,slip,clutch_torque,normal_force,temperature,power,"
           "heat,locked,engaged,faulted,shift_position")

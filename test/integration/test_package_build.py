@@ -7,7 +7,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT
+
+from support import ROOT
 
 
 def test_colcon_build_installs_the_ros_package(tmp_path):

@@ -5,10 +5,11 @@ import signal
 import time
 
 import pytest
-from node_harness import NodeProcess, sim_time, speeds, unique_domain_id
 from rcl_interfaces.msg import ParameterType, ParameterValue
 
 from clutch_sim.model.geometry import effective_radius_m
+from node_harness import sim_time, speeds
+from support import NodeProcess, unique_domain_id
 
 RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
 PERIOD_S = 0.001

@@ -9,17 +9,12 @@ burst of load from other processes does not fail the test.
 """
 
 import itertools
-import os
 import signal
 import statistics
-import subprocess
-import sys
 import time
 
 import pytest
 import rclpy
-from conftest import ROOT, run_cli
-from node_harness import unique_domain_id
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -28,6 +23,7 @@ from rosgraph_msgs.msg import Clock
 from clutch_sim.bag import BagError
 from clutch_sim.bag.reader import read_bag
 from msg_adapters.bag_player import load_schedule, message_class
+from support import ChildProcess, cli_command, run_cli, unique_domain_id
 
 try:  # the C++ executor: a callback runs ~0.1 ms sooner, so arrival times are sharper
     from rclpy.experimental import EventsExecutor as _Executor
@@ -117,36 +113,10 @@ def listen(bag):
         listener.close()
 
 
-class Replay:
-    """`clutch-sim replay ARGS` as a real process on `domain_id`."""
-
-    def __init__(self, domain_id: int, *args: str):
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "msg_adapters.cli", "replay", *args], cwd=ROOT,
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-            env={**os.environ, "ROS_DOMAIN_ID": str(domain_id), "PYTHONPATH": str(ROOT)})
-        self.stdout = self.stderr = ""
-
-    def finish(self, timeout_s: float = 5.0) -> int:
-        """Exit code; kills the process if it has not exited within `timeout_s` (s)."""
-        try:
-            self.stdout, self.stderr = self.process.communicate(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.stdout, self.stderr = self.process.communicate(timeout=5)
-            raise
-        return self.process.returncode
-
-    def kill(self) -> None:
-        if self.process.poll() is None:
-            self.process.kill()
-            self.process.communicate(timeout=5)
-
-
 def play(listener: Listener, domain_id: int, *args: str, expected: dict[str, int]):
     """Run a replay to its end while `listener` spins; returns (exit code, stderr). Waits
     until the process has exited and `expected` message counts arrived (at most 1 s more)."""
-    replay = Replay(domain_id, *args)
+    replay = ChildProcess(cli_command("replay", *args), domain_id)
     try:
         deadline = time.monotonic() + PROCESS_TIMEOUT_S
         exited_at = None
@@ -266,8 +236,9 @@ def test_signal_stops_a_looping_replay_cleanly(bag, listen, sig):
     listener, domain_id = listen((JOINTS,), clock=True)
     start_ns = 250_000_000
     per_pass = sum(1 for log_time, _ in bag.raw[JOINTS] if log_time >= start_ns)
-    replay = Replay(domain_id, str(bag.path), "--loop", "--clock", "--start-offset", "0.25",
-                    "--topics", JOINTS, *WAIT)
+    replay = ChildProcess(cli_command("replay", str(bag.path), "--loop", "--clock",
+                                      "--start-offset", "0.25", "--topics", JOINTS, *WAIT),
+                          domain_id)
     try:
         deadline = time.monotonic() + PROCESS_TIMEOUT_S
         while len(listener.arrivals[JOINTS]) < per_pass + 20:  # into the second pass
