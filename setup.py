@@ -26,7 +26,7 @@ setup(
         ("share/" + package_name + "/launch", glob("launch/*.py")),
     ],
     python_requires=">=3.11",
-    install_requires=["setuptools", "numpy", "pyyaml", "mcap>=1.6", "mcap-ros2-support>=0.5",
+    install_requires=["setuptools", "pyyaml", "mcap>=1.6", "mcap-ros2-support>=0.5",
                       "zstandard", "lz4", "matplotlib"],
     extras_require={
         "ros": ROS_WHEELS,

@@ -1,4 +1,4 @@
-"""Cone clutch plant simulator core: plain Python and numpy, no ROS imports.
+"""Cone clutch plant simulator core: plain Python, no ROS imports.
 
 The Simscape Driveline Cone Clutch semantics between two shaft inertias. Layers, each
 importing only the ones before it: ``config`` (parameters) -> ``model`` (the physics) ->

@@ -1,6 +1,6 @@
 """rosbag2 (ROS 2 Jazzy, MCAP storage) bag writing and crash recovery.
 
-Pure Python (numpy, zstandard, yaml; ``mcap`` for reading): no rclpy or ROS message
+Pure Python (zstandard, yaml; ``mcap`` for reading): no rclpy or ROS message
 imports. Messages come in already serialised as CDR; schemas come from
 ``msg_adapters.messages.definitions``.
 """

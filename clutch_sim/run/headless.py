@@ -9,7 +9,7 @@ from clutch_sim.run.session import Event, Session, TickObserver
 
 
 def settle_heap() -> None:
-    """Move everything loaded so far (ROS, numpy, the plant) out of the garbage collector's
+    """Move everything loaded so far (ROS, the plant) out of the garbage collector's
     sight: a run allocates many short-lived objects, and collections that rescan the whole
     heap would otherwise cost a third of the run time (bench/simulate_record.py)."""
     gc.collect()
