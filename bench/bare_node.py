@@ -35,10 +35,9 @@ overruns (ticks more than one full period past their deadline), per-tick work ti
 (``resource.getrusage``, all threads, and ``time.thread_time``, main thread).  A JSON report is
 written to stdout at exit (after ``--duration`` seconds or on SIGINT/SIGTERM).
 
-Example::
+Example, from the repository root (``--fifo-prio 0`` for normal scheduling)::
 
-    AMENT_PREFIX_PATH=/work/venv ROS_DOMAIN_ID=62 /work/venv/bin/python bench/bare_node.py \
-        --executor events --rate 1000 --duration 60
+    ROS_DOMAIN_ID=62 python bench/bare_node.py --executor events --rate 1000 --duration 60
 """
 
 from __future__ import annotations

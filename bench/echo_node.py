@@ -4,10 +4,9 @@
 The value is republished from inside the subscription callback, i.e. immediately; the node
 does nothing else.  ``latency_probe.py --mode rtt`` measures ping -> pong with it.
 
-Example::
+Example, from the repository root::
 
-    AMENT_PREFIX_PATH=/work/venv ROS_DOMAIN_ID=62 /work/venv/bin/python bench/echo_node.py \
-        --executor events --duration 60
+    ROS_DOMAIN_ID=62 python bench/echo_node.py --executor events --duration 60
 """
 
 from __future__ import annotations

@@ -14,10 +14,9 @@ before ``publish()`` and at the entry of the subscription callback.  Samples are
 random gap (``--gap-ms``) so that, in ``cmd`` mode, commands hit random phases of the node's
 tick.  A JSON report (µs) is written to stdout.
 
-Example::
+Example, from the repository root, against ``bare_node.py --namespace /bench``::
 
-    AMENT_PREFIX_PATH=/work/venv ROS_DOMAIN_ID=62 /work/venv/bin/python bench/latency_probe.py \
-        --mode cmd --namespace /bench --samples 2000
+    ROS_DOMAIN_ID=62 python bench/latency_probe.py --mode cmd --namespace /bench --samples 2000
 """
 
 from __future__ import annotations

@@ -1,13 +1,14 @@
 """The clutch_sim node in real time against a bare rclpy node, side by side in one run.
 
 Run: python bench/node_realtime.py [--duration 60] [--record] [--sweep 1000 2000 ...] [--trials 3]
+     [--warmup 2] [--fifo-prio 50] [--latency-samples 1000] [--domain-id 90]
 
 1. 1 kHz publish (10 kHz step) for --duration s: the bare node (bench/bare_node.py, same 10
    messages per tick, same EventsExecutor loop), the product node and the stall probe
    (bench/stall_probe.py: the same loop with no work and no ROS) one after the other:
    overruns (whole periods lost) and late ticks (ticks that lost any), counted alike for all
-   three, p99 deviation of each node's own publish period, CPU (from /proc, after a 2 s
-   warm-up). Targets: no overrun, p99 <= 100 us, CPU <= 1.3 x the bare node's.
+   three, p99 deviation of each node's own publish period, CPU (from /proc, after --warmup
+   s). Targets: no overrun, p99 <= 100 us, CPU <= 1.3 x the bare node's.
 2. Highest publish rate each node sustains, --trials rounds of --sweep-duration s per rate
    (the step rate the smallest multiple of it >= 10 kHz). Target: >= 80 % of the bare node's.
    This VM stops every process for > 1 ms several times a minute, so no rate runs free of
@@ -17,8 +18,9 @@ Run: python bench/node_realtime.py [--duration 60] [--record] [--sweep 1000 2000
 3. Command latency: a probe process publishes normal_force and waits for the first
    applied_normal_force that carries it, against both nodes, and the bare echo round trip
    (bench/echo_node.py). Target: node p50 <= echo p50 + one publish period.
-With --record the product node records its run to a bag (issue: recording must not cost the
-deadline). Each run uses its own ROS_DOMAIN_ID.
+With --record the product node records its run to a bag (recording must not cost the
+deadline). Each run uses its own ROS_DOMAIN_ID, from --domain-id to --domain-id + 5.
+All three loops run in SCHED_FIFO at --fifo-prio (0: normal scheduling, e.g. for a smoke test).
 """
 
 import argparse
@@ -39,9 +41,7 @@ from msg_adapters.realtime_loop import guard_window_ns
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
 CLOCK_TICKS_PER_S = os.sysconf("SC_CLK_TCK")
-WARMUP_S = 2.0
 STEP_RATE_HZ = 10_000.0
-FIFO_PRIORITY = 50  # the same real-time priority and loop scheme for both nodes
 # Share of periods a loop may lose beyond the probe's and still count as keeping up: the
 # rounds of one loop at one rate differ by up to about 1 % of periods on this VM (the node
 # at 4 kHz: 0.15 to 1.4 %), while a loop that cannot keep up loses several % and more.
@@ -58,48 +58,50 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS_PER_S  # utime + stime
 
 
-def product_command(rate_hz: float, bag: Path | None) -> list[str]:
+def product_command(rate_hz: float, bag: Path | None, fifo_priority: int) -> list[str]:
     command = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
                "__ns:=/bench_node", "-p", "sim.mode:=realtime", "-p",
                f"sim.publish_rate:={rate_hz}", "-p",
                f"sim.step_rate:={rate_hz * math.ceil(STEP_RATE_HZ / rate_hz)}", "-p",
-               f"sim.realtime_priority:={FIFO_PRIORITY}"]
+               f"sim.realtime_priority:={fifo_priority}"]
     if bag is not None:
         command += ["-p", "record.enabled:=true", "-p", f"record.path:={bag}"]
     return command
 
 
-def bare_command(rate_hz: float, duration_s: float) -> list[str]:
+def bare_command(rate_hz: float, duration_s: float, warmup_s: float,
+                 fifo_priority: int) -> list[str]:
     guard_us = str(guard_window_ns(round(1e9 / rate_hz)) / 1000)  # the product's rule
     return [sys.executable, str(BENCH / "bare_node.py"), "--rate", str(rate_hz),
-            "--duration", str(duration_s + WARMUP_S + 5.0), "--warmup", str(WARMUP_S),
+            "--duration", str(duration_s + warmup_s + 5.0), "--warmup", str(warmup_s),
             "--namespace", "/bench_node", "--scheme", "loop", "--executor", "events",
             "--guard-us", guard_us, "--busy-us", guard_us, "--no-drain-at-tick", "--fifo-prio",
-            str(FIFO_PRIORITY)]
+            str(fifo_priority)]
 
 
-def probe_command(rate_hz: float) -> list[str]:
+def probe_command(rate_hz: float, warmup_s: float, fifo_priority: int) -> list[str]:
     guard_us = str(guard_window_ns(round(1e9 / rate_hz)) / 1000)
     return [sys.executable, str(BENCH / "stall_probe.py"), "--rate", str(rate_hz),
-            "--duration", "1e6", "--warmup", str(WARMUP_S), "--guard-us", guard_us,
-            "--fifo-prio", str(FIFO_PRIORITY)]
+            "--duration", "1e6", "--warmup", str(warmup_s), "--guard-us", guard_us,
+            "--fifo-prio", str(fifo_priority)]
 
 
-def run_node(kind: str, rate_hz: float, duration_s: float, domain_id: int,
+def run_node(args, kind: str, rate_hz: float, duration_s: float, domain_id: int,
              bag: Path | None = None, probe: bool = False) -> dict:
     """Start one loop ("bare", "node" or the stall "probe"), measure its CPU over
-    `duration_s` after the warm-up (optionally with the latency probe running against it),
-    stop it with SIGINT and collect its statistics: overruns (whole periods lost) and
-    late_ticks (ticks that lost any), counted alike for all three."""
-    command = {"node": lambda: product_command(rate_hz, bag),
-               "bare": lambda: bare_command(rate_hz, duration_s),
-               "probe": lambda: probe_command(rate_hz)}[kind]()
+    `duration_s` after the warm-up of `args.warmup` s (optionally with the latency probe
+    running against it), stop it with SIGINT and collect its statistics: overruns (whole
+    periods lost) and late_ticks (ticks that lost any), counted alike for all three."""
+    command = {"node": lambda: product_command(rate_hz, bag, args.fifo_prio),
+               "bare": lambda: bare_command(rate_hz, duration_s, args.warmup, args.fifo_prio),
+               "probe": lambda: probe_command(rate_hz, args.warmup, args.fifo_prio)}[kind]()
     process = subprocess.Popen(command, cwd=ROOT, env=_env(domain_id), stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
     try:
-        time.sleep(WARMUP_S)
+        time.sleep(args.warmup)
         cpu_start, wall_start = _cpu_s(process.pid), time.monotonic()
-        latency = _probe("cmd", domain_id, "/bench_node") if probe else None
+        latency = (_probe("cmd", domain_id, "/bench_node", args.latency_samples) if probe
+                   else None)
         time.sleep(max(0.0, duration_s - (time.monotonic() - wall_start)))
         cpu_s, wall_s = _cpu_s(process.pid) - cpu_start, time.monotonic() - wall_start
         process.send_signal(signal.SIGINT)
@@ -128,7 +130,7 @@ def run_node(kind: str, rate_hz: float, duration_s: float, domain_id: int,
     return result
 
 
-def _probe(mode: str, domain_id: int, namespace: str, samples: int = 1000) -> dict:
+def _probe(mode: str, domain_id: int, namespace: str, samples: int) -> dict:
     command = [sys.executable, str(BENCH / "latency_probe.py"), "--mode", mode, "--samples",
                str(samples), "--namespace", namespace]
     done = subprocess.run(command, cwd=ROOT, env=_env(domain_id), capture_output=True,
@@ -137,12 +139,12 @@ def _probe(mode: str, domain_id: int, namespace: str, samples: int = 1000) -> di
     return {"median_us": report.get("median_us"), "p99_us": report.get("p99_us")}
 
 
-def echo_round_trip(domain_id: int) -> dict:
+def echo_round_trip(domain_id: int, samples: int) -> dict:
     echo = subprocess.Popen([sys.executable, str(BENCH / "echo_node.py")], cwd=ROOT,
                             env=_env(domain_id), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
-        return _probe("rtt", domain_id, "")
+        return _probe("rtt", domain_id, "", samples)
     finally:
         echo.send_signal(signal.SIGINT)
         try:
@@ -164,7 +166,8 @@ def sweep(args, bag) -> None:
         fractions = {kind: [] for kind in kinds}
         for trial in range(args.trials):
             for index, kind in enumerate(kinds):
-                result = run_node(kind, rate, args.sweep_duration, args.domain_id + 3 + index,
+                result = run_node(args, kind, rate, args.sweep_duration,
+                                  args.domain_id + 3 + index,
                                   bag(f"sweep{rate:g}_{trial}") if kind == "node" else None)
                 fractions[kind].append(result["overruns"] / max(1, result["ticks"]))
                 print(f"  {rate:6g} Hz {kind:5} {_overrun_text(result)}  p99 "
@@ -192,19 +195,32 @@ def main() -> None:
                         help="publish rates for the highest-rate search, Hz")
     parser.add_argument("--sweep-duration", type=float, default=10.0)
     parser.add_argument("--trials", type=int, default=3, help="rounds per sweep rate")
-    parser.add_argument("--domain-id", type=int, default=90)
+    parser.add_argument("--domain-id", type=int, default=90,
+                        help="first of the 6 consecutive ROS domain ids the runs use")
+    parser.add_argument("--warmup", type=float, default=2.0,
+                        help="s each loop runs before it is measured")
+    parser.add_argument("--fifo-prio", type=int, default=50,
+                        help="SCHED_FIFO priority of all three loops; 0: normal scheduling")
+    parser.add_argument("--latency-samples", type=int, default=1000,
+                        help="commands (and echo pings) the latency probe times per run")
     args = parser.parse_args()
-    work = Path(tempfile.mkdtemp(prefix="clutch_bench_"))
+    with tempfile.TemporaryDirectory(prefix="clutch_bench_") as work:  # the bags, if recorded
+        measure(args, Path(work))
+
+
+def measure(args, work: Path) -> None:
+    """Steps 1 and 3 at 1 kHz, then the sweep (step 2), printing the report."""
 
     def bag(name: str) -> Path | None:
         return work / name if args.record else None
 
     period_us = 1000.0
     print(f"1 kHz for {args.duration:g} s each{' (node recording)' if args.record else ''}")
-    bare = run_node("bare", 1000.0, args.duration, args.domain_id, probe=True)
-    node = run_node("node", 1000.0, args.duration, args.domain_id + 1, bag("run1k"), probe=True)
-    probe = run_node("probe", 1000.0, args.duration, args.domain_id + 2)
-    echo = echo_round_trip(args.domain_id + 2)
+    bare = run_node(args, "bare", 1000.0, args.duration, args.domain_id, probe=True)
+    node = run_node(args, "node", 1000.0, args.duration, args.domain_id + 1, bag("run1k"),
+                    probe=True)
+    probe = run_node(args, "probe", 1000.0, args.duration, args.domain_id + 2)
+    echo = echo_round_trip(args.domain_id + 2, args.latency_samples)
     for name, result in (("bare", bare), ("node", node)):
         print(f"  {name:5} {_overrun_text(result)}  period deviation p99 "
               f"{result['p99_us']:6.1f} us  CPU {100 * result['cpu_fraction']:5.1f} % of a core"

@@ -7,7 +7,7 @@ from clutch_sim.sim_time import to_ns
 
 def guard_window_ns(period_ns: int) -> int:
     """The busy-waited end of each period: 300 µs covers the executor's oversleep at p99.9
-    (bench/timing_study.py), but at most 30 % of the period, so that at high rates the busy
+    (bench/studies/timing_study.py), but at most 30 % of the period, so that at high rates the busy
     wait does not push a SCHED_FIFO loop into the kernel's real-time throttling (95 %)."""
     return min(300_000, (3 * period_ns) // 10)
 
@@ -17,7 +17,7 @@ SERVE_EXECUTOR_NS = 10_000_000  # however late the loop runs, callbacks wait at 
 
 
 class RealtimeLoop:
-    """Ticks the node every publish period on the steady clock (bench/timing_study.py chose
+    """Ticks the node every publish period on the steady clock (bench/studies/timing_study.py chose
     this scheme on measurements): the executor serves callbacks and services until the
     guard window before the deadline, the rest is busy-waited, so a tick starts within a few
     µs of its deadline. Commands that arrive in the guard window wait for the next tick. A

@@ -1,4 +1,4 @@
-"""Process settings that make a 1 kHz Python loop regular on Linux (bench/timing_study.py
+"""Process settings that make a 1 kHz Python loop regular on Linux (bench/studies/timing_study.py
 measured them): 1 ns timer slack, a heap that keeps its pages and, where allowed,
 SCHED_FIFO for the loop thread."""
 

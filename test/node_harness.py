@@ -25,6 +25,9 @@ STATE_TOPICS = {"joint_states": JointState, "clutch_torque": Float64, "slip": Fl
                 "locked": Bool, "engaged": Bool, "faulted": Bool, "temperature": Temperature}
 
 
+SERVICE_SETTLE_S = 0.3
+
+
 class Controller:
     """Plays the controller under test: publishes commands, calls services, collects state."""
 
@@ -69,6 +72,13 @@ class Controller:
             return (all(c.service_is_ready() for c in self.clients.values())
                     and all(self.node.count_publishers(f"{self.ns}/{t}") for t in STATE_TOPICS))
         self.spin_until(ready, timeout_s, "the node's services and topics")
+        # service_is_ready() says our side has matched the node's service. The node matches
+        # our reply reader on its own discovery schedule, and rmw_fastrtps drops a reply
+        # whose reader is not matched within 100 ms: on a loaded machine the first call's
+        # answer was lost once (a 20 s timeout). Give the node's discovery time to catch up.
+        settle_until = time.monotonic() + SERVICE_SETTLE_S
+        self.spin_until(lambda: time.monotonic() > settle_until, 2 * SERVICE_SETTLE_S,
+                        "the node's side of the services")
 
     def publish(self, name: str, value: float, topic: str | None = None) -> None:
         """Publish a command and wait until the node has acknowledged it (reliable QoS), so

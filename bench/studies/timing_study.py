@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """Timing study driver: which rclpy timing scheme gives the most regular 1 kHz tick.
 
-Runs ``bare_node.py`` (and ``echo_node.py`` / ``latency_probe.py``) as subprocesses, one at a
-time, each with a hard timeout, and collects their JSON reports.  For every run it also
-records how busy the rest of the machine was (``other_cores``: CPU cores used by other
-processes during the run, from ``/proc/stat`` minus the child's own CPU; ``steal_cores``:
-time the hypervisor ran something else on our vCPUs; ``cpu_psi``: share of the run during
-which some task waited for a CPU, from ``/proc/pressure/cpu``), because the machine is shared
-and noisy: runs with ``steal_cores`` above ~0.01 were much worse for every scheme.
+Runs ``bench/bare_node.py`` (and ``bench/echo_node.py`` / ``bench/latency_probe.py``) as
+subprocesses, one at a time, each with a hard timeout, and collects their JSON reports.  For
+every run it also records how busy the rest of the machine was (``other_cores``: CPU cores
+used by other processes during the run, from ``/proc/stat`` minus the child's own CPU;
+``steal_cores``: time the hypervisor ran something else on our vCPUs; ``cpu_psi``: share of
+the run during which some task waited for a CPU, from ``/proc/pressure/cpu``), because the
+machine is shared and noisy: runs with ``steal_cores`` above ~0.01 were much worse for every
+scheme.
 
 Suites (positional, any order; ``all`` = every suite):
 
@@ -24,9 +25,9 @@ Suites (positional, any order; ``all`` = every suite):
 
 Every result is appended as one JSON line to ``--out``; a Markdown summary goes to stdout.
 
-Example::
+Example, from the repository root (the children run with this interpreter and environment)::
 
-    AMENT_PREFIX_PATH=/work/venv /work/venv/bin/python bench/timing_study.py \
+    python bench/studies/timing_study.py \
         --domain-id 63 --out /tmp/clutch_timing.jsonl noise schemes sweep latency target
 """
 
@@ -43,7 +44,8 @@ import time
 from pathlib import Path
 from typing import Self
 
-HERE = Path(__file__).resolve().parent
+# The helpers stay in bench/, where bench/node_realtime.py runs them too.
+BENCH = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
 
 #: Prepended to every scheme's arguments (later options win), so that a scheme only states
@@ -249,7 +251,7 @@ def _stop(proc: subprocess.Popen, grace_s: float = 5.0) -> tuple[str, str]:
 
 def run_bare(args: argparse.Namespace, extra: list[str], rate: float, duration: float) -> dict:
     """Run one bare_node.py measurement and return its report plus machine-load data."""
-    cmd = [PYTHON, str(HERE / "bare_node.py"), "--rate", str(rate),
+    cmd = [PYTHON, str(BENCH / "bare_node.py"), "--rate", str(rate),
            "--duration", str(duration), "--warmup", str(args.warmup), *NEUTRAL, *extra]
     with LoadMeter() as meter:
         try:
@@ -267,7 +269,7 @@ def run_rtt(args: argparse.Namespace, executor: str) -> dict:
     """Bare ping -> pong round trip with echo_node.py (``executor``) and latency_probe.py."""
     env = child_env(args.domain_id)
     echo = subprocess.Popen(
-        [PYTHON, str(HERE / "echo_node.py"), "--executor", executor,
+        [PYTHON, str(BENCH / "echo_node.py"), "--executor", executor,
          "--duration", str(args.latency_timeout)],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -283,7 +285,7 @@ def run_rtt(args: argparse.Namespace, executor: str) -> dict:
 def run_cmd_latency(args: argparse.Namespace, scheme: str) -> dict:
     """Command -> state latency of bare_node.py running ``scheme`` at 1 kHz in /bench."""
     env = child_env(args.domain_id)
-    bare_cmd = [PYTHON, str(HERE / "bare_node.py"), "--namespace", "/bench", "--rate", "1000",
+    bare_cmd = [PYTHON, str(BENCH / "bare_node.py"), "--namespace", "/bench", "--rate", "1000",
                 "--duration", "0", "--warmup", "1", *NEUTRAL, *SCHEMES[scheme][1]]
     bare = subprocess.Popen(bare_cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
@@ -298,7 +300,7 @@ def run_cmd_latency(args: argparse.Namespace, scheme: str) -> dict:
 
 
 def _probe(args: argparse.Namespace, mode_args: list[str], env: dict) -> dict:
-    cmd = [PYTHON, str(HERE / "latency_probe.py"), *mode_args,
+    cmd = [PYTHON, str(BENCH / "latency_probe.py"), *mode_args,
            "--samples", str(args.latency_samples)]
     try:
         proc = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False,

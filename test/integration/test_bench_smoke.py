@@ -1,0 +1,98 @@
+"""Every live benchmark in bench/ runs for about a second and prints its report, so a script
+broken by a change fails here instead of the next time someone measures. The frozen studies
+in bench/studies/ are not run. The scripts run one after another in one test (each would
+load the machine for the parallel test workers) and in normal scheduling, never SCHED_FIFO,
+so they cannot starve those workers."""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+from support import ROOT, child_env, unique_domain_id
+
+# node_realtime.py gives its runs the domain ids --domain-id to --domain-id + 5.
+NODE_REALTIME_DOMAIN_IDS = 6
+
+# (script in bench/ and its options for a short run; regular expressions its output must
+# match, one line each; hard timeout in s). The timeouts add up to less than pytest's 120 s.
+# node_realtime.py also runs bare_node.py, stall_probe.py, echo_node.py and latency_probe.py
+# (the echo round trip line comes from the last two); bare_node.py and stall_probe.py run on
+# their own as well, with their default options.
+RUNS = [
+    (["model_steps.py", "--seconds", "0.05", "--repeats", "1"],
+     [r"^fixed +[\d,]+ +1\.00$",
+      r"^fixed friction (meets|MISSES) the 100,000 steps/s target$"], 10),
+    (["simulate_record.py", "--repeats", "1"],
+     [r"^simulate --record +median wall +[\d.]+ ms = +[\d.]+ x real time",
+      r"^whole command with start-up: [\d.]+ s$",
+      r"^simulate --record (meets|MISSES) the 20 x real time target$"], 10),
+    (["bag_write.py", "--messages", "2000", "--repeats", "1"],
+     [r"^ +12-byte payload: write +[\d.]+ us/message \((meets|MISSES)\), write_batch of 14 +"
+      r"[\d.]+ us/message \((meets|MISSES)\), longest batch +[\d.]+ us$"], 10),
+    (["node_tick.py", "--ticks", "1000"],
+     [r"^  recording: median +[\d.]+ us, p99 +[\d.]+ us, longest +[\d.]+ us$",
+      r"^  recording adds -?[\d.]+ us per tick \(medians\)$"], 10),
+    (["bare_node.py", "--duration", "1", "--warmup", "0.2", "--fifo-prio", "0"],
+     [r'^\{.*"fifo": false, .*"ticks": [1-9]\d*, .*\}$'], 10),
+    (["stall_probe.py", "--duration", "1", "--warmup", "0.2", "--fifo-prio", "0"],
+     [r'^\{"ticks": [1-9]\d*, .*"period_deviation_p99_us": \d+, .*\}$'], 10),
+    # A warm-up of 1 s leaves the product node time to start before it is stopped.
+    (["node_realtime.py", "--duration", "1", "--warmup", "1", "--record", "--fifo-prio", "0",
+      "--latency-samples", "20", "--sweep", "1000", "--sweep-duration", "0.5", "--trials", "1"],
+     [r"^  node +overruns +\d+ in +\d+ late ticks +period deviation p99 +[\d.]+ us +CPU +"
+      r"[\d.]+ % of a core +command latency p50 +[\d.]+ us",
+      r"^  echo round trip p50 [\d.]+ us, p99 [\d.]+ us$",
+      r"^  verdict: overruns (ok|MISS), p99 (ok|MISS), CPU (ok|MISS), latency (ok|MISS)$",
+      r"^  highest rate losing at most 1 % of periods more than the probe: bare 1000 Hz, node "
+      r"\d+ Hz = +\d+ %"], 50),
+]
+
+
+def consecutive_domain_ids(count: int) -> list[int]:
+    """`count` consecutive ids, all handed out by unique_domain_id() to this worker, so no
+    other test uses them meanwhile (drawn on where the worker's range wraps around)."""
+    ids = [unique_domain_id() for _ in range(count)]
+    while ids[-1] - ids[0] != count - 1:
+        ids = [*ids[1:], unique_domain_id()]
+    return ids
+
+
+def run_script(command: list[str], domain_id: int, timeout_s: float) -> tuple[str, str]:
+    """Run a bench script to its end; returns (error or "", its output). The script gets its
+    own process group, so a timeout also kills the processes it started."""
+    process = subprocess.Popen([sys.executable, str(ROOT / "bench" / command[0]), *command[1:]],
+                               cwd=ROOT, env=child_env(domain_id), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        stdout, stderr = process.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(process.pid, signal.SIGKILL)
+        stdout, stderr = process.communicate()
+        return f"no exit within {timeout_s:g} s", stdout + stderr
+    if process.returncode != 0:
+        return f"exit code {process.returncode}", stdout + stderr
+    return "", stdout
+
+
+def test_every_live_benchmark_runs_and_reports():
+    failures, seconds = [], []
+    for command, patterns, timeout_s in RUNS:
+        script = command[0]
+        if script == "node_realtime.py":
+            domain_id = consecutive_domain_ids(NODE_REALTIME_DOMAIN_IDS)[0]
+            command = [*command, "--domain-id", str(domain_id)]
+        else:
+            domain_id = unique_domain_id()
+        start_s = time.monotonic()
+        error, output = run_script(command, domain_id, timeout_s)
+        seconds.append(f"{script} {time.monotonic() - start_s:.1f} s")
+        missing = [pattern for pattern in patterns
+                   if not re.search(pattern, output, re.MULTILINE)]
+        if error or missing:
+            reason = error or "no line matches " + ", ".join(repr(p) for p in missing)
+            failures.append(f"{' '.join(command)}: {reason}\n{output[-3000:]}")
+    print("; ".join(seconds))  # shown with -s, or beside a failure
+    assert not failures, "\n\n".join(failures)
