@@ -126,7 +126,7 @@ def main(argv=None) -> int:
         spin_for(executor, 0.5)  # let the reliable reader/writer handshake settle
         latencies = []
         lost = 0
-        base = 1000.0 + rng.randrange(1000) * 1e4
+        base = 1000.0 + rng.randrange(1000) * 1e2  # stays within limits.max_force (1e6 N)
         for i in range(args.warmup + args.samples):
             if stop.requested:
                 break

@@ -1,34 +1,37 @@
-# clutch_sim parameters: every parameter with its default, unit and meaning.
+# clutch_sim parameters: every parameter with its default, unit, range and meaning.
 # Use: clutch_sim_node --ros-args --params-file config/cone_clutch.yaml
 #      clutch-sim simulate --params config/cone_clutch.yaml --scenario ...
 # 'applies' says when a change made while the node runs takes effect: live (next step),
 # on_reset (after ~/reset), at_start (read-only while running: restart the node).
-# Units are SI, temperatures in kelvin, the cone half angle in degrees.
+# Units are SI, temperatures in kelvin, the cone half angle in degrees. A value outside its
+# range is refused with a message naming the parameter, the value and the rule.
 /**:
   ros__parameters:
     geometry:
-      # [m] Contact surface maximum diameter do; applies live
+      # [m] Contact surface maximum diameter do; 0.001 <= value <= 10; applies live
       outer_diameter: 0.15
-      # [m] Contact surface minimum diameter di (must be below do); applies live
+      # [m] Contact surface minimum diameter di (must be below do); 0.001 <= value <= 10; applies
+      # live
       inner_diameter: 0.1
-      # [deg] Cone half angle alpha; applies live
+      # [deg] Cone half angle alpha; 1 <= value < 90; applies live
       half_angle: 12.0
       # physical_signal: normal_force is the command; conserving_port: shift_force drives the
       # linkage body (physical_signal | conserving_port); applies on_reset
       shift_linkage_control: physical_signal
     shift_linkage:
-      # [kg] Mass of the shift linkage body; applies live
+      # [kg] Mass of the shift linkage body; 0.0001 <= value <= 1000; applies live
       mass: 0.5
-      # [m] Ring-hub clearance when disengaged: travel before contact; applies live
+      # [m] Ring-hub clearance when disengaged: travel before contact; 0 <= value <= 1; applies live
       clearance: 0.002
-      # [N/m] Ring stop contact stiffness; applies live
+      # [N/m] Ring stop contact stiffness; 1 <= value <= 1e+10; applies live
       stop_stiffness: 1000000.0
-      # [N*s/m] Ring stop contact damping; applies live
+      # [N*s/m] Ring stop contact damping; 0 <= value <= 1e+08; applies live
       stop_damping: 1000.0
       # Hard stop at the back: the linkage cannot travel past its disengaged rest position (same
       # stiffness and damping as the ring stop); applies live
       back_stop: true
-      # [N*s/m] Viscous friction coefficient opposing linkage motion; applies live
+      # [N*s/m] Viscous friction coefficient opposing linkage motion; 0 <= value <= 1e+08; applies
+      # live
       viscous_friction: 100.0
       # Linkage travel direction that disengages the clutch (negative | positive); applies live
       disengage_direction: negative
@@ -36,62 +39,69 @@
       # fixed kK; kK(|w|); kK(T) and kS(T); kK(T, |w|) and kS(T) (fixed | velocity | temperature |
       # temperature_velocity); applies live
       model: fixed
-      # [1] Static (peak) friction coefficient kS, models fixed and velocity; applies live
+      # [1] Static (peak) friction coefficient kS, models fixed and velocity; 0 < value <= 2;
+      # applies live
       static_coefficient: 0.35
-      # [1] Kinetic friction coefficient kK, model fixed; applies live
+      # [1] Kinetic friction coefficient kK, model fixed; 0 < value <= 2; applies live
       kinetic_coefficient: 0.3
-      # [rad/s] Slip speed breakpoints |w|, strictly increasing; applies live
+      # [rad/s] Slip speed breakpoints |w|, strictly increasing; 0 <= value <= 1e+07; applies live
       relative_velocity_vector: [0.0, 100.0, 200.0]
-      # [K] Temperature breakpoints, strictly increasing; applies live
+      # [K] Temperature breakpoints, strictly increasing; 0 < value <= 100000; applies live
       temperature_vector: [273.15, 373.15, 473.15]
-      # [1] kK at each relative velocity (model velocity) or temperature (model temperature);
-      # applies live
+      # [1] kK at each relative velocity (model velocity) or temperature (model temperature); 0 <
+      # value <= 2; applies live
       kinetic_coefficient_vector: [0.3, 0.28, 0.25]
-      # [1] kS at each temperature (models temperature and temperature_velocity); applies live
-      static_coefficient_vector: [0.35, 0.33, 0.3]
-      # [1] kK(T, |w|), row-major: one row per temperature, one column per relative velocity;
+      # [1] kS at each temperature (models temperature and temperature_velocity); 0 < value <= 2;
       # applies live
+      static_coefficient_vector: [0.35, 0.33, 0.3]
+      # [1] kK(T, |w|), row-major: one row per temperature, one column per relative velocity; 0 <
+      # value <= 2; applies live
       kinetic_coefficient_matrix: [0.3, 0.29, 0.28, 0.28, 0.27, 0.26, 0.25, 0.24, 0.23]
       # Table interpolation: linear, or smooth (modified Akima) (linear | smooth); applies live
       interpolation: linear
       # Outside the breakpoints: continue the edge slope, hold the edge value, or stop (linear |
       # nearest | error); applies live
       extrapolation: linear
-      # [rad/s] Slip speed below which an engaged clutch can lock; applies live
+      # [rad/s] Slip speed below which an engaged clutch can lock; 0 < value <= 10; applies live
       velocity_tolerance: 0.001
-      # [N] Normal force at or below which no friction torque is applied; applies live
+      # [N] Normal force at or below which no friction torque is applied; 0 <= value <= 1e+06;
+      # applies live
       threshold_force: 1.0
-      # [N*m*s/rad] Viscous drag torque coefficient between the shafts; applies live
+      # [N*m*s/rad] Viscous drag torque coefficient between the shafts; 0 <= value <= 10000; applies
+      # live
       viscous_drag_coefficient: 0.0
     thermal:
-      # [J/K] Thermal mass of the clutch; applies live
+      # [J/K] Thermal mass of the clutch; 0.001 <= value <= 1e+09; applies live
       mass: 50.0
-      # [K] Clutch temperature at start; applies on_reset
+      # [K] Clutch temperature at start (at most limits.max_temperature); 0 < value <= 100000;
+      # applies on_reset
       initial_temperature: 300.0
-      # [K] Ambient temperature; applies live
+      # [K] Ambient temperature (at most limits.max_temperature); 0 < value <= 100000; applies live
       ambient_temperature: 300.0
-      # [W/K] Thermal conductance to ambient; 0 is an insulated mass; applies live
+      # [W/K] Thermal conductance to ambient; 0 is an insulated mass; 0 <= value <= 1e+06; applies
+      # live
       ambient_conductance: 0.0
     plant:
-      # [kg*m^2] Base (drive) shaft inertia J_B; applies live
+      # [kg*m^2] Base (drive) shaft inertia J_B; 1e-06 <= value <= 10000; applies live
       base_inertia: 0.1
-      # [kg*m^2] Follower (driven) shaft inertia J_F; applies live
+      # [kg*m^2] Follower (driven) shaft inertia J_F; 1e-06 <= value <= 10000; applies live
       follower_inertia: 0.2
-      # [N*m*s/rad] Viscous damping of the base shaft; applies live
+      # [N*m*s/rad] Viscous damping of the base shaft; 0 <= value <= 10000; applies live
       base_damping: 0.0
-      # [N*m*s/rad] Viscous damping of the follower shaft; applies live
+      # [N*m*s/rad] Viscous damping of the follower shaft; 0 <= value <= 10000; applies live
       follower_damping: 0.0
-      # [N*m] Drive torque on the base shaft when no command is received; applies live
+      # [N*m] Drive torque on the base shaft when no command is received (|value| at most
+      # limits.max_torque); applies live
       drive_torque: 0.0
-      # [N*m] Resisting load torque on the follower shaft when no command is received; applies
-      # live
+      # [N*m] Resisting load torque on the follower shaft when no command is received (|value| at
+      # most limits.max_torque); applies live
       load_torque: 0.0
     initial:
       # Clutch locked at start (needs equal speeds); applies on_reset
       locked: false
-      # [rad/s] Base shaft speed at start; applies on_reset
+      # [rad/s] Base shaft speed at start (|value| at most limits.max_speed); applies on_reset
       base_speed: 0.0
-      # [rad/s] Follower shaft speed at start; applies on_reset
+      # [rad/s] Follower shaft speed at start (|value| at most limits.max_speed); applies on_reset
       follower_speed: 0.0
     faults:
       # Model a fault; applies on_reset
@@ -102,26 +112,40 @@
       # faults.trigger_temperature; external: only on request (time | temperature | external);
       # applies on_reset
       trigger: time
-      # [s] Simulated time of a time-triggered fault; applies on_reset
+      # [s] Simulated time of a time-triggered fault; 0 <= value <= 1e+09; applies on_reset
       trigger_time: 1.0
-      # [K] Clutch temperature above which a temperature-triggered fault fires; applies on_reset
+      # [K] Clutch temperature above which a temperature-triggered fault fires; 0 < value <= 100000;
+      # applies on_reset
       trigger_temperature: 400.0
+    limits:
+      # [N] Largest |normal_force| and |shift_force| command accepted; 0 < value <= 1e+09; applies
+      # live
+      max_force: 1000000.0
+      # [N*m] Largest |drive_torque| and |load_torque| command accepted; 0 < value <= 1e+09; applies
+      # live
+      max_torque: 1000000.0
+      # [rad/s] Largest |shaft speed| before the plant stops with an error; 0 < value <= 1e+07;
+      # applies live
+      max_speed: 100000.0
+      # [K] Highest clutch temperature before the plant stops with an error; 0 < value <= 100000;
+      # applies live
+      max_temperature: 5000.0
     sim:
-      # [Hz] Internal integration step rate (an integer multiple of sim.publish_rate); applies
-      # at_start
+      # [Hz] Internal integration step rate (an integer multiple of sim.publish_rate); 0 < value <=
+      # 1e+06; applies at_start
       step_rate: 10000.0
-      # [Hz] Output (publish / CSV row) rate; applies at_start
+      # [Hz] Output (publish / CSV row) rate; 0 < value <= 100000; applies at_start
       publish_rate: 1000.0
-      # realtime: advance with the wall clock; lockstep: advance one publish period per ~/step
-      # call (realtime | lockstep); applies at_start
+      # realtime: advance with the wall clock; lockstep: advance one publish period per ~/step call
+      # (realtime | lockstep); applies at_start
       mode: realtime
       # [s] Age after which a command falls back to its default (force 0, torques to
-      # plant.*_torque); 0 disables; applies live
+      # plant.*_torque); 0 disables; 0 <= value <= 1e+06; applies live
       command_timeout: 0.0
       # Publish /clock with the simulated time; applies at_start
       publish_clock: false
-      # realtime mode: SCHED_FIFO priority of the loop thread (1-99, needs root or
-      # CAP_SYS_NICE); 0 keeps normal scheduling; applies at_start
+      # realtime mode: SCHED_FIFO priority of the loop thread (1-99, needs root or CAP_SYS_NICE); 0
+      # keeps normal scheduling; 0 <= value <= 99; applies at_start
       realtime_priority: 0
     joints:
       # JointState name of the base shaft; applies at_start
@@ -131,8 +155,8 @@
     record:
       # Record the run to a rosbag2 bag (MCAP); applies at_start
       enabled: false
-      # Bag directory to create; empty: clutch_sim_<date>-<time> in the working directory;
-      # applies at_start
+      # Bag directory to create; empty: clutch_sim_<date>-<time> in the working directory; applies
+      # at_start
       path: ""
       # Replace an existing bag directory at record.path; applies at_start
       overwrite: false

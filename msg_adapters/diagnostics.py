@@ -30,12 +30,14 @@ def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth,
         input_level = warn
         input_message = "timed out, using defaults: " + ", ".join(sorted(commands.timed_out_now))
     elif rejected:
-        input_level, input_message = warn, f"{rejected} non-finite commands rejected"
+        input_level = warn
+        input_message = f"{rejected} commands rejected, last {commands.last_rejection}"
     else:
         input_level, input_message = ok, "ok"
     inputs = _status(prefix + "inputs", input_level, input_message, {
         **{f"rejected.{k}": v for k, v in sorted(commands.rejected.items())},
-        **{f"timeouts.{k}": v for k, v in sorted(commands.timeouts.items())}})
+        **{f"timeouts.{k}": v for k, v in sorted(commands.timeouts.items())},
+        **({"last_rejected": commands.last_rejection} if rejected else {})})
     loop_level = warn if loop.overruns else ok
     loop_message = f"{mode}, {loop.overruns} overruns"
     if loop.behind_periods:

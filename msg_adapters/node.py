@@ -5,8 +5,9 @@ builds the messages, realtime_loop and lockstep_loop tick it; this module wires
 subscriptions, publishers, services and parameters, and main() picks the loop.
 """
 
+import itertools
 import json
-import math
+import os
 import signal
 import sys
 from datetime import datetime
@@ -16,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -25,10 +27,10 @@ from std_srvs.srv import Trigger
 
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.bag import BagError
-from clutch_sim.config.parameters import ParameterError, validate
+from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
-from clutch_sim.model.tables import TableRangeError
-from clutch_sim.run.commands import COMMAND_NAMES
+from clutch_sim.model.stop import PlantStop
+from clutch_sim.run.commands import COMMAND_NAMES, command_limits, command_refusal
 from clutch_sim.run.headless import settle_heap
 from clutch_sim.run.loop_health import LoopHealth
 from clutch_sim.run.recording_names import EVENTS_TOPIC
@@ -53,9 +55,11 @@ class ClutchSimNode(Node):
         declare_all(self)
         self.params = validate(current_values(self))
         self.mode = self.params["sim.mode"]
+        self._refuse_unknown_overrides()
+        # An initial state outside a table with extrapolation 'error' is refused here, at
+        # start, like a bad parameter (TableRangeError), before any bag is created.
         self.session = Session(self.params)
         self.loop_health = LoopHealth(to_ns(self.session.period_s))
-        self.stopped_reason = ""  # set when the plant cannot go on (table range error)
         self._recording_error = ""
         self._state_encoder = StateEncoder(self.params, self.get_name(),
                                            with_clock=self.params["sim.publish_clock"])
@@ -77,39 +81,44 @@ class ClutchSimNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        # An initial state outside a table with extrapolation 'error' is refused here, at
-        # start, like a bad parameter (TableRangeError), before any bag is created.
-        self.last_sample = self.session.plant.sample()
         self.recorder = self._start_recorder() if self.params["record.enabled"] else None
         # The state at t = 0. A lockstep node publishes only in answer to ~/step, so every
         # message a controller receives belongs to a call it made.
         self.tick(publish=self.mode == "realtime")
 
+    def _refuse_unknown_overrides(self) -> None:
+        """A parameters file or -p naming no parameter is refused as the validator refuses
+        it, not silently ignored (rclpy keeps overrides it was never asked to declare)."""
+        for name, parameter in self._parameter_overrides.items():
+            if not (self.has_parameter(name) or name.startswith("qos_overrides.")):
+                raise unknown_parameter(name, parameter.value)
+
+    @property
+    def stopped_reason(self) -> str:
+        """Why the plant stands still until ~/reset ('' while it runs)."""
+        return self.session.stopped_reason
+
     # Inputs -------------------------------------------------------------------------------
     def _command_callback(self, name: str):
         def on_command(message: Float64) -> None:
-            self.session.receive(name, message.data)
-            if not math.isfinite(message.data):
+            self.session.receive(name, message.data)  # judged again when the tick applies it
+            refusal = command_refusal(name, message.data, command_limits(self.params))
+            if refusal:
                 self.get_logger().warning(
-                    f"rejected non-finite {name} command {message.data}; keeping the last "
+                    f"rejected {name} command {message.data:g} ({refusal}); keeping the last "
                     "good value", throttle_duration_sec=1.0)
         return on_command
 
     # Stepping -----------------------------------------------------------------------------
     def tick(self, periods: int = 1, publish: bool = True) -> None:
-        """Advance `periods` publish periods, apply what arrived, record, publish once."""
-        if self.stopped_reason:
-            return
-        try:
-            tick = self.session.tick(periods)
-        except TableRangeError as error:
-            self.stopped_reason = f"plant stopped at t = {self.session.time_s:.4f} s: {error}"
-            self.get_logger().error(self.stopped_reason)
-            return
+        """Advance `periods` publish periods, apply what arrived, record, publish once. A
+        stopped plant keeps publishing its last finite state, stamped with the time."""
+        tick = self.session.tick(periods)
+        if tick.stop:
+            self.get_logger().error(f"{tick.stop}; ~/reset restarts it")
         states = self._state_encoder.encode(tick.sample)
         if self.recorder is not None:
             self.recorder.record_tick(tick, states)
-        self.last_sample = tick.sample
         if publish:
             for role, data in states.items():
                 self._state_publishers[role].publish(data)  # bytes: published as they are
@@ -127,10 +136,6 @@ class ClutchSimNode(Node):
 
     def _on_reset(self, request, response):
         self.session.request(Event("reset"))
-        if self.stopped_reason:
-            # The stopped plant cannot advance: apply the reset now, at the same instant.
-            self.stopped_reason = ""
-            self.tick(periods=0, publish=self.mode == "realtime")
         response.success = True
         response.message = "initial state and no fault from the next tick; time goes on"
         return response
@@ -164,7 +169,8 @@ class ClutchSimNode(Node):
     # Diagnostics --------------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
         recording_error = self.recorder.error if self.recorder else self._recording_error
-        message = diagnostics_message(self, self.last_sample, self.session.commands.health,
+        message = diagnostics_message(self, self.session.last_sample,
+                                      self.session.commands.health,
                                       self.loop_health, self.mode, self.stopped_reason,
                                       recording_error)
         self._diagnostics_publisher.publish(message)
@@ -212,17 +218,35 @@ class ClutchSimNode(Node):
             self.get_logger().info(f"bag closed: {self.recorder.bag_dir}")
 
 
+def missing_params_file(argv: list[str]) -> str:
+    """What is wrong with the first --params-file that cannot be read ('' if none)."""
+    for option, path in itertools.pairwise(argv):
+        if option == "--params-file" and not os.access(path, os.R_OK):
+            reason = "does not exist" if not os.path.exists(path) else "cannot be read"
+            return f"parameters file '{path}' {reason}"
+    return ""
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     set_timer_slack(1)  # before rclpy.init, so the middleware's threads inherit it
     keep_heap_resident()  # before rclpy.init, so the middleware's buffers follow it too
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    problem = missing_params_file(argv)
+    if problem:
+        print(f"clutch_sim_node: {problem}", file=sys.stderr)
+        return 2
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except _rclpy.RCLError as error:  # e.g. a parameters file that is not valid YAML
+        print(f"clutch_sim_node: cannot start: {str(error).split(', at ')[0]}",
+              file=sys.stderr)
+        return 2
     stop = []
     signal.signal(signal.SIGINT, lambda *_: stop.append("SIGINT"))
     signal.signal(signal.SIGTERM, lambda *_: stop.append("SIGTERM"))
     try:
         node = ClutchSimNode()
-    except (ParameterError, TableRangeError) as error:
+    except (ParameterError, PlantStop) as error:
         print(f"clutch_sim_node: invalid parameters: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return 2

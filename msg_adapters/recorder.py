@@ -20,11 +20,13 @@ from clutch_sim.bag import BagError, BagWriter, qos_profile
 from clutch_sim.config.parameters import Params
 from clutch_sim.run.commands import COMMAND_NAMES
 from clutch_sim.run.recording_names import (
+    COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
     METADATA_PARAMETERS,
     METADATA_RUN,
     METADATA_SCENARIO,
     METADATA_STATISTICS,
+    PLANT_STOPPED_ACTION,
 )
 from clutch_sim.run.session import Tick, TickObserver
 from clutch_sim.sim_time import to_ns
@@ -90,6 +92,13 @@ class Recorder:
         for event in tick.events:
             payload = {"action": event.action, **({"changes": event.changes}
                                                   if event.changes else {})}
+            queue.append((channels[EVENTS_TOPIC], cdr.encode_string(json.dumps(payload)),
+                          time_ns, time_ns))
+        notes = [{"action": COMMAND_REJECTED_ACTION, "command": name, "value": repr(value),
+                  "reason": reason} for name, value, reason in tick.rejected]
+        if tick.stop:
+            notes.append({"action": PLANT_STOPPED_ACTION, "reason": tick.stop})
+        for payload in notes:
             queue.append((channels[EVENTS_TOPIC], cdr.encode_string(json.dumps(payload)),
                           time_ns, time_ns))
         for name, value in tick.commands:

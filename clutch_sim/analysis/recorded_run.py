@@ -2,7 +2,6 @@
 commands and events it applied and the state it published."""
 
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,11 +13,13 @@ from clutch_sim.config.parameters import ParameterError, Params, validate
 from clutch_sim.model.plant import Sample
 from clutch_sim.run.commands import COMMAND_NAMES
 from clutch_sim.run.recording_names import (
+    COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
     METADATA_PARAMETERS,
     METADATA_RUN,
     METADATA_SCENARIO,
     METADATA_STATISTICS,
+    PLANT_STOPPED_ACTION,
     STATE_TOPICS,
     run_topic_names,
 )
@@ -36,6 +37,7 @@ class RecordedTick:
     commands: list[tuple[str, float]] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
     signals: dict[str, float] = field(default_factory=dict)
+    rejected: list[str] = field(default_factory=list)  # names of the commands rejected
 
 
 @dataclass
@@ -78,12 +80,11 @@ class RecordedRun:
 
     @property
     def rejected_commands(self) -> dict[str, int]:
-        """Non-finite commands received per command name."""
+        """Rejected commands (non-finite or beyond their limits) per command name."""
         counts: dict[str, int] = {}
         for tick in self.ticks:
-            for name, value in tick.commands:
-                if not math.isfinite(value):
-                    counts[name] = counts.get(name, 0) + 1
+            for name in tick.rejected:
+                counts[name] = counts.get(name, 0) + 1
         return counts
 
 
@@ -113,6 +114,11 @@ def _ticks(bag: RecordedBag, names: dict[str, str]) -> list[RecordedTick]:
             _tick_at(ticks, recorded.log_time_ns).commands.append((name, recorded.message.data))
     for recorded in bag.messages(names[EVENTS_TOPIC]):
         payload = json.loads(recorded.message.data)
+        if payload["action"] == PLANT_STOPPED_ACTION:
+            continue  # what the plant did, not a request: re-simulation stops by itself
+        if payload["action"] == COMMAND_REJECTED_ACTION:
+            _tick_at(ticks, recorded.log_time_ns).rejected.append(payload["command"])
+            continue  # a rejected command changed nothing
         _tick_at(ticks, recorded.log_time_ns).events.append(
             Event(payload["action"], payload.get("changes", {})))
     states = {role: {m.log_time_ns: m.message for m in bag.messages(names[role])}

@@ -66,13 +66,18 @@ def _show(value: object) -> str:
     return str(value)
 
 
+def unknown_parameter(name: str, value: object) -> ParameterError:
+    """The refusal of a name that is no parameter, with the closest one as a hint."""
+    close = difflib.get_close_matches(name, PARAMETERS_BY_NAME, n=1)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    return ParameterError(name, value, f"unknown parameter{hint}")
+
+
 def validate(values: Mapping[str, object]) -> Params:
     """Check `values` (dotted names; missing ones take their defaults) and return Params."""
     for name in values:
         if name not in PARAMETERS_BY_NAME:
-            close = difflib.get_close_matches(name, PARAMETERS_BY_NAME, n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            raise ParameterError(name, values[name], f"unknown parameter{hint}")
+            raise unknown_parameter(name, values[name])
     merged = defaults()
     for spec in PARAMETERS:
         if spec.name in values:
@@ -154,6 +159,7 @@ def _check_cross_rules(p: dict[str, object]) -> None:
             "initial.follower_speed", p["initial.follower_speed"],
             f"must equal initial.base_speed ({p['initial.base_speed']:g}) when initial.locked "
             "is true")
+    _check_within_limits(p)
     if p["joints.base_name"] == p["joints.follower_name"]:
         raise ParameterError("joints.follower_name", p["joints.follower_name"],
                              "must differ from joints.base_name")
@@ -226,3 +232,19 @@ def _check_length(p: dict[str, object], name: str, breakpoints_name: str) -> Non
         raise ParameterError(
             name, p[name],
             f"must have as many values as {breakpoints_name} ({len(p[breakpoints_name])})")
+
+
+# Parameters whose magnitude the limits bound: name -> the limit parameter.
+_LIMITED_BY = {"plant.drive_torque": "limits.max_torque",
+               "plant.load_torque": "limits.max_torque",
+               "initial.base_speed": "limits.max_speed",
+               "initial.follower_speed": "limits.max_speed",
+               "thermal.initial_temperature": "limits.max_temperature",
+               "thermal.ambient_temperature": "limits.max_temperature"}
+
+
+def _check_within_limits(p: dict[str, object]) -> None:
+    for name, limit_name in _LIMITED_BY.items():
+        if abs(p[name]) > p[limit_name]:
+            raise ParameterError(name, p[name],
+                                 f"must be within {limit_name} ({p[limit_name]:g})")

@@ -52,16 +52,25 @@ class ParamSpec:
         return f"{low}value{high}" if low or high else ""
 
 
-def _positive(name, default, unit, description, applies=LIVE):
+# The upper bounds (and the lower ones above zero) keep every parameter within what a real
+# clutch rig has, generously: beyond them the arithmetic stops meaning anything (an inertia
+# of 1e-300 kg m^2, a coefficient of 1e200), and within them no step can overflow.
+def _positive(name, default, unit, description, maximum, applies=LIVE):
     return ParamSpec(name, FLOAT, default, unit, description, minimum=0.0,
-                     minimum_exclusive=True, applies=applies)
+                     minimum_exclusive=True, maximum=maximum, applies=applies)
 
 
-def _non_negative(name, default, unit, description, applies=LIVE):
-    return ParamSpec(name, FLOAT, default, unit, description, minimum=0.0, applies=applies)
+def _at_least(name, default, unit, description, minimum, maximum, applies=LIVE):
+    return ParamSpec(name, FLOAT, default, unit, description, minimum=minimum,
+                     maximum=maximum, applies=applies)
+
+
+def _non_negative(name, default, unit, description, maximum, applies=LIVE):
+    return _at_least(name, default, unit, description, 0.0, maximum, applies)
 
 
 def _real(name, default, unit, description, applies=LIVE):
+    """Bounded by a cross rule against a limits.* parameter (clutch_sim.config.parameters)."""
     return ParamSpec(name, FLOAT, default, unit, description, applies=applies)
 
 
@@ -74,89 +83,105 @@ def _flag(name, default, description, applies=LIVE):
     return ParamSpec(name, BOOL, default, "", description, applies=applies)
 
 
-def _vector(name, default, unit, description, minimum, minimum_exclusive=True):
-    """A list of numbers; the bound applies to every element."""
+def _vector(name, default, unit, description, minimum, maximum, minimum_exclusive=True):
+    """A list of numbers; the bounds apply to every element."""
     return ParamSpec(name, FLOAT_LIST, tuple(default), unit, description, minimum=minimum,
-                     minimum_exclusive=minimum_exclusive)
+                     maximum=maximum, minimum_exclusive=minimum_exclusive)
+
+
+MAX_COEFFICIENT = 2.0  # friction coefficients: dry 0.2-0.4, in oil 0.05-0.1
 
 
 PARAMETERS: tuple[ParamSpec, ...] = (
     # Geometry of the conical contact.
-    _positive("geometry.outer_diameter", 0.150, "m", "Contact surface maximum diameter do"),
-    _positive("geometry.inner_diameter", 0.100, "m",
-              "Contact surface minimum diameter di (must be below do)"),
+    _at_least("geometry.outer_diameter", 0.150, "m", "Contact surface maximum diameter do",
+              1e-3, 10.0),
+    _at_least("geometry.inner_diameter", 0.100, "m",
+              "Contact surface minimum diameter di (must be below do)", 1e-3, 10.0),
     ParamSpec("geometry.half_angle", FLOAT, 12.0, "deg", "Cone half angle alpha",
-              minimum=0.0, maximum=90.0, minimum_exclusive=True, maximum_exclusive=True),
+              minimum=1.0, maximum=90.0, maximum_exclusive=True),
     _enum("geometry.shift_linkage_control", ("physical_signal", "conserving_port"),
           "physical_signal: normal_force is the command; conserving_port: shift_force drives "
           "the linkage body", applies=ON_RESET),
     # Shift linkage body (conserving_port mode only).
-    _positive("shift_linkage.mass", 0.5, "kg", "Mass of the shift linkage body"),
+    _at_least("shift_linkage.mass", 0.5, "kg", "Mass of the shift linkage body", 1e-4, 1e3),
     _non_negative("shift_linkage.clearance", 0.002, "m",
-                  "Ring-hub clearance when disengaged: travel before contact"),
-    _positive("shift_linkage.stop_stiffness", 1.0e6, "N/m", "Ring stop contact stiffness"),
-    _non_negative("shift_linkage.stop_damping", 1.0e3, "N*s/m", "Ring stop contact damping"),
+                  "Ring-hub clearance when disengaged: travel before contact", 1.0),
+    _at_least("shift_linkage.stop_stiffness", 1.0e6, "N/m", "Ring stop contact stiffness",
+              1.0, 1e10),
+    _non_negative("shift_linkage.stop_damping", 1.0e3, "N*s/m", "Ring stop contact damping",
+                  1e8),
     _flag("shift_linkage.back_stop", True,
           "Hard stop at the back: the linkage cannot travel past its disengaged rest "
           "position (same stiffness and damping as the ring stop)"),
     _non_negative("shift_linkage.viscous_friction", 100.0, "N*s/m",
-                  "Viscous friction coefficient opposing linkage motion"),
+                  "Viscous friction coefficient opposing linkage motion", 1e8),
     _enum("shift_linkage.disengage_direction", ("negative", "positive"),
           "Linkage travel direction that disengages the clutch"),
     # Friction.
     _enum("friction.model", ("fixed", "velocity", "temperature", "temperature_velocity"),
           "fixed kK; kK(|w|); kK(T) and kS(T); kK(T, |w|) and kS(T)"),
     _positive("friction.static_coefficient", 0.35, "1",
-              "Static (peak) friction coefficient kS, models fixed and velocity"),
+              "Static (peak) friction coefficient kS, models fixed and velocity",
+              MAX_COEFFICIENT),
     _positive("friction.kinetic_coefficient", 0.30, "1",
-              "Kinetic friction coefficient kK, model fixed"),
+              "Kinetic friction coefficient kK, model fixed", MAX_COEFFICIENT),
     _vector("friction.relative_velocity_vector", (0.0, 100.0, 200.0), "rad/s",
-            "Slip speed breakpoints |w|, strictly increasing", minimum=0.0,
+            "Slip speed breakpoints |w|, strictly increasing", minimum=0.0, maximum=1e7,
             minimum_exclusive=False),
     _vector("friction.temperature_vector", (273.15, 373.15, 473.15), "K",
-            "Temperature breakpoints, strictly increasing", minimum=0.0),
+            "Temperature breakpoints, strictly increasing", minimum=0.0, maximum=1e5),
     _vector("friction.kinetic_coefficient_vector", (0.30, 0.28, 0.25), "1",
             "kK at each relative velocity (model velocity) or temperature (model temperature)",
-            minimum=0.0),
+            minimum=0.0, maximum=MAX_COEFFICIENT),
     _vector("friction.static_coefficient_vector", (0.35, 0.33, 0.30), "1",
-            "kS at each temperature (models temperature and temperature_velocity)", minimum=0.0),
+            "kS at each temperature (models temperature and temperature_velocity)",
+            minimum=0.0, maximum=MAX_COEFFICIENT),
     _vector("friction.kinetic_coefficient_matrix",
             (0.30, 0.29, 0.28, 0.28, 0.27, 0.26, 0.25, 0.24, 0.23), "1",
             "kK(T, |w|), row-major: one row per temperature, one column per relative velocity",
-            minimum=0.0),
+            minimum=0.0, maximum=MAX_COEFFICIENT),
     _enum("friction.interpolation", ("linear", "smooth"),
           "Table interpolation: linear, or smooth (modified Akima)"),
     _enum("friction.extrapolation", ("linear", "nearest", "error"),
           "Outside the breakpoints: continue the edge slope, hold the edge value, or stop"),
     _positive("friction.velocity_tolerance", 0.001, "rad/s",
-              "Slip speed below which an engaged clutch can lock"),
+              "Slip speed below which an engaged clutch can lock", 10.0),
     _non_negative("friction.threshold_force", 1.0, "N",
-                  "Normal force at or below which no friction torque is applied"),
+                  "Normal force at or below which no friction torque is applied", 1e6),
     _non_negative("friction.viscous_drag_coefficient", 0.0, "N*m*s/rad",
-                  "Viscous drag torque coefficient between the shafts"),
+                  "Viscous drag torque coefficient between the shafts", 1e4),
     # Thermal mass of the clutch.
-    _positive("thermal.mass", 50.0, "J/K", "Thermal mass of the clutch"),
-    _positive("thermal.initial_temperature", 300.0, "K", "Clutch temperature at start",
+    _at_least("thermal.mass", 50.0, "J/K", "Thermal mass of the clutch", 1e-3, 1e9),
+    _positive("thermal.initial_temperature", 300.0, "K",
+              "Clutch temperature at start (at most limits.max_temperature)", 1e5,
               applies=ON_RESET),
-    _positive("thermal.ambient_temperature", 300.0, "K", "Ambient temperature"),
+    _positive("thermal.ambient_temperature", 300.0, "K",
+              "Ambient temperature (at most limits.max_temperature)", 1e5),
     _non_negative("thermal.ambient_conductance", 0.0, "W/K",
-                  "Thermal conductance to ambient; 0 is an insulated mass"),
+                  "Thermal conductance to ambient; 0 is an insulated mass", 1e6),
     # The two shafts around the clutch.
-    _positive("plant.base_inertia", 0.1, "kg*m^2", "Base (drive) shaft inertia J_B"),
-    _positive("plant.follower_inertia", 0.2, "kg*m^2", "Follower (driven) shaft inertia J_F"),
-    _non_negative("plant.base_damping", 0.0, "N*m*s/rad", "Viscous damping of the base shaft"),
+    _at_least("plant.base_inertia", 0.1, "kg*m^2", "Base (drive) shaft inertia J_B",
+              1e-6, 1e4),
+    _at_least("plant.follower_inertia", 0.2, "kg*m^2", "Follower (driven) shaft inertia J_F",
+              1e-6, 1e4),
+    _non_negative("plant.base_damping", 0.0, "N*m*s/rad", "Viscous damping of the base shaft",
+                  1e4),
     _non_negative("plant.follower_damping", 0.0, "N*m*s/rad",
-                  "Viscous damping of the follower shaft"),
+                  "Viscous damping of the follower shaft", 1e4),
     _real("plant.drive_torque", 0.0, "N*m",
-          "Drive torque on the base shaft when no command is received"),
+          "Drive torque on the base shaft when no command is received (|value| at most "
+          "limits.max_torque)"),
     _real("plant.load_torque", 0.0, "N*m",
-          "Resisting load torque on the follower shaft when no command is received"),
+          "Resisting load torque on the follower shaft when no command is received (|value| "
+          "at most limits.max_torque)"),
     # Initial state.
     _flag("initial.locked", False, "Clutch locked at start (needs equal speeds)",
           applies=ON_RESET),
-    _real("initial.base_speed", 0.0, "rad/s", "Base shaft speed at start", applies=ON_RESET),
-    _real("initial.follower_speed", 0.0, "rad/s", "Follower shaft speed at start",
-          applies=ON_RESET),
+    _real("initial.base_speed", 0.0, "rad/s",
+          "Base shaft speed at start (|value| at most limits.max_speed)", applies=ON_RESET),
+    _real("initial.follower_speed", 0.0, "rad/s",
+          "Follower shaft speed at start (|value| at most limits.max_speed)", applies=ON_RESET),
     # Faults.
     _flag("faults.enabled", False, "Model a fault", applies=ON_RESET),
     _enum("faults.behavior", ("cannot_transmit_power", "cannot_unlock"),
@@ -165,15 +190,25 @@ PARAMETERS: tuple[ParamSpec, ...] = (
           "time: at faults.trigger_time; temperature: when the clutch rises above "
           "faults.trigger_temperature; external: only on request", applies=ON_RESET),
     _non_negative("faults.trigger_time", 1.0, "s", "Simulated time of a time-triggered fault",
-                  applies=ON_RESET),
+                  1e9, applies=ON_RESET),
     _positive("faults.trigger_temperature", 400.0, "K",
-              "Clutch temperature above which a temperature-triggered fault fires",
+              "Clutch temperature above which a temperature-triggered fault fires", 1e5,
               applies=ON_RESET),
+    # Limits: a command beyond them is rejected like a non-finite one; a state beyond them
+    # stops the plant with an error (until ~/reset) instead of publishing nonsense.
+    _positive("limits.max_force", 1.0e6, "N",
+              "Largest |normal_force| and |shift_force| command accepted", 1e9),
+    _positive("limits.max_torque", 1.0e6, "N*m",
+              "Largest |drive_torque| and |load_torque| command accepted", 1e9),
+    _positive("limits.max_speed", 1.0e5, "rad/s",
+              "Largest |shaft speed| before the plant stops with an error", 1e7),
+    _positive("limits.max_temperature", 5000.0, "K",
+              "Highest clutch temperature before the plant stops with an error", 1e5),
     # Stepping.
     _positive("sim.step_rate", 10000.0, "Hz",
-              "Internal integration step rate (an integer multiple of sim.publish_rate)",
+              "Internal integration step rate (an integer multiple of sim.publish_rate)", 1e6,
               applies=AT_START),
-    _positive("sim.publish_rate", 1000.0, "Hz", "Output (publish / CSV row) rate",
+    _positive("sim.publish_rate", 1000.0, "Hz", "Output (publish / CSV row) rate", 1e5,
               applies=AT_START),
     # Node only: ignored by the headless model.
     _enum("sim.mode", ("realtime", "lockstep"),
@@ -181,7 +216,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
           "~/step call", applies=AT_START),
     _non_negative("sim.command_timeout", 0.0, "s",
                   "Age after which a command falls back to its default (force 0, torques to "
-                  "plant.*_torque); 0 disables"),
+                  "plant.*_torque); 0 disables", 1e6),
     _flag("sim.publish_clock", False, "Publish /clock with the simulated time",
           applies=AT_START),
     ParamSpec("sim.realtime_priority", INT, 0, "",

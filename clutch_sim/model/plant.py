@@ -23,6 +23,7 @@ from clutch_sim.model.faults import FaultMonitor
 from clutch_sim.model.friction import coefficient_function
 from clutch_sim.model.geometry import effective_radius_m
 from clutch_sim.model.linkage import ShiftLinkage
+from clutch_sim.model.stop import StateLimitError
 from clutch_sim.sim_time import time_at_step_s
 
 
@@ -111,6 +112,8 @@ class ClutchPlant:
         self._jf = params["plant.follower_inertia"]
         self._bb = params["plant.base_damping"]
         self._bf = params["plant.follower_damping"]
+        self._max_speed_rad_s = params["limits.max_speed"]
+        self._max_temperature_k = params["limits.max_temperature"]
 
     def apply_live_parameters(self, params: Params) -> None:
         """Use a new validated parameter set from the next step, keeping the state. Only the
@@ -200,8 +203,24 @@ class ClutchPlant:
         if self.conserving_port:
             self.linkage.step(self.inputs.shift_force_n, dt)
         self.steps += 1
+        # One comparison chain per step, false for NaN too: nothing beyond the limits (or
+        # not finite) is ever sampled.
+        if not (abs(self.base_speed_rad_s) <= self._max_speed_rad_s
+                and abs(self.follower_speed_rad_s) <= self._max_speed_rad_s
+                and 0.0 <= self.temperature_k <= self._max_temperature_k):
+            raise StateLimitError(self._limit_breach())
         if self.faults.automatic:
             self.faults.update(self.time_s, self.temperature_k)
+
+    def _limit_breach(self) -> str:
+        max_speed, max_temperature = self._max_speed_rad_s, self._max_temperature_k
+        for what, speed in (("base", self.base_speed_rad_s),
+                            ("follower", self.follower_speed_rad_s)):
+            if not abs(speed) <= max_speed:
+                return (f"{what} shaft speed {speed} rad/s is beyond limits.max_speed "
+                        f"({max_speed:g} rad/s)")
+        return (f"clutch temperature {self.temperature_k} K is beyond limits.max_temperature "
+                f"({max_temperature:g} K)")
 
     def _merge(self, base_speed_rad_s: float, follower_speed_rad_s: float) -> None:
         """Lock: both shafts take the momentum-conserving common speed; the relative kinetic

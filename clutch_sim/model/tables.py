@@ -15,11 +15,13 @@ Calls use plain float arithmetic only: they run once per simulation step.
 
 from bisect import bisect_right
 
+from clutch_sim.model.stop import PlantStop
+
 INTERPOLATIONS = ("linear", "smooth")
 EXTRAPOLATIONS = ("linear", "nearest", "error")
 
 
-class TableRangeError(ValueError):
+class TableRangeError(PlantStop, ValueError):
     """A query lies outside the breakpoints of a table whose extrapolation is "error"."""
 
 

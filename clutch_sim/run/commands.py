@@ -1,6 +1,7 @@
-"""The latest command of each input, with rejection of non-finite values and timeouts."""
+"""The latest command of each input, with rejection of bad values and timeouts."""
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from clutch_sim.model.plant import Inputs
@@ -8,29 +9,50 @@ from clutch_sim.model.plant import Inputs
 FORCE_COMMANDS = ("normal_force", "shift_force")
 TORQUE_COMMANDS = ("drive_torque", "load_torque")
 COMMAND_NAMES = FORCE_COMMANDS + TORQUE_COMMANDS  # in the order of Inputs' fields
+# The parameter that bounds each command's magnitude, and the command's unit.
+LIMIT_PARAMETERS = {"normal_force": "limits.max_force", "shift_force": "limits.max_force",
+                    "drive_torque": "limits.max_torque", "load_torque": "limits.max_torque"}
+UNITS = {"normal_force": "N", "shift_force": "N", "drive_torque": "N m", "load_torque": "N m"}
+
+
+def command_limits(params: Mapping[str, object]) -> dict[str, float]:
+    """The largest accepted magnitude of each command."""
+    return {name: params[limit] for name, limit in LIMIT_PARAMETERS.items()}
+
+
+def command_refusal(name: str, value: float, limits: Mapping[str, float]) -> str:
+    """Why the command value is rejected: '' when it is accepted."""
+    if not math.isfinite(value):
+        return "not finite"
+    if abs(value) > limits[name]:
+        return f"beyond {LIMIT_PARAMETERS[name]} ({limits[name]:g} {UNITS[name]})"
+    return ""
 
 
 @dataclass
 class CommandHealth:
-    """Counts for diagnostics: rejected (non-finite) values and timeouts per command."""
+    """For diagnostics: rejected values and timeouts per command, and the last rejection."""
 
     rejected: dict[str, int] = field(default_factory=dict)
     timeouts: dict[str, int] = field(default_factory=dict)
     timed_out_now: set[str] = field(default_factory=set)
+    last_rejection: str = ""  # e.g. "load_torque = -1e+300 (beyond limits.max_torque ...)"
 
 
 class CommandInputs:
     """Holds the last good value of each command and when it arrived (simulated time, s).
 
-    A non-finite value is rejected and the last good value stays. With a timeout > 0, a
-    force command older than the timeout falls back to zero (disengage) and a torque command
-    to its parameter default; a fresh command ends the fallback.
+    A non-finite value, or one beyond its limit, is rejected and the last good value stays.
+    With a timeout > 0, a force command older than the timeout falls back to zero (disengage)
+    and a torque command to its parameter default; a fresh command ends the fallback.
     """
 
-    def __init__(self, default_drive_nm: float, default_load_nm: float, timeout_s: float):
+    def __init__(self, default_drive_nm: float, default_load_nm: float, timeout_s: float,
+                 limits: Mapping[str, float]):
         self.defaults = {"normal_force": 0.0, "shift_force": 0.0,
                          "drive_torque": default_drive_nm, "load_torque": default_load_nm}
         self.timeout_s = timeout_s
+        self.limits = dict(limits)
         self._values: dict[str, float] = {}
         self._received_s: dict[str, float] = {}
         self.health = CommandHealth()
@@ -41,16 +63,18 @@ class CommandInputs:
         self.defaults.update(drive_torque=drive_nm, load_torque=load_nm)
         self._unchanged = None
 
-    def receive(self, name: str, value: float, now_s: float) -> bool:
-        """Store a command; returns False (and counts it) when it was rejected."""
-        if not math.isfinite(value):
+    def receive(self, name: str, value: float, now_s: float) -> str:
+        """Store a command; returns why it was rejected (and counts it), '' if accepted."""
+        refusal = command_refusal(name, value, self.limits)
+        if refusal:
             self.health.rejected[name] = self.health.rejected.get(name, 0) + 1
-            return False
+            self.health.last_rejection = f"{name} = {value:g} ({refusal})"
+            return refusal
         self._values[name] = value
         self._received_s[name] = now_s
         self.health.timed_out_now.discard(name)
         self._unchanged = None
-        return True
+        return ""
 
     def inputs(self, now_s: float) -> Inputs:
         """The inputs to hold from `now_s` on (the same object while nothing changed)."""

@@ -3,8 +3,9 @@
 import gc
 
 from clutch_sim.config.parameters import Params
+from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.commands import COMMAND_NAMES
-from clutch_sim.run.scenario import Scenario, pop_due_events
+from clutch_sim.run.scenario import Scenario, check_limits, pop_due_events
 from clutch_sim.run.session import Event, Session, TickObserver
 
 
@@ -17,8 +18,11 @@ def settle_heap() -> None:
 
 
 def scenario_params(params: Params, scenario: Scenario) -> Params:
-    """The parameters with the scenario's initial-state overrides applied (validated)."""
-    return params.replace(scenario.initial_overrides) if scenario.initial_overrides else params
+    """The parameters with the scenario's initial-state overrides applied (validated), once
+    the scenario's inputs are checked against their limits."""
+    params = params.replace(scenario.initial_overrides) if scenario.initial_overrides else params
+    check_limits(scenario, params)
+    return params
 
 
 def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -> Session:
@@ -26,7 +30,8 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -
 
     At each tick the scenario's inputs at that instant are the commands (sent only when
     they change: a command holds), and events fire at the first tick at or after their time.
-    Returns the session at the end of the run.
+    Returns the session at the end of the run; raises PlantStop, after the observers have
+    seen the tick that stopped, when the plant cannot go on.
     """
     session = Session(scenario_params(params, scenario), command_timeout_s=0.0)
     session.observers.extend(observers)
@@ -43,5 +48,6 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -
             if last_sent.get(name) != value:
                 session.receive(name, value)
                 last_sent[name] = value
-        session.tick()
+        if session.tick().stop:
+            raise PlantStop(session.stopped_reason)
     return session

@@ -9,6 +9,11 @@ METADATA_SCENARIO = "clutch_sim.scenario"
 METADATA_RUN = "clutch_sim.run"
 METADATA_STATISTICS = "clutch_sim.statistics"
 EVENTS_TOPIC = "events"
+# On the events topic beside the applied requests, what the node did with its inputs (no
+# inputs themselves): the plant stopped; a command was rejected (its value as text, since a
+# non-finite number never goes into a bag).
+PLANT_STOPPED_ACTION = "plant_stopped"
+COMMAND_REJECTED_ACTION = "command_rejected"
 STATE_TOPICS = ("joint_states", "temperature", *FLOAT_TOPICS, *BOOL_TOPICS)
 
 

@@ -6,12 +6,13 @@ after the last point. Events fire at the first publish instant at or after their
 
 import bisect
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from clutch_sim.config.params_file import read_yaml
 from clutch_sim.model.plant import Inputs
-from clutch_sim.run.commands import COMMAND_NAMES
+from clutch_sim.run.commands import COMMAND_NAMES, command_limits, command_refusal
 
 EVENT_ACTIONS = ("trigger_fault", "reset_fault", "reset")
 INITIAL_KEYS = {"base_speed": "initial.base_speed", "follower_speed": "initial.follower_speed",
@@ -53,6 +54,7 @@ class Scenario:
     profiles: dict[str, Profile] = field(default_factory=dict)
     events: list[Event] = field(default_factory=list)
     document: dict = field(default_factory=dict)  # as read, for recording
+    source: str = "scenario"  # how errors name it, e.g. "scenario 'engagement.yaml'"
 
     def inputs_at(self, time_s: float, default_drive_nm: float, default_load_nm: float) -> Inputs:
         """Commands at `time_s`; unprofiled torques take the given defaults, forces zero."""
@@ -63,6 +65,18 @@ class Scenario:
         return Inputs(value("normal_force", 0.0), value("shift_force", 0.0),
                       value("drive_torque", default_drive_nm),
                       value("load_torque", default_load_nm))
+
+
+def check_limits(scenario: Scenario, params: Mapping[str, object]) -> None:
+    """Refuse (ScenarioError) an input point the node would reject as a command. Checking
+    the points is enough: a profile is linear between them."""
+    limits = command_limits(params)
+    for name, profile in scenario.profiles.items():
+        for time_s, value in zip(profile.times_s, profile.values, strict=True):
+            refusal = command_refusal(name, value, limits)
+            if refusal:
+                raise ScenarioError(f"{scenario.source}: inputs.{name} at t = {time_s:g} s: "
+                                    f"{value:g} is {refusal}")
 
 
 def pop_due_events(pending: list[Event], time_s: float, period_s: float) -> list[Event]:
@@ -94,7 +108,7 @@ def parse_scenario(document: object, source: str = "scenario") -> Scenario:
         raise ScenarioError(f"{source}: duration must be greater than 0, got {duration_s:g}")
     return Scenario(duration_s, _parse_initial(document.get("initial") or {}, source),
                     _parse_inputs(document.get("inputs") or {}, source),
-                    _parse_events(document.get("events") or [], source), document)
+                    _parse_events(document.get("events") or [], source), document, source)
 
 
 def _parse_initial(initial: object, source: str) -> dict[str, object]:

@@ -5,14 +5,20 @@ they step identically. A tick: advance the plant over the elapsed periods with t
 held since the previous tick, apply the events and commands that arrived since, then sample
 the outputs. Observers see every tick with what it applied, which is what a recording needs
 to reproduce the run exactly.
+
+When the plant cannot go on (a state beyond its limits, a table queried out of range) the
+session stops: the plant stands still, the session holds its last finite sample while
+simulated time runs on, and a reset brings it back. Nothing non-finite is ever sampled.
 """
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.plant import ClutchPlant, Sample
-from clutch_sim.run.commands import CommandInputs
+from clutch_sim.model.stop import PlantStop, StateLimitError
+from clutch_sim.run.commands import CommandInputs, command_limits
 from clutch_sim.sim_time import time_at_step_s
 
 
@@ -31,9 +37,11 @@ class Tick:
 
     time_s: float
     periods: int  # publish periods advanced to reach time_s (0 for the first tick)
-    commands: list[tuple[str, float]]
+    commands: list[tuple[str, float]]  # the accepted ones, in arrival order
     events: list[Event]
     sample: Sample
+    stop: str = ""  # why the plant stopped at this tick ('' if it did not stop here)
+    rejected: list[tuple[str, float, str]] = field(default_factory=list)  # name, value, why
 
 
 TickObserver = Callable[[Tick], None]
@@ -53,23 +61,27 @@ class Session:
         self.ticks = 0
         self._pending_commands: list[tuple[str, float]] = []
         self._pending_events: list[Event] = []
+        self.stopped_reason = ""  # why the plant stands still until a reset ('' if running)
+        self._held_steps = 0  # steps of simulated time passed since the plant stopped
+        # An initial state the plant cannot sample (a table out of range) is refused here.
+        self.last_sample = _checked(self.plant.sample())
 
     def _new_commands(self) -> CommandInputs:
         timeout_s = self._timeout_override
         if timeout_s is None:
             timeout_s = self.params["sim.command_timeout"]
         return CommandInputs(self.params["plant.drive_torque"], self.params["plant.load_torque"],
-                             timeout_s)
+                             timeout_s, command_limits(self.params))
 
     @property
     def time_s(self) -> float:
-        return self.plant.time_s
+        return time_at_step_s(self.plant.steps + self._held_steps, self.plant.step_rate_hz)
 
     def next_tick_time_s(self) -> float:
         """The time the next one-period tick will sample at."""
         if self.ticks == 0:
             return self.time_s
-        return time_at_step_s(self.plant.steps + self.steps_per_period,
+        return time_at_step_s(self.plant.steps + self._held_steps + self.steps_per_period,
                               self.plant.step_rate_hz)
 
     def receive(self, name: str, value: float) -> None:
@@ -86,29 +98,52 @@ class Session:
 
     def tick(self, periods: int = 1) -> Tick:
         """Advance `periods` publish periods (none on the very first tick), apply what is
-        pending, and sample. A TableRangeError leaves the plant at its last good step."""
+        pending, and sample; a stopped session only lets the time run on."""
         periods = periods if self.ticks else 0
-        self.plant.advance(periods * self.steps_per_period)
+        was_stopped = bool(self.stopped_reason)
+        self._advance(periods * self.steps_per_period)
         self.ticks += 1
         events, self._pending_events = self._pending_events, []
         commands, self._pending_commands = self._pending_commands, []
-        try:
-            for event in events:
-                self._apply(event)
-            time_s = self.time_s
-            for name, value in commands:
-                self.commands.receive(name, value, time_s)
-            self.plant.set_inputs(self.commands.inputs(time_s))
-            sample = self.plant.sample()
-        except Exception:
-            # Nothing is lost: a later tick (after a reset) applies them and records them.
-            self._pending_events = events + self._pending_events
-            self._pending_commands = commands + self._pending_commands
-            raise
-        tick = Tick(time_s, periods, commands, events, sample)
+        for event in events:
+            self._apply(event)
+        time_s = self.time_s
+        accepted, rejected = [], []
+        for name, value in commands:
+            refusal = self.commands.receive(name, value, time_s)
+            if refusal:
+                rejected.append((name, value, refusal))
+            else:
+                accepted.append((name, value))
+        inputs = self.commands.inputs(time_s)
+        if not self.stopped_reason:
+            try:
+                self.plant.set_inputs(inputs)
+                self.last_sample = _checked(self.plant.sample())
+            except PlantStop as error:
+                self._stop(error)
+        sample = self.last_sample
+        if self.stopped_reason:
+            sample = sample._replace(time_s=time_s)  # the last finite state, stamped now
+        stop = self.stopped_reason if self.stopped_reason and not was_stopped else ""
+        tick = Tick(time_s, periods, accepted, events, sample, stop, rejected)
         for observer in self.observers:
             observer(tick)
         return tick
+
+    def _advance(self, steps: int) -> None:
+        if self.stopped_reason:
+            self._held_steps += steps
+            return
+        target_steps = self.plant.steps + steps
+        try:
+            self.plant.advance(steps)
+        except PlantStop as error:
+            self._held_steps = target_steps - self.plant.steps  # the rest of the tick
+            self._stop(error)
+
+    def _stop(self, error: PlantStop) -> None:
+        self.stopped_reason = f"plant stopped at t = {self.plant.time_s:.4f} s: {error}"
 
     def _apply(self, event: Event) -> None:
         if event.action == "trigger_fault":
@@ -117,8 +152,10 @@ class Session:
             self.plant.reset_fault()
         elif event.action == "reset":
             # The initial state; simulated time goes on so clocks never run backwards.
-            self.plant = ClutchPlant(self.params, start_steps=self.plant.steps)
+            self.plant = ClutchPlant(self.params,
+                                     start_steps=self.plant.steps + self._held_steps)
             self.commands = self._new_commands()
+            self.stopped_reason, self._held_steps = "", 0
         elif event.action == "parameters":
             self.params = self.params.replace(event.changes)
             self.plant.apply_live_parameters(self.params)
@@ -126,5 +163,14 @@ class Session:
                                        self.params["plant.load_torque"])
             if self._timeout_override is None:
                 self.commands.timeout_s = self.params["sim.command_timeout"]
+            self.commands.limits = command_limits(self.params)
         else:
             raise ValueError(f"unknown event action {event.action!r}")
+
+
+def _checked(sample: Sample) -> Sample:
+    """`sample`, or StateLimitError naming the first output that is not finite."""
+    for name, value in zip(Sample._fields, sample, strict=True):
+        if not math.isfinite(value):
+            raise StateLimitError(f"output {name} is {value}")
+    return sample

@@ -9,7 +9,7 @@ import msg_adapters.ros_env  # noqa: F401  (before anything loads ROS)
 from clutch_sim.bag import BagError
 from clutch_sim.config.parameters import ParameterError
 from clutch_sim.config.params_file import ConfigFileError
-from clutch_sim.model.tables import TableRangeError
+from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.scenario import ScenarioError
 from msg_adapters.cli import demo, drive, recover, replay, resimulate, review, simulate
 
@@ -17,7 +17,7 @@ SUBCOMMANDS = {"simulate": simulate, "replay": replay, "resimulate": resimulate,
                "review": review, "drive": drive, "demo": demo, "recover": recover}
 
 # Errors that are the user's input, reported as one line without a traceback.
-USER_ERRORS = (ConfigFileError, ParameterError, ScenarioError, TableRangeError, BagError,
+USER_ERRORS = (ConfigFileError, ParameterError, ScenarioError, PlantStop, BagError,
                OSError)
 
 

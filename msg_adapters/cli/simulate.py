@@ -25,6 +25,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     params = load_params(args.params)
     scenario = load_scenario(args.scenario)
+    run_params = scenario_params(params, scenario)  # a bad scenario: refused before any file
     summary = SummaryBuilder()
     observers = [lambda tick: summary.add(tick.sample)]
     csv_sink = CsvSink(args.csv) if args.csv else None
@@ -32,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
         observers.append(csv_sink)
     recorder = None
     if args.record:
-        recorder = start_recorder(args, scenario_params(params, scenario), scenario)
+        recorder = start_recorder(args, run_params, scenario)
         observers.append(recorder.headless_observer())
     settle_heap()
     try:

@@ -268,10 +268,10 @@ def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
 
 def test_a_realtime_node_that_cannot_keep_up_still_serves_commands_and_services(
         lockstep_node):
-    # 1,000 steps per 0.1 ms period take milliseconds: every tick is late, so the loop never
-    # has time left before a deadline; it must still serve the executor now and then.
+    # 100 steps per 0.1 ms period take a few hundred us: every tick is late, so the loop
+    # never has time left before a deadline; it must still serve the executor now and then.
     controller, process = lockstep_node("-p", "sim.publish_rate:=10000.0", "-p",
-                                        "sim.step_rate:=10000000.0", mode="realtime")
+                                        "sim.step_rate:=1000000.0", mode="realtime")
     applied = controller.received["applied_normal_force"]
     controller.publish("normal_force", 123.0)
     controller.spin_until(lambda: applied and applied[-1].data == 123.0, 20.0,
@@ -300,8 +300,8 @@ def test_parameters_are_declared_with_descriptors(lockstep_node):
                "friction.model"]))
     controller.spin_until(future.done, 20.0, "describe_parameters answer")
     outer, angle, mode, model = future.result().descriptors
-    assert "[m]" in outer.description and outer.additional_constraints == "0 < value"
+    assert "[m]" in outer.description and outer.additional_constraints == "0.001 <= value <= 10"
     assert "live" in outer.description or "next step" in outer.description
-    assert angle.additional_constraints == "0 < value < 90" and "[deg]" in angle.description
+    assert angle.additional_constraints == "1 <= value < 90" and "[deg]" in angle.description
     assert mode.read_only and "realtime, lockstep" in mode.description
     assert "fixed, velocity, temperature, temperature_velocity" in model.description

@@ -185,7 +185,7 @@ def test_node_recording_is_complete_after_sigterm(lockstep_node, tmp_path):
                                         "record.enabled:=true", "-p", f"record.path:={bag}")
     controller.publish("normal_force", 400.0)
     controller.step(50)
-    controller.publish("normal_force", math.nan)  # a rejected input is still recorded
+    controller.publish("normal_force", math.nan)  # recorded as an event, never as a number
     controller.step(10)
     code, _ = process.stop(signal.SIGTERM)
     assert code == 0
@@ -194,8 +194,13 @@ def test_node_recording_is_complete_after_sigterm(lockstep_node, tmp_path):
     assert review["source"] == "node" and review["mode"] == "lockstep"
     with AnyReader([bag]) as reader:
         topics = {c.topic: c.msgcount for c in reader.connections}
+        events = [json.loads(reader.deserialize(data, c.msgtype).data)
+                  for c, _, data in reader.messages()
+                  if c.topic == "/clutch/clutch_sim/events"]
     assert topics["/clutch/joint_states"] == 61  # t = 0 and 60 steps
-    assert topics["/clutch/normal_force"] == 2
+    assert topics["/clutch/normal_force"] == 1
+    assert events == [{"action": "command_rejected", "command": "normal_force",
+                       "value": "nan", "reason": "not finite"}]
     result = run_cli("resimulate", str(bag))
     assert result.returncode == 0 and "bit-identical" in result.stdout, result.stdout
 

@@ -7,6 +7,7 @@ import pytest
 from clutch_sim.config.parameters import validate
 from clutch_sim.model.geometry import effective_radius_m
 from clutch_sim.model.plant import ClutchPlant, Inputs
+from clutch_sim.model.stop import StateLimitError
 
 RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
 
@@ -70,8 +71,9 @@ def test_slipping_torque_and_power_follow_the_reference_formulas():
 
 def test_drive_torque_ramp_unlocks_at_the_static_limit():
     jb, jf, force_n, ramp_nm_s = 0.1, 0.2, 500.0, 200.0
+    # The ramp spins the base up and heats the clutch far past its limit once it slips.
     plant = make_plant(**{"initial.locked": True, "plant.base_inertia": jb,
-                          "plant.follower_inertia": jf})
+                          "plant.follower_inertia": jf, "limits.max_temperature": 1e5})
     samples = run(plant, 3.0,
                   lambda t: Inputs(normal_force_n=force_n, drive_torque_nm=ramp_nm_s * t))
     static_nm = 0.35 * force_n * RADIUS_M
@@ -194,20 +196,49 @@ def test_velocity_model_torque_follows_the_table_at_the_slip_speed():
     assert plant.sample().clutch_torque_nm == pytest.approx(0.24 * 200.0 * RADIUS_M, rel=1e-12)
 
 
+WIDEST_LIMITS = {"limits.max_force": 1e9, "limits.max_torque": 1e9, "limits.max_speed": 1e7,
+                 "limits.max_temperature": 1e5}
+
+
 @pytest.mark.parametrize("values", [
-    {"shift_linkage.stop_stiffness": 1e12, "shift_linkage.mass": 1e-6,
-     "shift_linkage.stop_damping": 1e9, "geometry.shift_linkage_control": "conserving_port"},
-    {"plant.base_inertia": 1e-9, "plant.follower_inertia": 1e-9, "plant.base_damping": 1e6,
-     "friction.viscous_drag_coefficient": 1e6, "initial.base_speed": 1e4},
-    {"thermal.mass": 1e-9, "thermal.ambient_conductance": 1e9, "initial.base_speed": 1e3},
+    {"shift_linkage.stop_stiffness": 1e10, "shift_linkage.mass": 1e-4,
+     "shift_linkage.stop_damping": 1e8, "geometry.shift_linkage_control": "conserving_port"},
+    {"plant.base_inertia": 1e-6, "plant.follower_inertia": 1e-6, "plant.base_damping": 1e4,
+     "friction.viscous_drag_coefficient": 1e4, "initial.base_speed": 1e4},
+    {"thermal.mass": 1e-3, "thermal.ambient_conductance": 1e6, "initial.base_speed": 1e3},
+    {"geometry.outer_diameter": 10.0, "geometry.inner_diameter": 9.999,
+     "geometry.half_angle": 1.0, "friction.static_coefficient": 2.0,
+     "friction.kinetic_coefficient": 1.9, "plant.base_inertia": 1e-6,
+     "initial.base_speed": 1e7},
 ])
 def test_extreme_valid_parameters_keep_the_state_finite(values):
-    plant = make_plant(**values)
-    plant.set_inputs(Inputs(normal_force_n=1e6, shift_force_n=1e6, drive_torque_nm=1e3,
-                            load_torque_nm=-1e3))
+    """At the edges of every range, with the largest accepted commands, the state stays
+    finite; where it leaves the limits the plant says so instead of going on."""
+    plant = make_plant(**WIDEST_LIMITS, **values)
+    plant.set_inputs(Inputs(normal_force_n=1e9, shift_force_n=1e9, drive_torque_nm=1e9,
+                            load_torque_nm=-1e9))
     for _ in range(50):
-        plant.advance(100)
+        try:
+            plant.advance(100)
+        except StateLimitError as error:
+            assert "beyond limits.max_" in str(error)
+            break
         assert all(math.isfinite(v) for v in plant.sample() if isinstance(v, float))
+    assert all(math.isfinite(v) for v in (plant.base_speed_rad_s, plant.follower_speed_rad_s,
+                                          plant.temperature_k, plant.heat_j))
+
+
+def test_a_speed_beyond_its_limit_stops_the_plant_at_that_step():
+    """A free base shaft under a constant drive torque: w(t) = w0 + tau t / J_B, so it
+    passes limits.max_speed = 1000 rad/s at t = (1000 - w0) J_B / tau = 0.5 s (the speed
+    rises 0.1 rad/s a step, from w0 = 500.05 to 1000.05 at the breach)."""
+    plant = make_plant(**{"limits.max_speed": 1000.0, "initial.base_speed": 500.05,
+                          "plant.base_inertia": 0.1})
+    plant.set_inputs(Inputs(drive_torque_nm=100.0))
+    with pytest.raises(StateLimitError, match=r"base shaft speed 1000\.\d+ rad/s is beyond "
+                                              r"limits.max_speed \(1000 rad/s\)"):
+        plant.advance(10_000)
+    assert plant.time_s == pytest.approx(0.5, abs=2 * plant.dt_s)
 
 
 def test_non_finite_inputs_are_refused_by_the_model():

@@ -3,11 +3,10 @@
 import pytest
 
 from clutch_sim.config.parameters import validate
-from clutch_sim.model.tables import TableRangeError
 from clutch_sim.run.session import Event, Session
 
 
-def test_a_reset_recovers_a_plant_stopped_by_a_table_range_error():
+def test_a_table_range_error_stops_the_session_until_a_reset():
     params = validate({"friction.model": "velocity", "friction.extrapolation": "error",
                        "friction.relative_velocity_vector": [0.0, 50.0, 100.0],
                        "friction.kinetic_coefficient_vector": [0.3, 0.28, 0.25],
@@ -17,15 +16,24 @@ def test_a_reset_recovers_a_plant_stopped_by_a_table_range_error():
     session.receive("drive_torque", 200.0)  # spins the base out of the table
     session.tick()
     session.receive("normal_force", 100.0)
-    with pytest.raises(TableRangeError, match="relative velocity"):
-        for _ in range(100):
-            session.tick()
+    ticks = [session.tick() for _ in range(100)]
+    stopping = next(i for i, tick in enumerate(ticks) if tick.stop)
+    assert "relative velocity" in ticks[stopping].stop
+    assert ticks[stopping].stop == session.stopped_reason
+    assert all(not tick.stop for tick in ticks[stopping + 1:])  # said once, at the stop
+    # The last finite state is held, stamped with the time that keeps running.
+    held = [tick.sample for tick in ticks[stopping - 1:]]
+    assert all(s._replace(time_s=0.0) == held[0]._replace(time_s=0.0) for s in held)
+    assert [s.time_s for s in held] == [t.time_s for t in ticks[stopping - 1:]]
+    assert ticks[-1].time_s == pytest.approx(101 * session.period_s, abs=1e-12)
     session.receive("load_torque", 1.0)
     session.request(Event("reset"))
-    tick = session.tick(0)  # the stopped plant does not advance; the reset applies
+    tick = session.tick()
+    assert not session.stopped_reason and not tick.stop
     assert tick.sample.base_speed_rad_s == 90.0 and tick.events == [Event("reset")]
     assert tick.commands == [("load_torque", 1.0)]
     assert tick.sample.normal_force_n == 0.0  # commands start over after a reset
+    assert tick.time_s == pytest.approx(102 * session.period_s, abs=1e-12)
 
 
 def test_a_reset_after_the_trigger_time_does_not_fire_the_fault_again():
@@ -48,3 +56,26 @@ def test_reset_keeps_time_running():
     tick = session.tick()
     assert tick.time_s == pytest.approx(0.008)
     assert tick.sample.base_speed_rad_s == 5.0
+
+
+def test_commands_beyond_their_limits_are_rejected_like_non_finite_ones():
+    session = Session(validate({"limits.max_force": 1000.0, "limits.max_torque": 50.0}))
+    session.tick()
+    session.receive("normal_force", 600.0)
+    session.tick()
+    for name, value in (("normal_force", 1000.5), ("drive_torque", -50.5),
+                        ("load_torque", float("nan")), ("normal_force", -1000.0)):
+        session.receive(name, value)
+    tick = session.tick()
+    assert tick.commands == [("normal_force", -1000.0)]  # at the limit: accepted
+    assert [(name, reason) for name, _, reason in tick.rejected] == [
+        ("normal_force", "beyond limits.max_force (1000 N)"),
+        ("drive_torque", "beyond limits.max_torque (50 N m)"),
+        ("load_torque", "not finite")]
+    assert session.commands.health.rejected == {"normal_force": 1, "drive_torque": 1,
+                                                "load_torque": 1}
+    assert session.commands.health.last_rejection == "load_torque = nan (not finite)"
+    # A live change of the limit applies to the commands of the same tick.
+    session.request(Event("parameters", {"limits.max_force": 2000.0}))
+    session.receive("normal_force", 1500.0)
+    assert session.tick().sample.normal_force_n == 1500.0

@@ -16,9 +16,10 @@ CASES = [
     # (values, parameter named, words of the rule)
     ({"geometry.inner_diameter": 0.2}, "geometry.inner_diameter", "less than geometry.outer"),
     ({"geometry.inner_diameter": 0.15}, "geometry.inner_diameter", "less than geometry.outer"),
-    ({"geometry.outer_diameter": -1.0}, "geometry.outer_diameter", "greater than 0"),
+    ({"geometry.outer_diameter": -1.0}, "geometry.outer_diameter", "at least 0.001"),
+    ({"geometry.outer_diameter": 11.0}, "geometry.outer_diameter", "at most 10"),
     ({"geometry.half_angle": 90.0}, "geometry.half_angle", "less than 90"),
-    ({"geometry.half_angle": 0.0}, "geometry.half_angle", "greater than 0"),
+    ({"geometry.half_angle": 0.0}, "geometry.half_angle", "at least 1"),
     ({"geometry.shift_linkage_control": "lever"}, "geometry.shift_linkage_control",
      "one of physical_signal, conserving_port"),
     ({"friction.static_coefficient": 0.3}, "friction.static_coefficient",
@@ -56,11 +57,25 @@ CASES = [
      "one of linear, nearest, error"),
     ({"friction.velocity_tolerance": 0.0}, "friction.velocity_tolerance", "greater than 0"),
     ({"friction.threshold_force": -1.0}, "friction.threshold_force", "at least 0"),
-    ({"plant.base_inertia": 0.0}, "plant.base_inertia", "greater than 0"),
-    ({"plant.follower_inertia": -0.2}, "plant.follower_inertia", "greater than 0"),
+    ({"plant.base_inertia": 0.0}, "plant.base_inertia", "at least 1e-06"),
+    ({"plant.follower_inertia": -0.2}, "plant.follower_inertia", "at least 1e-06"),
+    ({"plant.follower_inertia": 1e-300}, "plant.follower_inertia", "at least 1e-06"),
+    ({"plant.base_inertia": 1e5}, "plant.base_inertia", "at most 10000"),
+    ({"plant.base_damping": 1e200}, "plant.base_damping", "at most 10000"),
+    ({"friction.static_coefficient": 1e200}, "friction.static_coefficient", "at most 2"),
+    ({**TEMPERATURE_MODEL, "friction.static_coefficient_vector": [0.35, 1e200, 0.3]},
+     "friction.static_coefficient_vector", "at most 2"),
+    ({"plant.drive_torque": 2e6}, "plant.drive_torque", "within limits.max_torque (1e+06)"),
+    ({"limits.max_torque": 10.0, "plant.load_torque": -11.0}, "plant.load_torque",
+     "within limits.max_torque (10)"),
+    ({"initial.base_speed": -2e5}, "initial.base_speed", "within limits.max_speed (100000)"),
+    ({"thermal.initial_temperature": 6000.0}, "thermal.initial_temperature",
+     "within limits.max_temperature (5000)"),
+    ({"limits.max_force": 0.0}, "limits.max_force", "greater than 0"),
+    ({"limits.max_speed": 1e300}, "limits.max_speed", "at most 1e+07"),
     ({"plant.drive_torque": float("nan")}, "plant.drive_torque", "finite"),
     ({"plant.load_torque": float("inf")}, "plant.load_torque", "finite"),
-    ({"thermal.mass": 0.0}, "thermal.mass", "greater than 0"),
+    ({"thermal.mass": 0.0}, "thermal.mass", "at least 0.001"),
     ({"thermal.ambient_conductance": -1.0}, "thermal.ambient_conductance", "at least 0"),
     ({"initial.locked": True, "initial.base_speed": 10.0}, "initial.follower_speed",
      "must equal initial.base_speed"),
@@ -121,6 +136,13 @@ def test_shipped_config_lists_every_parameter_with_its_default():
         assert shipped == spec.default, spec.name
 
 
+def test_shipped_config_is_written_from_the_schema():
+    from clutch_sim.config.document import parameters_file_text
+
+    assert (CONFIG / "cone_clutch.yaml").read_text() == parameters_file_text(), (
+        "regenerate: python -m clutch_sim.config.document > config/cone_clutch.yaml")
+
+
 @pytest.mark.parametrize("name", ["cone_clutch", "friction_velocity", "friction_temperature",
                                   "friction_temperature_velocity", "conserving_port"])
 def test_every_shipped_config_loads(name):
@@ -148,6 +170,6 @@ def test_params_file_errors_name_the_file(tmp_path):
         load_params(other)
     bad_value = tmp_path / "bad.yaml"
     bad_value.write_text("clutch_sim:\n  ros__parameters:\n    thermal: {mass: -5.0}\n")
-    with pytest.raises(ParameterError, match=r"thermal.mass' = -5.0: must be greater than 0 "
+    with pytest.raises(ParameterError, match=r"thermal.mass' = -5.0: must be at least 0.001 "
                                              r"\(in .*bad.yaml\)"):
         load_params(bad_value)
