@@ -47,7 +47,21 @@ RUNS = [
       r"^  echo round trip p50 [\d.]+ us, p99 [\d.]+ us$",
       r"^  verdict: overruns (ok|MISS), p99 (ok|MISS), CPU (ok|MISS), latency (ok|MISS)$",
       r"^  highest rate losing at most 1 % of periods more than the probe: bare 1000 Hz, node "
-      r"\d+ Hz = +\d+ %"], 50),
+      r"\d+ Hz = +\d+ %"], 40),
+    # soak.py takes its domain id from ROS_DOMAIN_ID; about 5 s (node, controller, bag read).
+    (["soak.py", "--duration", "3", "--warmup", "1"],
+     [r"^memory \(VmRSS, every 1 s\): [\d.]+ MB at the end of the warm-up \(1 s\), [\d.]+ MB at "
+      r"the end \(3 s\), max [\d.]+ MB",
+      r"^  memory growth after the warm-up [+-][\d.]+ MB \(target <= 5 MB\): (meets|MISSES)$",
+      r"^CPU after the warm-up: [\d.]+ % of a core$",
+      r"^loop: [1-9]\d* ticks, overruns \d+ in \d+ late ticks",
+      r"^  stops cleanly: exit code -?\d+ [\d.]+ s after SIGINT \(target 0 within 5 s\): "
+      r"(meets|MISSES)$",
+      r"^  every tick in the bag: \d+ /soak/joint_states messages, ticks \+ 1 = \d+ .*: "
+      r"(meets|MISSES)$",
+      r"^  stamps strictly increase.* periods \(ticks \+ overruns - behind \d+\): (meets|MISSES)$",
+      r"^  bag reads back: \d+ of \d+ messages deserialise; metadata\.yaml lists \d+.*: "
+      r"(meets|MISSES)$"], 15),
 ]
 
 
