@@ -30,8 +30,9 @@ The defaults are the recommended scheme (the one the product is compared against
 that window are taken at the tick, and the tick thread runs in SCHED_FIFO 50.
 
 Measurement (steady clock ``time.monotonic_ns``, measured at the start of each tick, after the
-warm-up): period deviation ``|t[k] - t[k-1] - period|``, lateness ``t[k] - deadline[k]``,
-overruns (ticks more than one full period past their deadline), per-tick work time and CPU
+warm-up), counted by ``clutch_sim.run.loop_health.LoopHealth`` like the product node: period
+deviation ``|t[k] - t[k-1] - period|`` over every tick, overruns (whole periods lost) and late
+ticks (ticks that lost any); lateness ``t[k] - deadline[k]``, per-tick work time and CPU
 (``resource.getrusage``, all threads, and ``time.thread_time``, main thread).  A JSON report is
 written to stdout at exit (after ``--duration`` seconds or on SIGINT/SIGTERM).
 
@@ -61,6 +62,7 @@ from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
+from clutch_sim.run.loop_health import LoopHealth
 from msg_adapters.scheduling import set_fifo_priority, set_timer_slack
 
 #: Command topics (std_msgs/Float64) the product subscribes to; relative names (named after
@@ -139,7 +141,8 @@ class StopFlag:
 
 
 class TickStats:
-    """Tick timing statistics on a fixed deadline grid (all times in ns, steady clock)."""
+    """Tick timing on a fixed deadline grid (ns, steady clock), counted by the product
+    node's own LoopHealth so that both nodes' overruns and percentiles mean the same."""
 
     def __init__(self, period_ns: int) -> None:
         """Create empty statistics for a nominal period of ``period_ns`` nanoseconds."""
@@ -148,53 +151,30 @@ class TickStats:
 
     def reset(self) -> None:
         """Drop all samples (used at the end of the warm-up)."""
-        self.ticks = 0
-        self.overruns = 0
-        self.skipped_periods = 0
-        self.last_tick_ns: int | None = None
-        self.deviation_ns = array("q")
+        self.health = LoopHealth(self.period_ns)
         self.lateness_ns = array("q")
         self.work_ns = array("q")
 
     def record(self, now_ns: int, deadline_ns: int) -> int:
         """Record a tick that started at ``now_ns`` for ``deadline_ns``; return the next deadline.
 
-        A tick more than one full period past its deadline is an overrun; the next deadline
-        then skips the whole periods that were lost, keeping the phase of the grid.
+        A tick a whole period or more past its deadline lost those periods (overruns, as the
+        product node counts them); the next deadline skips them, keeping the grid's phase.
         """
-        period = self.period_ns
         late = now_ns - deadline_ns
-        self.ticks += 1
+        lost = max(0, late) // self.period_ns
+        self.health.record_tick(now_ns, late, lost)
         self.lateness_ns.append(late)
-        if self.last_tick_ns is not None:
-            self.deviation_ns.append(abs(now_ns - self.last_tick_ns - period))
-        self.last_tick_ns = now_ns
-        if late > period:
-            self.overruns += 1
-            lost = late // period
-            self.skipped_periods += lost
-            return deadline_ns + (lost + 1) * period
-        return deadline_ns + period
+        return deadline_ns + (lost + 1) * self.period_ns
 
     def record_work(self, work_ns: int) -> None:
         """Record the time spent in one tick's work (publishing), in ns."""
         self.work_ns.append(work_ns)
 
     def report(self) -> dict:
-        """Return the statistics as a JSON-serializable dict (µs)."""
-        dev = summarize_us(self.deviation_ns)
-        return {
-            "ticks": self.ticks,
-            "overruns": self.overruns,
-            "skipped_periods": self.skipped_periods,
-            "dev_p50_us": dev.get("p50_us"),
-            "dev_p99_us": dev.get("p99_us"),
-            "dev_p999_us": dev.get("p999_us"),
-            "dev_max_us": dev.get("max_us"),
-            "deviation": dev,
-            "lateness": summarize_us(self.lateness_ns),
-            "work": summarize_us(self.work_ns),
-        }
+        """The loop statistics with LoopHealth's keys, plus lateness and work summaries."""
+        return {**self.health.statistics(), "lateness": summarize_us(self.lateness_ns),
+                "work": summarize_us(self.work_ns)}
 
 
 class BareNode:
@@ -284,7 +264,7 @@ class BareNode:
 
     def tick(self) -> None:
         """Publish the 10 state messages of one tick (values are placeholders, no physics)."""
-        k = self.stats.ticks
+        k = self.stats.health.ticks
         cmd = self.commands
         stamp = self.ros_clock.now().to_msg()
         js = self.joint_msg

@@ -1,7 +1,7 @@
 """The clutch_sim node in real time against a bare rclpy node, side by side in one run.
 
 Run: python bench/node_realtime.py [--duration 60] [--record] [--sweep 1000 2000 ...] [--trials 3]
-     [--warmup 2] [--fifo-prio 50] [--latency-samples 1000] [--domain-id 90]
+     [--warmup 2] [--fifo-prio 50] [--busy-wait-us 300] [--latency-samples 1000] [--domain-id 90]
 
 1. 1 kHz publish (10 kHz step) for --duration s: the bare node (bench/bare_node.py, same 10
    messages per tick, same EventsExecutor loop), the product node and the stall probe
@@ -48,42 +48,72 @@ STEP_RATE_HZ = 10_000.0
 NOISE_OVERRUNS = 0.01
 
 
-def _env(domain_id: int) -> dict:
+def child_env(domain_id: int) -> dict:
     return {**os.environ, "ROS_DOMAIN_ID": str(domain_id), "PYTHONPATH": str(ROOT),
             "PYTHONUNBUFFERED": "1"}
 
 
-def _cpu_s(pid: int) -> float:
+def cpu_seconds(pid: int) -> float:
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS_PER_S  # utime + stime
 
 
-def product_command(rate_hz: float, bag: Path | None, fifo_priority: int) -> list[str]:
+def busy_wait_ns(rate_hz: float, busy_wait_us: float) -> int:
+    """The busy-waited end of a period, as the product node takes its sim.busy_wait."""
+    return min(round(busy_wait_us * 1000), guard_window_ns(round(1e9 / rate_hz)))
+
+
+def product_command(rate_hz: float, bag: Path | None, fifo_priority: int,
+                    busy_wait_us: float) -> list[str]:
     command = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
                "__ns:=/bench_node", "-p", "sim.mode:=realtime", "-p",
                f"sim.publish_rate:={rate_hz}", "-p",
                f"sim.step_rate:={rate_hz * math.ceil(STEP_RATE_HZ / rate_hz)}", "-p",
-               f"sim.realtime_priority:={fifo_priority}"]
+               f"sim.realtime_priority:={fifo_priority}", "-p",
+               f"sim.busy_wait:={busy_wait_us * 1e-6}"]
     if bag is not None:
         command += ["-p", "record.enabled:=true", "-p", f"record.path:={bag}"]
     return command
 
 
 def bare_command(rate_hz: float, duration_s: float, warmup_s: float,
-                 fifo_priority: int) -> list[str]:
-    guard_us = str(guard_window_ns(round(1e9 / rate_hz)) / 1000)  # the product's rule
+                 fifo_priority: int, busy_wait_us: float) -> list[str]:
+    guard_us = str(guard_window_ns(round(1e9 / rate_hz)) / 1000)  # the product's rules
+    busy_us = str(busy_wait_ns(rate_hz, busy_wait_us) / 1000)
     return [sys.executable, str(BENCH / "bare_node.py"), "--rate", str(rate_hz),
             "--duration", str(duration_s + warmup_s + 5.0), "--warmup", str(warmup_s),
             "--namespace", "/bench_node", "--scheme", "loop", "--executor", "events",
-            "--guard-us", guard_us, "--busy-us", guard_us, "--no-drain-at-tick", "--fifo-prio",
+            "--guard-us", guard_us, "--busy-us", busy_us, "--no-drain-at-tick", "--fifo-prio",
             str(fifo_priority)]
 
 
-def probe_command(rate_hz: float, warmup_s: float, fifo_priority: int) -> list[str]:
-    guard_us = str(guard_window_ns(round(1e9 / rate_hz)) / 1000)
+def probe_command(rate_hz: float, warmup_s: float, fifo_priority: int,
+                  busy_wait_us: float) -> list[str]:
+    """The probe sleeps, then busy-waits the same end of the period as the node."""
+    busy_us = str(busy_wait_ns(rate_hz, busy_wait_us) / 1000)
     return [sys.executable, str(BENCH / "stall_probe.py"), "--rate", str(rate_hz),
-            "--duration", "1e6", "--warmup", str(warmup_s), "--guard-us", guard_us,
+            "--duration", "1e6", "--warmup", str(warmup_s), "--guard-us", busy_us,
             "--fifo-prio", str(fifo_priority)]
+
+
+def measured_run(command: list[str], domain_id: int, warmup_s: float, during):
+    """Start `command`, let it warm up, call `during()` while measuring the process's CPU,
+    then stop it with SIGINT (a kill if it does not exit). Returns (CPU as a fraction of a
+    core, what during() returned, its stdout, its stderr)."""
+    process = subprocess.Popen(command, cwd=ROOT, env=child_env(domain_id),
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(warmup_s)
+        cpu_start, wall_start = cpu_seconds(process.pid), time.monotonic()
+        result = during()
+        cpu_s, wall_s = cpu_seconds(process.pid) - cpu_start, time.monotonic() - wall_start
+        process.send_signal(signal.SIGINT)
+        out, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    return cpu_s / wall_s, result, out, err
 
 
 def run_node(args, kind: str, rate_hz: float, duration_s: float, domain_id: int,
@@ -92,32 +122,23 @@ def run_node(args, kind: str, rate_hz: float, duration_s: float, domain_id: int,
     `duration_s` after the warm-up of `args.warmup` s (optionally with the latency probe
     running against it), stop it with SIGINT and collect its statistics: overruns (whole
     periods lost) and late_ticks (ticks that lost any), counted alike for all three."""
-    command = {"node": lambda: product_command(rate_hz, bag, args.fifo_prio),
-               "bare": lambda: bare_command(rate_hz, duration_s, args.warmup, args.fifo_prio),
-               "probe": lambda: probe_command(rate_hz, args.warmup, args.fifo_prio)}[kind]()
-    process = subprocess.Popen(command, cwd=ROOT, env=_env(domain_id), stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, text=True)
-    try:
-        time.sleep(args.warmup)
-        cpu_start, wall_start = _cpu_s(process.pid), time.monotonic()
+    busy = args.busy_wait_us
+    command = {"node": lambda: product_command(rate_hz, bag, args.fifo_prio, busy),
+               "bare": lambda: bare_command(rate_hz, duration_s, args.warmup, args.fifo_prio,
+                                            busy),
+               "probe": lambda: probe_command(rate_hz, args.warmup, args.fifo_prio, busy)}[kind]()
+
+    def during():
+        start = time.monotonic()
         latency = (_probe("cmd", domain_id, "/bench_node", args.latency_samples) if probe
                    else None)
-        time.sleep(max(0.0, duration_s - (time.monotonic() - wall_start)))
-        cpu_s, wall_s = _cpu_s(process.pid) - cpu_start, time.monotonic() - wall_start
-        process.send_signal(signal.SIGINT)
-        out, err = process.communicate(timeout=30)
-    finally:
-        if process.poll() is None:
-            process.kill()
-            process.wait()
-    result = {"cpu_fraction": cpu_s / wall_s, "latency": latency}
-    if kind == "bare":
-        stats = json.loads(out.strip().splitlines()[-1])
-        # bare_node.py calls a late tick an overrun and counts the lost periods apart.
-        result.update(overruns=stats["skipped_periods"], late_ticks=stats["overruns"],
-                      p99_us=stats["dev_p99_us"], ticks=stats["ticks"])
-        return result
-    # The node logs, and the probe prints, clutch_sim.run.loop_health statistics.
+        time.sleep(max(0.0, duration_s - (time.monotonic() - start)))
+        return latency
+
+    cpu_fraction, latency, out, err = measured_run(command, domain_id, args.warmup, during)
+    result = {"cpu_fraction": cpu_fraction, "latency": latency}
+    # All three count with clutch_sim.run.loop_health: the node logs its statistics, the
+    # bare node and the probe print them.
     if kind == "node":
         match = re.search(r"loop statistics (\{.*\})", err)
         if not match:
@@ -126,14 +147,15 @@ def run_node(args, kind: str, rate_hz: float, duration_s: float, domain_id: int,
     else:
         stats = json.loads(out.strip().splitlines()[-1])
     result.update(overruns=stats["overruns"], late_ticks=stats["late_ticks"],
-                  p99_us=stats["period_deviation_p99_us"], ticks=stats["ticks"])
+                  p99_us=stats["period_deviation_p99_us"], ticks=stats["ticks"],
+                  statistics=stats)
     return result
 
 
 def _probe(mode: str, domain_id: int, namespace: str, samples: int) -> dict:
     command = [sys.executable, str(BENCH / "latency_probe.py"), "--mode", mode, "--samples",
                str(samples), "--namespace", namespace]
-    done = subprocess.run(command, cwd=ROOT, env=_env(domain_id), capture_output=True,
+    done = subprocess.run(command, cwd=ROOT, env=child_env(domain_id), capture_output=True,
                           text=True, timeout=300, check=False)
     report = json.loads(done.stdout.strip().splitlines()[-1])
     return {"median_us": report.get("median_us"), "p99_us": report.get("p99_us")}
@@ -141,7 +163,7 @@ def _probe(mode: str, domain_id: int, namespace: str, samples: int) -> dict:
 
 def echo_round_trip(domain_id: int, samples: int) -> dict:
     echo = subprocess.Popen([sys.executable, str(BENCH / "echo_node.py")], cwd=ROOT,
-                            env=_env(domain_id), stdout=subprocess.DEVNULL,
+                            env=child_env(domain_id), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
         return _probe("rtt", domain_id, "", samples)
@@ -201,6 +223,10 @@ def main() -> None:
                         help="s each loop runs before it is measured")
     parser.add_argument("--fifo-prio", type=int, default=50,
                         help="SCHED_FIFO priority of all three loops; 0: normal scheduling")
+    parser.add_argument("--busy-wait-us", type=float, default=300.0,
+                        help="sim.busy_wait of the node, the same for the bare node and the "
+                             "probe (default 300 us: a test rig's setting, which the earlier "
+                             "figures used; the node's default is 0)")
     parser.add_argument("--latency-samples", type=int, default=1000,
                         help="commands (and echo pings) the latency probe times per run")
     args = parser.parse_args()

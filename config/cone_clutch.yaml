@@ -144,6 +144,10 @@
       command_timeout: 0.0
       # Publish /clock with the simulated time; applies at_start
       publish_clock: false
+      # [s] realtime mode: how long before each deadline the loop busy-waits for a tick on time (it
+      # stops serving callbacks 300 us before, at most 30 % of the period, and sleeps in between);
+      # longer costs CPU, shorter lets ticks start later; 0 <= value <= 0.001; applies at_start
+      busy_wait: 0.0
       # realtime mode: SCHED_FIFO priority of the loop thread (1-99, needs root or CAP_SYS_NICE); 0
       # keeps normal scheduling; 0 <= value <= 99; applies at_start
       realtime_priority: 0

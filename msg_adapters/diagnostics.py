@@ -5,6 +5,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from clutch_sim.run.commands import CommandHealth
 from clutch_sim.run.loop_health import LoopHealth
 
+# The loop goes WARN when a diagnostics window lost more than this share of its periods. A
+# shared VM stops every process for 1-34 ms now and then (bench/stall_probe.py): one such
+# stall costs at most 3.4 % of a second at any rate, while a node that cannot keep up loses
+# a large share in every window (and falls behind wall time, which is WARN on its own).
+LOST_PERIODS_WARN_SHARE = 0.05
+
 
 def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticStatus:
     return DiagnosticStatus(level=level, name=name, message=message, hardware_id="clutch_sim",
@@ -38,12 +44,17 @@ def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth,
         **{f"rejected.{k}": v for k, v in sorted(commands.rejected.items())},
         **{f"timeouts.{k}": v for k, v in sorted(commands.timeouts.items())},
         **({"last_rejected": commands.last_rejection} if rejected else {})})
-    loop_level = warn if loop.overruns else ok
-    loop_message = f"{mode}, {loop.overruns} overruns"
+    window = loop.take_window()
+    periods = window.ticks + window.overruns
+    losing = periods and window.overruns > LOST_PERIODS_WARN_SHARE * periods
+    loop_level = warn if losing or loop.behind_periods else ok
+    loop_message = (f"{mode}, {window.overruns} periods lost in the last {periods} "
+                    f"({loop.overruns} in all)")
     if loop.behind_periods:
         loop_message += f", simulated time {loop.behind_ms():g} ms behind wall time"
     loop_status = _status(prefix + "loop", loop_level, loop_message, {
-                              "mode": mode, "achieved_rate_hz": loop.take_window_ticks(),
+                              "mode": mode, "achieved_rate_hz": window.ticks,
+                              "overruns_last_window": window.overruns,
                               "ticks": loop.ticks, "overruns": loop.overruns,
                               "late_ticks": loop.late_ticks,
                               "worst_lateness_us": loop.worst_lateness_ns / 1000.0,

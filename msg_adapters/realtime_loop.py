@@ -6,9 +6,10 @@ from clutch_sim.sim_time import to_ns
 
 
 def guard_window_ns(period_ns: int) -> int:
-    """The busy-waited end of each period: 300 µs covers the executor's oversleep at p99.9
-    (bench/studies/timing_study.py), but at most 30 % of the period, so that at high rates the busy
-    wait does not push a SCHED_FIFO loop into the kernel's real-time throttling (95 %)."""
+    """The end of each period in which the executor is no longer served: 300 µs covers its
+    oversleep at p99.9 (bench/studies/timing_study.py), but at most 30 % of the period, so
+    that at high rates a busy wait over it does not push a SCHED_FIFO loop into the kernel's
+    real-time throttling (95 %)."""
     return min(300_000, (3 * period_ns) // 10)
 
 
@@ -17,23 +18,26 @@ SERVE_EXECUTOR_NS = 10_000_000  # however late the loop runs, callbacks wait at 
 
 
 class RealtimeLoop:
-    """Ticks the node every publish period on the steady clock (bench/studies/timing_study.py chose
-    this scheme on measurements): the executor serves callbacks and services until the
-    guard window before the deadline, the rest is busy-waited, so a tick starts within a few
-    µs of its deadline. Commands that arrive in the guard window wait for the next tick. A
-    deadline missed by a whole period or more is an overrun. The plant then catches up, so
-    simulated time stays with wall time, but by at most MAX_CATCH_UP_PERIODS per tick: a
-    plant too slow for its step rate falls behind (diagnostics show by how much) instead of
-    ticks growing without bound. A loop that is always late still serves the executor every
-    SERVE_EXECUTOR_NS. Recording is written right after the tick."""
+    """Ticks the node every publish period on the steady clock (bench/studies/timing_study.py
+    chose this scheme on measurements): the executor serves callbacks and services until the
+    guard window before the deadline; the loop then sleeps until `sim.busy_wait` before it
+    and busy-waits the rest. A longer busy wait starts ticks closer to their deadline at the
+    cost of CPU; a subscriber sees no difference (bench/busy_wait.py). Commands that arrive
+    in the guard window wait for the next tick. A deadline missed by a whole period or more
+    is an overrun. The plant then catches up, so simulated time stays with wall time, but by
+    at most MAX_CATCH_UP_PERIODS per tick: a plant too slow for its step rate falls behind
+    (diagnostics show by how much) instead of ticks growing without bound. A loop that is
+    always late still serves the executor every SERVE_EXECUTOR_NS. Recording is written
+    right after the tick."""
 
     def __init__(self, node, executor):
         self.node, self.executor = node, executor
         self.period_ns = to_ns(node.session.period_s)
         self.guard_ns = guard_window_ns(self.period_ns)
+        self.busy_ns = min(to_ns(node.params["sim.busy_wait"]), self.guard_ns)
 
     def run(self, keep_running) -> None:
-        clock, period, guard = time.monotonic_ns, self.period_ns, self.guard_ns
+        clock, period, guard, busy = time.monotonic_ns, self.period_ns, self.guard_ns, self.busy_ns
         health, recorder = self.node.loop_health, self.node.recorder
         deadline = clock() + period
         served_ns, owed_periods = clock(), 0
@@ -47,6 +51,9 @@ class RealtimeLoop:
             if now - served_ns > SERVE_EXECUTOR_NS:
                 self.executor.spin_once(timeout_sec=0.0)
                 now = served_ns = clock()
+            if deadline - now > busy:
+                time.sleep((deadline - now - busy) * 1e-9)
+                now = clock()
             while now < deadline:
                 now = clock()
             late_periods = (now - deadline) // period
@@ -56,5 +63,5 @@ class RealtimeLoop:
             health.record_tick(now, now - deadline, late_periods, owed_periods)
             self.node.tick(periods)
             deadline += (1 + late_periods) * period  # never re-anchored on `now`
-            if recorder is not None:
-                recorder.write_pending()
+            if recorder is not None and recorder.write_pending():
+                health.mark_next_tick()  # did finishing a chunk make the next tick late?

@@ -46,11 +46,13 @@ class Recorder:
 
     def __init__(self, bag_dir: str | Path, *, overwrite: bool, topic_names: dict[str, str],
                  extra_types: dict | None = None, params: Params, run_info: dict[str, str],
-                 scenario_document: dict | None = None, frame_id: str = "clutch_sim"):
+                 scenario_document: dict | None = None, frame_id: str = "clutch_sim",
+                 background_io: bool = False):
         """`frame_id` is the Temperature frame of headless runs' states (see
-        headless_observer)."""
+        headless_observer). `background_io` compresses and writes the bag on a writer
+        thread, so a real-time loop only hands its messages over."""
         self._params, self._frame_id = params, frame_id
-        self.writer = BagWriter(bag_dir, overwrite=overwrite)
+        self.writer = BagWriter(bag_dir, overwrite=overwrite, background_io=background_io)
         self.error = ""
         self._pending: list[tuple[int, bytes, int, int]] = []  # BagWriter.write_batch's
         try:
@@ -122,15 +124,18 @@ class Recorder:
             self._pending.append((self._channels[role], serialize_message(message), time_ns,
                                   time_ns))
 
-    def write_pending(self) -> None:
-        """Serialise and write everything queued; on a write failure, stop recording."""
+    def write_pending(self) -> bool:
+        """Write everything queued; on a write failure, stop recording. True when this
+        finished a chunk (by size or by the timed flush), the writes most likely to pause."""
         pending, self._pending = self._pending, []
         if self.error:
-            return
+            return False
+        chunks = self.writer.chunks_finished
         try:
             self.writer.write_batch(pending)
         except (BagError, OSError) as error:
             self.error = f"recording to {self.writer.bag_dir} stopped: {error}"
+        return self.writer.chunks_finished != chunks
 
     def close(self, statistics: dict[str, str] | None = None) -> None:
         """Write what is queued, the run statistics, and finish the bag."""

@@ -219,6 +219,11 @@ PARAMETERS: tuple[ParamSpec, ...] = (
                   "plant.*_torque); 0 disables", 1e6),
     _flag("sim.publish_clock", False, "Publish /clock with the simulated time",
           applies=AT_START),
+    _non_negative("sim.busy_wait", 0.0, "s",
+                  "realtime mode: how long before each deadline the loop busy-waits for a "
+                  "tick on time (it stops serving callbacks 300 us before, at most 30 % of the "
+                  "period, and sleeps in between); longer costs CPU, shorter lets ticks start "
+                  "later", 0.001, applies=AT_START),
     ParamSpec("sim.realtime_priority", INT, 0, "",
               "realtime mode: SCHED_FIFO priority of the loop thread (1-99, needs root or "
               "CAP_SYS_NICE); 0 keeps normal scheduling", minimum=0, maximum=99,

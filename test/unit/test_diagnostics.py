@@ -1,0 +1,64 @@
+"""The loop's diagnostics level follows the last window, not the whole run: a stall of the
+machine now and then stays OK, a loop that keeps losing periods is WARN."""
+
+import pytest
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from clutch_sim.config.parameters import validate
+from clutch_sim.run.commands import CommandHealth
+from clutch_sim.run.loop_health import LoopHealth
+from clutch_sim.run.session import Session
+from msg_adapters.diagnostics import diagnostics_message
+
+PERIOD_NS = 1_000_000
+
+
+class StubNode:
+    """What diagnostics_message asks of the node."""
+
+    def get_fully_qualified_name(self) -> str:
+        return "/clutch/clutch_sim"
+
+    def get_clock(self):
+        return self
+
+    def now(self):
+        return self
+
+    def to_msg(self) -> Time:
+        return Time()
+
+
+def loop_status(health: LoopHealth) -> DiagnosticStatus:
+    sample = Session(validate({})).last_sample
+    message = diagnostics_message(StubNode(), sample, CommandHealth(), health, "realtime", "",
+                                  "")
+    return next(s for s in message.status if s.name.endswith("loop"))
+
+
+def run_window(health: LoopHealth, start_ns: int, lost_periods: int) -> int:
+    """One second of ticks at 1 kHz in which one tick lost `lost_periods` periods."""
+    ticks = 1000 - lost_periods
+    for tick in range(ticks):
+        lost = lost_periods if tick == 500 else 0
+        start_ns += (1 + lost) * PERIOD_NS
+        health.record_tick(start_ns, lost * PERIOD_NS, lost)
+    return start_ns
+
+
+@pytest.mark.parametrize("lost, level", [(0, DiagnosticStatus.OK), (34, DiagnosticStatus.OK),
+                                         (50, DiagnosticStatus.OK),
+                                         (51, DiagnosticStatus.WARN)])
+def test_the_loop_is_warn_only_while_a_window_loses_more_than_five_percent(lost, level):
+    health = LoopHealth(PERIOD_NS)
+    start_ns = run_window(health, 0, lost)
+    status = loop_status(health)
+    assert status.level == level
+    values = {item.key: item.value for item in status.values}
+    assert values["overruns_last_window"] == str(lost) and values["overruns"] == str(lost)
+    # The next window without losses is OK again; the run's total stays in the values.
+    run_window(health, start_ns, 0)
+    status = loop_status(health)
+    assert status.level == DiagnosticStatus.OK
+    assert {i.key: i.value for i in status.values}["overruns"] == str(lost)
