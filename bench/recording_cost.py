@@ -9,8 +9,7 @@ and the recording node, each for --duration s after --warmup s. For each: whole 
 lost (overruns) in how many late ticks, and for the recording node how many of those came
 right after a tick that finished a bag chunk (LoopHealth's overruns_after_chunk). Target:
 the recording node loses no more periods than the plain node beyond the spread between
-rounds; the bag writes its chunks on a writer thread, so the ticks after a chunk finish
-should lose no more than any other.
+rounds.
 """
 
 import argparse

@@ -196,8 +196,7 @@ class ClutchSimNode(Node):
                                 run_info={"source": "node", "mode": self.mode,
                                           "command_timeout": "applies",
                                           "namespace": self.get_namespace(),
-                                          "node": self.get_name()},
-                                background_io=True)
+                                          "node": self.get_name()})
         except (BagError, OSError) as error:
             self._recording_error = f"not recording: {error}"
             self.get_logger().error(self._recording_error)

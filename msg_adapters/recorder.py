@@ -46,13 +46,11 @@ class Recorder:
 
     def __init__(self, bag_dir: str | Path, *, overwrite: bool, topic_names: dict[str, str],
                  extra_types: dict | None = None, params: Params, run_info: dict[str, str],
-                 scenario_document: dict | None = None, frame_id: str = "clutch_sim",
-                 background_io: bool = False):
+                 scenario_document: dict | None = None, frame_id: str = "clutch_sim"):
         """`frame_id` is the Temperature frame of headless runs' states (see
-        headless_observer). `background_io` compresses and writes the bag on a writer
-        thread, so a real-time loop only hands its messages over."""
+        headless_observer)."""
         self._params, self._frame_id = params, frame_id
-        self.writer = BagWriter(bag_dir, overwrite=overwrite, background_io=background_io)
+        self.writer = BagWriter(bag_dir, overwrite=overwrite)
         self.error = ""
         self._pending: list[tuple[int, bytes, int, int]] = []  # BagWriter.write_batch's
         try:

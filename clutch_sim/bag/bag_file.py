@@ -35,19 +35,16 @@ class McapBagFile(ChunkedMcapWriter):
     :meth:`~ChunkedMcapWriter.flush` and :meth:`~ChunkedMcapWriter.abandon`.
     """
 
-    def __init__(self, path: Path, compression: str, *, file_name: str,
-                 background_io: bool = False) -> None:
+    def __init__(self, path: Path, compression: str, *, file_name: str) -> None:
         """Create ``path`` (truncating it) and write the MCAP header.
 
         :param compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
-        :param background_io: compress and write on a writer thread.
         :param file_name: name of the file in the bag metadata; differs from
             ``path.name`` while a file is written under a temporary name.
         :raises OSError: when the file cannot be created.
         """
         super().__init__(
-            path, profile=_PROFILE, library=LIBRARY, compression=COMPRESSION[compression],
-            background_io=background_io,
+            path, profile=_PROFILE, library=LIBRARY, compression=COMPRESSION[compression]
         )
         self.flush()  # the header reaches the OS at once, so even an early kill is an MCAP
         self.path = path

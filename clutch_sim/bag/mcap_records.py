@@ -21,10 +21,6 @@ pending records are compressed into the chunk's compressed stream, so the work i
 evenly over the writes: finishing a chunk only ends the stream and writes it out, which keeps
 a real-time writer's pauses short. The chunk's time range is kept as messages arrive;
 counting and index records are done once per chunk.
-
-With ``background_io`` the compression and every file write run on a writer thread
-(:mod:`clutch_sim.bag.io_lane`), in the same order, so the file is the same byte for byte:
-the caller's thread only builds the records and hands them over.
 """
 
 from __future__ import annotations
@@ -37,8 +33,6 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import zstandard
-
-from clutch_sim.bag.io_lane import InlineLane, ThreadLane
 
 MAGIC = b"\x89MCAP0\r\n"
 """Magic bytes at the start and the end of an MCAP file."""
@@ -95,12 +89,8 @@ _NO_TIME_RANGE = (1 << 64, -1)
 class ChunkedMcapWriter:
     """Writes one MCAP file whose messages go into compressed, indexed chunks.
 
-    Not thread-safe: call it from one thread (with ``background_io`` it keeps a writer
-    thread of its own). After an exception in a write the file may end in an incomplete
-    record, which readers and :func:`clutch_sim.bag.recover.recover` treat as a truncated
-    file. The attributes are the caller's side (records, indexes, counts) or the I/O side
-    (the stream, its offset, the compressor, the summary's indexes), which only the jobs
-    handed to the lane touch.
+    Not thread-safe. After an exception in a write the file may end in an incomplete record,
+    which readers and :func:`clutch_sim.bag.recover.recover` treat as a truncated file.
     """
 
     def __init__(
@@ -111,7 +101,6 @@ class ChunkedMcapWriter:
         library: str,
         compression: str,
         chunk_size: int = CHUNK_SIZE,
-        background_io: bool = False,
     ) -> None:
         """Create ``path`` (truncating it) and write the magic and the Header record.
 
@@ -120,7 +109,6 @@ class ChunkedMcapWriter:
         :param compression: chunk compression: ``"zstd"``, ``"lz4"`` or ``""`` (none).
         :param chunk_size: a chunk is finished once its uncompressed records reach this
             many bytes.
-        :param background_io: compress and write on a writer thread.
         :raises OSError: when the file cannot be created.
         :raises ValueError: for an unknown compression.
         """
@@ -130,11 +118,10 @@ class ChunkedMcapWriter:
         # The file stays open until finish() or abandon(), so no context manager here.
         self._path = path
         self._stream = open(path, "wb")
-        self._lane = ThreadLane(f"mcap writer {path.name}") if background_io else InlineLane()
-        self.chunks_finished = 0
-        """Chunks handed over to be written so far."""
         self._offset = 0
         """File offset of the next byte written, in bytes."""
+        self.chunks_finished = 0
+        """Chunks written so far (by size or by a flush)."""
         self._schemas: list[bytes] = []
         self._channels: list[bytes] = []
         self._chunk_indexes: list[bytes] = []
@@ -146,9 +133,9 @@ class ChunkedMcapWriter:
         self._compressed = bytearray()
         """The open chunk's compressed records so far."""
         self._chunk_uncompressed_size = 0
-        """Bytes of the open chunk's records handed over to the compressor."""
+        """Bytes of the open chunk's records already fed to the compressor."""
         self._chunk_crc = 0
-        """CRC32 of the records the compressor has taken (I/O side)."""
+        """CRC32 of those records."""
         self._message_indexes: dict[int, array[int]] = {}
         """Per channel id: log time (ns) and chunk offset (bytes) of each message in the open
         chunk, as uint64 ``time0, offset0, time1, offset1, ...``: the Message Index entries."""
@@ -230,12 +217,14 @@ class ChunkedMcapWriter:
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Write a Metadata record ``name`` (outside any chunk) and index it."""
         record = _record(_OP_METADATA, _string(name) + _string_map(data))
-        self._lane.run(self._write_metadata_now, name, record)
+        index = _U64.pack(self._offset) + _U64.pack(len(record)) + _string(name)
+        self._metadata_indexes.append(_record(_OP_METADATA_INDEX, index))
+        self._write(record)
 
     def flush(self) -> None:
         """Finish the open chunk (if it holds a message) and flush the file to the OS."""
         self._finish_chunk()
-        self._lane.run(self._stream.flush)
+        self._stream.flush()
 
     def message_counts(self) -> dict[int, int]:
         """Messages written so far per channel id, the open chunk included."""
@@ -253,10 +242,7 @@ class ChunkedMcapWriter:
     def finish(self) -> None:
         """Finish the open chunk; write Data End, the summary and the footer; close the file."""
         self._finish_chunk()
-        self._lane.run(self._stream.flush)
-        self._lane.drain()
-        self._lane.close()
-        self._lane = InlineLane()  # what is left is written here, the thread has ended
+        self._stream.flush()
         self._write(_record(_OP_DATA_END, _U32.pack(_file_crc(self._path, self._offset))))
         summary_start = self._offset
         summary, summary_offset_start = self._summary_section(summary_start)
@@ -268,71 +254,44 @@ class ChunkedMcapWriter:
         self._stream.close()
 
     def abandon(self) -> None:
-        """Close the file without finishing it; the open chunk is lost (the chunks handed
-        over before are written first: each is complete)."""
-        try:
-            self._lane.drain()
-        except OSError:
-            pass  # what reached the file is all a recovery needs
-        self._lane.close()
+        """Close the file without finishing it; the open chunk is lost."""
         self._stream.close()
 
     def _write(self, data: bytes | bytearray | array[int]) -> None:
-        """Append ``data`` to the data section (through the lane)."""
-        self._lane.run(self._write_now, data)
-
-    def _compress_pending(self) -> None:
-        """Hand the pending records over to the open chunk's compressed stream."""
-        records, self._records = self._records, bytearray()
-        self._chunk_uncompressed_size += len(records)
-        self._lane.run(self._compress_now, records)
-
-    def _finish_chunk(self) -> None:
-        """Hand over the open chunk and its Message Index records, if it holds a message."""
-        if not self._records and not self._chunk_uncompressed_size:
-            return
-        self._compress_pending()
-        indexes = [(cid, index) for cid, index in self._message_indexes.items() if index]
-        for channel_id, index in indexes:
-            self._chunk_message_counts[channel_id] += len(index) // 2
-            self._message_indexes[channel_id] = array("Q")
-        start_ns, end_ns = self._open_time_range
-        self._lane.run(self._write_chunk_now, indexes, start_ns, end_ns,
-                       self._chunk_uncompressed_size)
-        self.chunks_finished += 1
-        self._chunk_time_range = _union(self._chunk_time_range, (start_ns, end_ns))
-        self._open_time_range = _NO_TIME_RANGE
-        self._chunk_uncompressed_size = 0
-
-    # The I/O side: run by the lane, in order. -----------------------------------------
-    def _write_now(self, data: bytes | bytearray | array[int]) -> None:
         """Append ``data`` to the data section, keeping its offset up to date."""
         self._stream.write(data)
         self._offset += memoryview(data).nbytes
 
-    def _write_metadata_now(self, name: str, record: bytes) -> None:
-        index = _U64.pack(self._offset) + _U64.pack(len(record)) + _string(name)
-        self._metadata_indexes.append(_record(_OP_METADATA_INDEX, index))
-        self._write_now(record)
-
-    def _compress_now(self, records: bytearray) -> None:
+    def _compress_pending(self) -> None:
+        """Move the pending records into the open chunk's compressed stream."""
+        records = self._records
         self._chunk_crc = zlib.crc32(records, self._chunk_crc)
+        self._chunk_uncompressed_size += len(records)
         self._compressed += self._chunk_compressor.compress(records)
+        self._records = bytearray()
 
-    def _write_chunk_now(self, indexes: list[tuple[int, array[int]]], start_ns: int,
-                         end_ns: int, uncompressed_size: int) -> None:
+    def _finish_chunk(self) -> None:
+        """Write the open chunk and its Message Index records, if it holds a message."""
+        if not self._records and not self._chunk_uncompressed_size:
+            return
+        self._compress_pending()
         compressed = self._compressed
         compressed += self._chunk_compressor.finish()
+        indexes = [(cid, index) for cid, index in self._message_indexes.items() if index]
+        start_ns, end_ns = self._open_time_range
         chunk_start = self._offset
-        self._write_now(_chunk_prefix(start_ns, end_ns, uncompressed_size, self._chunk_crc,
-                                      self._compression, len(compressed)))
-        self._write_now(compressed)
+        uncompressed_size = self._chunk_uncompressed_size
+        self._write(_chunk_prefix(start_ns, end_ns, uncompressed_size, self._chunk_crc,
+                                  self._compression, len(compressed)))
+        self._write(compressed)
         index_start = self._offset
         index_offsets = {}
         for channel_id, index in indexes:
             index_offsets[channel_id] = self._offset
             for part in _message_index(channel_id, index):
-                self._write_now(part)
+                self._write(part)
+            self._chunk_message_counts[channel_id] += len(index) // 2
+            self._message_indexes[channel_id] = array("Q")
         self._chunk_indexes.append(
             _chunk_index(
                 start_ns=start_ns,
@@ -346,9 +305,12 @@ class ChunkedMcapWriter:
                 uncompressed_size=uncompressed_size,
             )
         )
+        self._chunk_time_range = _union(self._chunk_time_range, (start_ns, end_ns))
+        self._open_time_range = _NO_TIME_RANGE
+        self.chunks_finished += 1
         self._chunk_compressor = self._new_compressor()
         self._compressed = bytearray()
-        self._chunk_crc = 0
+        self._chunk_uncompressed_size = self._chunk_crc = 0
 
     def _statistics(self) -> bytes:
         """Return the Statistics record of the file as written so far."""

@@ -57,7 +57,6 @@ class BagWriter:
         overwrite: bool = False,
         compression: str = "zstd",
         flush_interval_s: float = 0.5,
-        background_io: bool = False,
     ) -> None:
         """Create ``bag_dir`` and start ``bag_dir/<basename>_0.mcap``.
 
@@ -67,8 +66,6 @@ class BagWriter:
         :param compression: MCAP chunk compression, ``"zstd"``, ``"lz4"`` or ``"none"``.
         :param flush_interval_s: wall-clock seconds between chunk flushes to disk; this is
             the most data a process kill can lose (keep it below 1 s).
-        :param background_io: compress and write on a writer thread, so a real-time caller
-            only builds the records (the file is the same byte for byte).
         :raises BagError: when the directory exists (without ``overwrite``) or cannot be
             created, or an argument is invalid.
         """
@@ -80,8 +77,7 @@ class BagWriter:
         _create_bag_directory(self.bag_dir, overwrite)
         mcap_path = self.bag_dir / mcap_file_name(self.bag_dir)
         try:
-            self._file = McapBagFile(mcap_path, compression, file_name=mcap_path.name,
-                                     background_io=background_io)
+            self._file = McapBagFile(mcap_path, compression, file_name=mcap_path.name)
         except OSError as error:
             raise BagError(f"cannot create {mcap_path}: {error.strerror}") from None
         self._channel_ids: set[int] = set()

@@ -11,13 +11,15 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from support import ROOT, child_env, unique_domain_id
 
-# node_realtime.py gives its runs the domain ids --domain-id to --domain-id + 5.
-NODE_REALTIME_DOMAIN_IDS = 6
+# Scripts that give their runs the consecutive domain ids from --domain-id on: how many.
+CONSECUTIVE_DOMAIN_IDS = {"node_realtime.py": 6, "busy_wait.py": 3, "recording_cost.py": 3}
 
 # (script in bench/ and its options for a short run; regular expressions its output must
-# match, one line each; hard timeout in s). The timeouts add up to less than pytest's 120 s.
+# match, one line each; hard timeout in s). The test's own timeout is their sum.
 # node_realtime.py also runs bare_node.py, stall_probe.py, echo_node.py and latency_probe.py
 # (the echo round trip line comes from the last two); bare_node.py and stall_probe.py run on
 # their own as well, with their default options.
@@ -46,8 +48,17 @@ RUNS = [
       r"[\d.]+ % of a core +command latency p50 +[\d.]+ us",
       r"^  echo round trip p50 [\d.]+ us, p99 [\d.]+ us$",
       r"^  verdict: overruns (ok|MISS), p99 (ok|MISS), CPU (ok|MISS), latency (ok|MISS)$",
-      r"^  highest rate losing at most 1 % of periods more than the probe: bare 1000 Hz, node "
+      r"^  highest rate losing at most 1 % of periods more than the probe: bare \d+ Hz, node "
       r"\d+ Hz = +\d+ %"], 40),
+    (["busy_wait.py", "--duration", "1", "--warmup", "0.5", "--rounds", "1", "--busy-us", "0"],
+     [r"^bare obvious \(timer\) +[\d.]+ +1\.00 ",
+      r"^node sim\.busy_wait 0 us +[\d.]+ +[\d.]+ +[\d.]+ +[\d.]+ +[\d.]+ +\d+ +\d+ +\d+$",
+      r"^node sim\.busy_wait 0 us (meets|MISSES) the 1\.3 x CPU target$"], 40),
+    (["recording_cost.py", "--duration", "1", "--warmup", "1", "--rounds", "1", "--fifo-prio",
+      "0"],
+     [r"^  round 1: probe \d+ in \d+, plain \d+ in \d+, recording \d+ in \d+ \(\d+ right "
+      r"after a chunk finish",
+      r"^recording (meets|MISSES) the target: [+-]?[\d.]+ periods"], 30),
     # soak.py takes its domain id from ROS_DOMAIN_ID; about 5 s (node, controller, bag read).
     (["soak.py", "--duration", "3", "--warmup", "1"],
      [r"^memory \(VmRSS, every 1 s\): [\d.]+ MB at the end of the warm-up \(1 s\), [\d.]+ MB at "
@@ -91,12 +102,13 @@ def run_script(command: list[str], domain_id: int, timeout_s: float) -> tuple[st
     return "", stdout
 
 
+@pytest.mark.timeout(sum(timeout_s for _, _, timeout_s in RUNS) + 30)
 def test_every_live_benchmark_runs_and_reports():
     failures, seconds = [], []
     for command, patterns, timeout_s in RUNS:
         script = command[0]
-        if script == "node_realtime.py":
-            domain_id = consecutive_domain_ids(NODE_REALTIME_DOMAIN_IDS)[0]
+        if script in CONSECUTIVE_DOMAIN_IDS:
+            domain_id = consecutive_domain_ids(CONSECUTIVE_DOMAIN_IDS[script])[0]
             command = [*command, "--domain-id", str(domain_id)]
         else:
             domain_id = unique_domain_id()
