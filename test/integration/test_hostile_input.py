@@ -17,7 +17,15 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64
 
-from support import CONFIG, ROOT, child_env, node_command, run_cli, unique_domain_id
+from support import (
+    CONFIG,
+    ROOT,
+    NodeProcess,
+    child_env,
+    node_command,
+    run_cli,
+    unique_domain_id,
+)
 
 HOSTILE = (math.nan, math.inf, -math.inf, 1e300, -1e300, 1e308, -1e308, 5e-324, 1e6 + 1.0,
            -1e7)
@@ -233,19 +241,11 @@ def test_the_node_refuses_a_bad_start_in_one_line(tmp_path, arguments, culprit):
 def test_the_shipped_parameters_file_starts_the_node():
     """The refusal of unknown names accepts every name the shipped file uses and rclpy's
     own: the node starts with config/cone_clutch.yaml and runs until it is stopped."""
-    process = subprocess.Popen(
-        node_command("--params-file", str(CONFIG / "cone_clutch.yaml"), "-p",
-                     "use_sim_time:=false", "-p", "sim.mode:=lockstep"),
-        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env=child_env(unique_domain_id()))
-    try:
-        time.sleep(3.0)
-        assert process.poll() is None, process.communicate(timeout=5)[1]
-    finally:
-        process.send_signal(signal.SIGINT)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(timeout=5)
-    assert process.returncode == 0
+    node = NodeProcess(unique_domain_id(), ["--params-file", str(CONFIG / "cone_clutch.yaml"),
+                                            "-p", "use_sim_time:=false", "-p",
+                                            "sim.mode:=lockstep"])
+    time.sleep(3.0)
+    running = node.process.poll() is None
+    code, _ = node.stop(signal.SIGINT, timeout_s=10.0)
+    assert running, node.output()[1]
+    assert code == 0
