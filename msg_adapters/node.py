@@ -30,7 +30,7 @@ from clutch_sim.bag import BagError
 from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
 from clutch_sim.model.stop import PlantStop
-from clutch_sim.run.commands import COMMAND_NAMES, command_limits, command_refusal
+from clutch_sim.run.commands import COMMAND_NAMES, command_refusal
 from clutch_sim.run.headless import settle_heap
 from clutch_sim.run.loop_health import LoopHealth
 from clutch_sim.run.recording_names import EVENTS_TOPIC
@@ -102,7 +102,7 @@ class ClutchSimNode(Node):
     def _command_callback(self, name: str):
         def on_command(message: Float64) -> None:
             self.session.receive(name, message.data)  # judged again when the tick applies it
-            refusal = command_refusal(name, message.data, command_limits(self.params))
+            refusal = command_refusal(name, message.data, self.session.commands.limits)
             if refusal:
                 self.get_logger().warning(
                     f"rejected {name} command {message.data:g} ({refusal}); keeping the last "

@@ -85,7 +85,8 @@ class Session:
                               self.plant.step_rate_hz)
 
     def receive(self, name: str, value: float) -> None:
-        """A command value, applied at the next tick (non-finite values are rejected then)."""
+        """A command value, applied at the next tick (a non-finite value, or one beyond its
+        limit, is rejected then)."""
         self._pending_commands.append((name, value))
 
     def request(self, event: Event) -> None:
@@ -170,7 +171,8 @@ class Session:
 
 def _checked(sample: Sample) -> Sample:
     """`sample`, or StateLimitError naming the first output that is not finite."""
-    for name, value in zip(Sample._fields, sample, strict=True):
-        if not math.isfinite(value):
-            raise StateLimitError(f"output {name} is {value}")
-    return sample
+    if all(map(math.isfinite, sample)):  # every tick: the names only when one is not
+        return sample
+    name, value = next((n, v) for n, v in zip(Sample._fields, sample, strict=True)
+                       if not math.isfinite(v))
+    raise StateLimitError(f"output {name} is {value}")

@@ -11,6 +11,8 @@ from pathlib import Path
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.review import review
+from clutch_sim.config.params_file import load_params
+from clutch_sim.run.headless import scenario_params
 from clutch_sim.run.scenario import load_scenario
 from msg_adapters.package_files import config_file
 from msg_adapters.ros_parameters import override_argument
@@ -42,7 +44,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     scenario_path = Path(args.scenario or config_file("scenarios/engagement.yaml"))
-    scenario = load_scenario(scenario_path)  # refuse a bad scenario before starting anything
+    scenario = load_scenario(scenario_path)
+    # A scenario the node would refuse (an initial state or inputs beyond the limits of its
+    # parameters) is refused here, before the node starts.
+    scenario_params(load_params(args.params), scenario)
     bag = Path(args.output or datetime.now().strftime("clutch_sim_demo_%Y_%m_%d-%H_%M_%S"))
     plot = bag.with_name(bag.name + ".png")
     node_args = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",

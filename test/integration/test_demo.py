@@ -31,3 +31,14 @@ def test_drive_without_a_node_is_a_clear_error(tmp_path):
     result = run_cli("drive", "--scenario", str(scenario), "--wait", "1", env=env)
     assert result.returncode == 2 and "no clutch_sim node answered" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_demo_refuses_a_scenario_beyond_the_limits_before_starting_the_node(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("duration: 0.1\ninputs: {normal_force: [[0.0, 2.0e6]]}\n")
+    result = run_cli("demo", "--scenario", str(scenario), "--output", str(tmp_path / "bag"),
+                     timeout_s=60.0)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "inputs.normal_force at t = 0 s: 2e+06 is beyond limits.max_force" in result.stderr
+    assert "starting the clutch_sim node" not in result.stdout
+    assert not (tmp_path / "bag").exists()

@@ -79,3 +79,13 @@ def test_commands_beyond_their_limits_are_rejected_like_non_finite_ones():
     session.request(Event("parameters", {"limits.max_force": 2000.0}))
     session.receive("normal_force", 1500.0)
     assert session.tick().sample.normal_force_n == 1500.0
+
+
+def test_a_sample_with_a_non_finite_output_is_refused_by_name():
+    from clutch_sim.model.stop import StateLimitError
+    from clutch_sim.run.session import _checked
+
+    sample = Session(validate({})).last_sample
+    assert _checked(sample) is sample
+    with pytest.raises(StateLimitError, match="output clutch_torque_nm is nan"):
+        _checked(sample._replace(clutch_torque_nm=float("nan")))
