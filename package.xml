@@ -23,6 +23,7 @@
   <!-- Python libraries with rosdep keys. -->
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
   <!-- A pip key: brings mcap (bag reading), which brings zstandard and lz4 (chunk
        compression). Those three have no rosdep keys of their own; the README's install
        steps pip-install them explicitly as well. -->

@@ -27,7 +27,7 @@ setup(
     ],
     python_requires=">=3.11",
     install_requires=["setuptools", "pyyaml", "mcap>=1.6", "mcap-ros2-support>=0.5",
-                      "zstandard", "lz4", "matplotlib"],
+                      "zstandard", "lz4", "matplotlib", "numpy"],
     extras_require={
         "ros": ROS_WHEELS,
         "test": ["pytest", "pytest-timeout", "pytest-xdist", "scipy", "rosbags", "ruff",

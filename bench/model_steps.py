@@ -1,9 +1,11 @@
 """Internal model steps per second for each friction model and the conserving-port linkage.
 
 Run: python bench/model_steps.py [--seconds 1.0] [--repeats 5]
-Each case steps a slipping clutch (force applied, base spinning) so the friction lookup and
-the slip branch run on every step; prints the median of the repeats and its ratio to the
-fixed-friction case, all measured side by side in one run on one core.
+Each case steps a clutch pressed with 20 N against a base spinning at 150 rad/s, so the
+friction lookup and the slip branch run on every step until it locks (fixed friction: after
+about 55,000 steps, 5.5 s simulated; a long measurement then mixes in the cheaper locked
+steps); prints the median of the repeats and its ratio to the fixed-friction case, all
+measured side by side in one run on one core.
 """
 
 import argparse

@@ -27,6 +27,7 @@ from std_srvs.srv import Trigger
 
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.bag import BagError
+from clutch_sim.config.driveline import is_driveline_name
 from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
 from clutch_sim.model.stop import PlantStop
@@ -90,6 +91,10 @@ class ClutchSimNode(Node):
         """A parameters file or -p naming no parameter is refused as the validator refuses
         it, not silently ignored (rclpy keeps overrides it was never asked to declare)."""
         for name, parameter in self._parameter_overrides.items():
+            if is_driveline_name(name):
+                raise ParameterError(name, parameter.value,
+                                     "the node runs the single clutch only so far: run a "
+                                     "driveline headless with clutch-sim simulate")
             if not (self.has_parameter(name) or name.startswith("qos_overrides.")):
                 raise unknown_parameter(name, parameter.value)
 

@@ -2,6 +2,8 @@
 
 from dataclasses import asdict, dataclass, field
 
+from clutch_sim.config.driveline import Driveline
+from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
 
 
@@ -122,3 +124,44 @@ def format_summary(summary: RunSummary) -> str:
     lines += [f"final speeds        {speeds}", f"temperature         {temperatures}",
               f"heat                {summary.heat_j:.1f} J"]
     return "\n".join(lines)
+
+
+def clutch_view(sample: DrivelineSample, clutch: int, base: int, follower: int) -> Sample:
+    """One driveline clutch's outputs as a single-clutch sample between its own shafts
+    (`base` and `follower`: indices of the shafts in the sample)."""
+    c, b, f = sample.clutches[clutch], sample.shafts[base], sample.shafts[follower]
+    return Sample(sample.time_s, b.angle_rad, f.angle_rad, b.speed_rad_s, f.speed_rad_s,
+                  c.slip_rad_s, c.clutch_torque_nm, c.normal_force_n, c.temperature_k,
+                  c.power_w, c.heat_j, c.locked, c.engaged, c.faulted, c.shift_position_m)
+
+
+class DrivelineSummaryBuilder:
+    """The run summary of every clutch of a driveline, each between its own shafts."""
+
+    def __init__(self, driveline: Driveline):
+        shaft_index = {shaft.name: i for i, shaft in enumerate(driveline.shafts)}
+        self.shaft_names = [shaft.name for shaft in driveline.shafts]
+        self.clutches = [(clutch.name, shaft_index[clutch.base], shaft_index[clutch.follower])
+                         for clutch in driveline.clutches]
+        self.builders = [SummaryBuilder() for _ in driveline.clutches]
+        self.final_speeds_rad_s: list[float] = []
+
+    def add(self, sample: DrivelineSample) -> None:
+        for k, (_, base, follower) in enumerate(self.clutches):
+            self.builders[k].add(clutch_view(sample, k, base, follower))
+        self.final_speeds_rad_s = [shaft.speed_rad_s for shaft in sample.shafts]
+
+    @property
+    def duration_s(self) -> float:
+        return self.builders[0].summary.duration_s if self.builders else 0.0
+
+    def format(self) -> str:
+        speeds = ", ".join(f"{name} {speed:.3f} rad/s" for name, speed in
+                           zip(self.shaft_names, self.final_speeds_rad_s, strict=True))
+        lines = [f"final speeds        {speeds}"]
+        for (name, base, follower), builder in zip(self.clutches, self.builders, strict=True):
+            lines.append(f"clutch {name} ({self.shaft_names[base]} -> "
+                         f"{self.shaft_names[follower]})")
+            lines += ["  " + line for line in format_summary(builder.summary).splitlines()
+                      if not line.startswith("final speeds")]
+        return "\n".join(lines)

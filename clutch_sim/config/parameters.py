@@ -6,39 +6,30 @@
 
 import difflib
 import itertools
-import math
 from collections.abc import Mapping
 
-from clutch_sim.config.schema import (
-    BOOL,
-    ENUM,
-    FLOAT,
-    FLOAT_LIST,
-    INT,
-    PARAMETERS,
-    PARAMETERS_BY_NAME,
-    PATH,
-    STRING,
-    ParamSpec,
-    defaults,
+from clutch_sim.config.driveline import (
+    Driveline,
+    is_driveline_name,
+    is_replaced_name,
+    resolve_driveline,
 )
+from clutch_sim.config.schema import PARAMETERS, PARAMETERS_BY_NAME, defaults
+from clutch_sim.config.values import ParameterError, check_range, coerce
 
-
-class ParameterError(ValueError):
-    """A parameter value breaks a rule. `str()` is the whole user-facing message."""
-
-    def __init__(self, name: str, value: object, rule: str):
-        self.name = name
-        self.value = value
-        self.rule = rule
-        super().__init__(f"parameter '{name}' = {_show(value)}: {rule}")
+__all__ = ["ParameterError", "Params", "unknown_parameter", "validate"]
 
 
 class Params(Mapping):
-    """A validated, complete parameter set, read by dotted name: `params["plant.base_inertia"]`."""
+    """A validated, complete parameter set, read by dotted name: `params["plant.base_inertia"]`.
+    `driveline` is None for the single-clutch plant, else the driveline the sections
+    describe (their values are in the set too, under their dotted names)."""
 
-    def __init__(self, values: dict[str, object]):
+    def __init__(self, values: dict[str, object], given: dict[str, object],
+                 driveline: Driveline | None = None):
         self._values = dict(values)
+        self._given = dict(given)
+        self.driveline = driveline
 
     def __getitem__(self, name: str) -> object:
         return self._values[name]
@@ -50,20 +41,13 @@ class Params(Mapping):
         return len(self._values)
 
     def replace(self, changes: Mapping[str, object]) -> "Params":
-        """A validated copy with `changes` applied (raises ParameterError)."""
-        return validate({**self._values, **changes})
+        """A validated copy with `changes` applied on top of the values given so far
+        (raises ParameterError)."""
+        return validate({**self._given, **changes})
 
     def to_dict(self) -> dict[str, object]:
         """Plain values (lists for vectors), e.g. for YAML or JSON."""
         return {k: list(v) if isinstance(v, tuple) else v for k, v in self._values.items()}
-
-
-def _show(value: object) -> str:
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_show(v) for v in value) + "]"
-    if isinstance(value, str):
-        return repr(value)
-    return str(value)
 
 
 def unknown_parameter(name: str, value: object) -> ParameterError:
@@ -74,72 +58,37 @@ def unknown_parameter(name: str, value: object) -> ParameterError:
 
 
 def validate(values: Mapping[str, object]) -> Params:
-    """Check `values` (dotted names; missing ones take their defaults) and return Params."""
+    """Check `values` (dotted names; missing ones take their defaults) and return Params.
+    Any `driveline.*`, `shafts.*`, `clutches.*` or `gears.*` name makes it a driveline."""
+    top = {name: value for name, value in values.items() if not is_driveline_name(name)}
+    driveline_values = {name: value for name, value in values.items()
+                        if is_driveline_name(name)}
+    if not driveline_values:
+        return Params(_validate_single(top), values)
+    for name, value in top.items():
+        if is_replaced_name(name):
+            raise ParameterError(name, value, "not used with a driveline: the driveline.*, "
+                                              "shafts.*, clutches.* and gears.* sections "
+                                              "replace it")
+    merged = _validate_single(top)
+    driveline = resolve_driveline(driveline_values, merged, top,
+                                  lambda clutch: Params(_validate_single(clutch), clutch))
+    return Params({**merged, **driveline_values}, values, driveline)
+
+
+def _validate_single(values: Mapping[str, object]) -> dict[str, object]:
+    """The single-clutch parameters: every one checked, defaults filled in."""
     for name in values:
         if name not in PARAMETERS_BY_NAME:
             raise unknown_parameter(name, values[name])
     merged = defaults()
     for spec in PARAMETERS:
         if spec.name in values:
-            merged[spec.name] = _coerce(spec, values[spec.name])
+            merged[spec.name] = coerce(spec, values[spec.name])
     for spec in PARAMETERS:
-        _check_range(spec, merged[spec.name])
+        check_range(spec, merged[spec.name])
     _check_cross_rules(merged)
-    return Params(merged)
-
-
-def _coerce(spec: ParamSpec, value: object) -> object:
-    """Type check one value; ints are accepted where floats are expected."""
-    if spec.kind == FLOAT:
-        return _finite_float(spec.name, value)
-    if spec.kind == INT:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ParameterError(spec.name, value, "must be a whole number")
-        return value
-    if spec.kind == FLOAT_LIST:
-        if not isinstance(value, (list, tuple)):
-            raise ParameterError(spec.name, value, "must be a list of numbers")
-        return tuple(_finite_float(spec.name, v, whole=value) for v in value)
-    if spec.kind == BOOL:
-        if not isinstance(value, bool):
-            raise ParameterError(spec.name, value, "must be true or false")
-        return value
-    if spec.kind == ENUM:
-        if value not in spec.choices:
-            raise ParameterError(spec.name, value, "must be one of " + ", ".join(spec.choices))
-        return value
-    if spec.kind == STRING:
-        if not isinstance(value, str) or not value.strip():
-            raise ParameterError(spec.name, value, "must be a non-empty string")
-        return value
-    if spec.kind == PATH:
-        if not isinstance(value, str):
-            raise ParameterError(spec.name, value, "must be a string")
-        return value
-    raise AssertionError(f"unhandled kind {spec.kind}")
-
-
-def _finite_float(name: str, value: object, whole: object = None) -> float:
-    shown = value if whole is None else whole
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(name, shown, "must be a number")
-    if not math.isfinite(value):
-        raise ParameterError(name, shown, "must be finite")
-    return float(value)
-
-
-def _check_range(spec: ParamSpec, value: object) -> None:
-    if spec.kind not in (FLOAT, INT, FLOAT_LIST):
-        return
-    for number in value if spec.kind == FLOAT_LIST else (value,):
-        low = spec.minimum
-        if low is not None and (number < low or (spec.minimum_exclusive and number == low)):
-            word = "greater than" if spec.minimum_exclusive else "at least"
-            raise ParameterError(spec.name, value, f"must be {word} {low:g}")
-        high = spec.maximum
-        if high is not None and (number > high or (spec.maximum_exclusive and number == high)):
-            word = "less than" if spec.maximum_exclusive else "at most"
-            raise ParameterError(spec.name, value, f"must be {word} {high:g}")
+    return merged
 
 
 def _check_cross_rules(p: dict[str, object]) -> None:

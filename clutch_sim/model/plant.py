@@ -19,10 +19,7 @@ from typing import NamedTuple
 
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.clutch_mode import can_hold, next_mode
-from clutch_sim.model.faults import FaultMonitor
-from clutch_sim.model.friction import coefficient_function
-from clutch_sim.model.geometry import effective_radius_m
-from clutch_sim.model.linkage import ShiftLinkage
+from clutch_sim.model.cone_clutch import ClutchSample, ConeClutch
 from clutch_sim.model.stop import StateLimitError
 from clutch_sim.sim_time import time_at_step_s
 
@@ -37,24 +34,16 @@ class Inputs(NamedTuple):
     load_torque_nm: float = 0.0
 
 
-class Sample(NamedTuple):
-    """The plant's outputs at one instant (SI units, temperature in K)."""
-
-    time_s: float
-    base_angle_rad: float
-    follower_angle_rad: float
-    base_speed_rad_s: float
-    follower_speed_rad_s: float
-    slip_rad_s: float
-    clutch_torque_nm: float
-    normal_force_n: float
-    temperature_k: float
-    power_w: float
-    heat_j: float
-    locked: bool
-    engaged: bool
-    faulted: bool
-    shift_position_m: float
+# The plant's outputs at one instant (SI units, temperature in K): time, the two shafts,
+# then the clutch's own outputs (the fields of ClutchSample, as a driveline reports each).
+Sample = NamedTuple("Sample", [
+    ("time_s", float),
+    ("base_angle_rad", float),
+    ("follower_angle_rad", float),
+    ("base_speed_rad_s", float),
+    ("follower_speed_rad_s", float),
+    *ClutchSample.__annotations__.items(),
+])
 
 
 class _Decision(NamedTuple):
@@ -70,8 +59,9 @@ class _Decision(NamedTuple):
     constraint_torque_nm: float
 
 
-class ClutchPlant:
-    """State and stepping of the clutch-plus-inertias plant. Not thread safe."""
+class ClutchPlant(ConeClutch):
+    """State and stepping of the clutch-plus-inertias plant: the cone clutch and the two
+    shafts it joins. Not thread safe."""
 
     def __init__(self, params: Params, start_steps: int = 0):
         """The initial state of `params`; the clock starts at `start_steps` internal steps
@@ -80,16 +70,11 @@ class ClutchPlant:
         self.step_rate_hz = params["sim.step_rate"]
         self.dt_s = 1.0 / self.step_rate_hz
         self.steps = start_steps
+        super().__init__(params, self.time_s)
         self.base_angle_rad = 0.0
         self.follower_angle_rad = 0.0
         self.base_speed_rad_s = params["initial.base_speed"]
         self.follower_speed_rad_s = params["initial.follower_speed"]
-        self.locked = params["initial.locked"]
-        self.temperature_k = params["thermal.initial_temperature"]
-        self.heat_j = 0.0
-        self.conserving_port = params["geometry.shift_linkage_control"] == "conserving_port"
-        self.linkage = ShiftLinkage(params)
-        self.faults = FaultMonitor(params, self.time_s)
         self._configure(params)
         self.inputs: Inputs | None = None
         self.set_inputs(Inputs(drive_torque_nm=params["plant.drive_torque"],
@@ -97,33 +82,19 @@ class ClutchPlant:
         self.faults.update(self.time_s, self.temperature_k)
 
     def _configure(self, params: Params) -> None:
-        """Derived constants of the parameters that take effect live."""
-        self._radius_m = effective_radius_m(params["geometry.outer_diameter"],
-                                            params["geometry.inner_diameter"],
-                                            params["geometry.half_angle"])
-        self._coefficients = coefficient_function(params)
-        self._tolerance_rad_s = params["friction.velocity_tolerance"]
-        self._threshold_n = params["friction.threshold_force"]
-        self._drag_nm_s = params["friction.viscous_drag_coefficient"]
-        self._heat_capacity_j_k = params["thermal.mass"]
-        self._ambient_k = params["thermal.ambient_temperature"]
-        self._conductance_w_k = params["thermal.ambient_conductance"]
+        """Derived constants of the shafts' parameters that take effect live."""
         self._jb = params["plant.base_inertia"]
         self._jf = params["plant.follower_inertia"]
         self._bb = params["plant.base_damping"]
         self._bf = params["plant.follower_damping"]
         self._max_speed_rad_s = params["limits.max_speed"]
-        self._max_temperature_k = params["limits.max_temperature"]
 
     def apply_live_parameters(self, params: Params) -> None:
         """Use a new validated parameter set from the next step, keeping the state. Only the
         parameters marked `live` in the schema change anything; the rest wait for a reset."""
         self.params = params
         self._configure(params)
-        self._update_command_force()  # the threshold may have changed
-        travel_m, speed_m_s = self.linkage.travel_m, self.linkage.speed_m_s
-        self.linkage = ShiftLinkage(params)
-        self.linkage.travel_m, self.linkage.speed_m_s = travel_m, speed_m_s
+        self.apply_clutch_parameters(params, self.inputs.normal_force_n)
 
     @property
     def time_s(self) -> float:
@@ -137,17 +108,15 @@ class ClutchPlant:
             if not math.isfinite(value):
                 raise ValueError(f"input {name} must be finite, got {value}")
         self.inputs = inputs
-        self._update_command_force()
+        self.set_normal_force_command(inputs.normal_force_n)
 
-    def _update_command_force(self) -> None:
-        self._command_force_n = self._after_threshold_n(max(0.0, self.inputs.normal_force_n))
+    def fault_refusal(self) -> str:
+        """Why an external fault trigger would be refused now ('' if it would fire)."""
+        return self.faults.refusal()
 
     def trigger_fault(self) -> str:
         """External fault trigger: '' on success, else the reason it was refused."""
         return self.faults.trigger(self.time_s)
-
-    def reset_fault(self) -> None:
-        self.faults.reset_fault()
 
     def advance(self, steps: int) -> None:
         """Integrate `steps` internal steps with the current inputs."""
@@ -160,26 +129,11 @@ class ClutchPlant:
         return (self._jf * (drive_nm - self._bb * common_speed_rad_s)
                 + self._jb * (load_nm + self._bf * common_speed_rad_s)) / (self._jb + self._jf)
 
-    def _after_threshold_n(self, force_n: float) -> float:
-        return force_n if force_n > self._threshold_n else 0.0
-
-    def _applied_normal_force_n(self) -> float:
-        """Normal force on the contact after the threshold, N (a pull reads as zero); in
-        physical-signal mode worked out once per input change."""
-        if self.conserving_port:
-            return self._after_threshold_n(self.linkage.contact_force_n())
-        return self._command_force_n
-
     def _decide(self) -> _Decision:
         wb, wf = self.base_speed_rad_s, self.follower_speed_rad_s
         slip = wf - wb
         normal_force_n = self._applied_normal_force_n()
-        if self.faults.blocks_power:
-            kinetic_nm = static_nm = 0.0
-        else:
-            kinetic, static = self._coefficients(self.temperature_k, abs(slip))
-            kinetic_nm = kinetic * normal_force_n * self._radius_m
-            static_nm = static * normal_force_n * self._radius_m
+        kinetic_nm, static_nm = self._torque_limits_nm(normal_force_n, abs(slip))
         engaged = kinetic_nm > 0.0
         common = wb if self.locked else (self._jb * wb + self._jf * wf) / (self._jb + self._jf)
         constraint_nm = self._constraint_torque_nm(common)
@@ -199,7 +153,7 @@ class ClutchPlant:
         else:
             self.locked = False
             work_j = self._step_slipping(decision)
-        self._step_thermal(work_j)
+        self._step_thermal(work_j, dt)
         if self.conserving_port:
             self.linkage.step(self.inputs.shift_force_n, dt)
         self.steps += 1
@@ -284,18 +238,6 @@ class ClutchPlant:
         self.base_angle_rad += dt * wb_new
         self.follower_angle_rad += dt * wf_new
         return max(0.0, friction_on_base_nm * 0.5 * (slip + slip_new) * dt)
-
-    def _add_heat(self, energy_j: float) -> None:
-        self.heat_j += energy_j
-        self.temperature_k += energy_j / self._heat_capacity_j_k
-
-    def _step_thermal(self, work_j: float) -> None:
-        """C dT/dt = P + G (T_amb - T), the conductance implicit."""
-        self.heat_j += work_j
-        dt, capacity, conductance = self.dt_s, self._heat_capacity_j_k, self._conductance_w_k
-        self.temperature_k = (
-            (capacity * self.temperature_k + work_j + dt * conductance * self._ambient_k)
-            / (capacity + dt * conductance))
 
     def sample(self) -> Sample:
         """The outputs at the current instant, for the current inputs."""

@@ -1,23 +1,49 @@
 """The latest command of each input, with rejection of bad values and timeouts."""
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+from clutch_sim.model.driveline import command_names as driveline_command_names
 from clutch_sim.model.plant import Inputs
 
 FORCE_COMMANDS = ("normal_force", "shift_force")
 TORQUE_COMMANDS = ("drive_torque", "load_torque")
 COMMAND_NAMES = FORCE_COMMANDS + TORQUE_COMMANDS  # in the order of Inputs' fields
-# The parameter that bounds each command's magnitude, and the command's unit.
+# By the kind of command (a driveline's `c1/normal_force` is of kind normal_force, its
+# `engine/torque` of kind torque): the parameter that bounds its magnitude, and its unit.
 LIMIT_PARAMETERS = {"normal_force": "limits.max_force", "shift_force": "limits.max_force",
-                    "drive_torque": "limits.max_torque", "load_torque": "limits.max_torque"}
-UNITS = {"normal_force": "N", "shift_force": "N", "drive_torque": "N m", "load_torque": "N m"}
+                    "drive_torque": "limits.max_torque", "load_torque": "limits.max_torque",
+                    "torque": "limits.max_torque"}
+UNITS = {"normal_force": "N", "shift_force": "N", "drive_torque": "N m", "load_torque": "N m",
+         "torque": "N m"}
+
+
+def command_kind(name: str) -> str:
+    return name.rsplit("/", 1)[-1]
+
+
+def command_defaults(params: Mapping[str, object]) -> dict[str, float]:
+    """Every command of the plant, in input order, with the value it holds until one
+    arrives: forces zero, torques their parameter default."""
+    driveline = getattr(params, "driveline", None)
+    if driveline is None:
+        return {"normal_force": 0.0, "shift_force": 0.0,
+                "drive_torque": params["plant.drive_torque"],
+                "load_torque": params["plant.load_torque"]}
+    torques = {f"{shaft.name}/torque": shaft.torque_nm for shaft in driveline.shafts}
+    return {name: torques.get(name, 0.0) for name in driveline_command_names(params)}
+
+
+def inputs_factory(params: Mapping[str, object]) -> Callable[[list[float]], tuple]:
+    """How the plant takes its inputs: the single clutch's Inputs, a driveline's tuple."""
+    return tuple if getattr(params, "driveline", None) is not None else Inputs._make
 
 
 def command_limits(params: Mapping[str, object]) -> dict[str, float]:
     """The largest accepted magnitude of each command."""
-    return {name: params[limit] for name, limit in LIMIT_PARAMETERS.items()}
+    return {name: params[LIMIT_PARAMETERS[command_kind(name)]]
+            for name in command_defaults(params)}
 
 
 def command_refusal(name: str, value: float, limits: Mapping[str, float]) -> str:
@@ -25,7 +51,8 @@ def command_refusal(name: str, value: float, limits: Mapping[str, float]) -> str
     if not math.isfinite(value):
         return "not finite"
     if abs(value) > limits[name]:
-        return f"beyond {LIMIT_PARAMETERS[name]} ({limits[name]:g} {UNITS[name]})"
+        kind = command_kind(name)
+        return f"beyond {LIMIT_PARAMETERS[kind]} ({limits[name]:g} {UNITS[kind]})"
     return ""
 
 
@@ -47,10 +74,12 @@ class CommandInputs:
     and a torque command to its parameter default; a fresh command ends the fallback.
     """
 
-    def __init__(self, default_drive_nm: float, default_load_nm: float, timeout_s: float,
-                 limits: Mapping[str, float]):
-        self.defaults = {"normal_force": 0.0, "shift_force": 0.0,
-                         "drive_torque": default_drive_nm, "load_torque": default_load_nm}
+    def __init__(self, defaults: Mapping[str, float], timeout_s: float,
+                 limits: Mapping[str, float], make_inputs: Callable[[list[float]], tuple]):
+        """`defaults`: every command in input order with its fallback value."""
+        self.defaults = dict(defaults)
+        self.names = tuple(defaults)
+        self._make_inputs = make_inputs
         self.timeout_s = timeout_s
         self.limits = dict(limits)
         self._values: dict[str, float] = {}
@@ -58,13 +87,15 @@ class CommandInputs:
         self.health = CommandHealth()
         self._unchanged: Inputs | None = None  # the last result, while no command arrives
 
-    def set_defaults(self, drive_nm: float, load_nm: float) -> None:
-        """New fallback torques (a live parameter change)."""
-        self.defaults.update(drive_torque=drive_nm, load_torque=load_nm)
+    def set_defaults(self, defaults: Mapping[str, float]) -> None:
+        """New fallback values (a live parameter change)."""
+        self.defaults.update(defaults)
         self._unchanged = None
 
     def receive(self, name: str, value: float, now_s: float) -> str:
         """Store a command; returns why it was rejected (and counts it), '' if accepted."""
+        if name not in self.defaults:
+            return "not an input of this plant"
         refusal = command_refusal(name, value, self.limits)
         if refusal:
             self.health.rejected[name] = self.health.rejected.get(name, 0) + 1
@@ -76,11 +107,11 @@ class CommandInputs:
         self._unchanged = None
         return ""
 
-    def inputs(self, now_s: float) -> Inputs:
+    def inputs(self, now_s: float) -> tuple:
         """The inputs to hold from `now_s` on (the same object while nothing changed)."""
         if self._unchanged is not None and self.timeout_s == 0.0:
             return self._unchanged
-        self._unchanged = Inputs(*(self._value(name, now_s) for name in COMMAND_NAMES))
+        self._unchanged = self._make_inputs([self._value(name, now_s) for name in self.names])
         return self._unchanged
 
     def _value(self, name: str, now_s: float) -> float:

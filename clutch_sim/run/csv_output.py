@@ -1,36 +1,56 @@
 """The CSV file of a headless run: one row per publish period."""
 
 import csv
+import itertools
 import os
 from pathlib import Path
 
+import yaml
+
+from clutch_sim.config.parameters import Params
+from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
 from clutch_sim.run.session import Tick
 
-CSV_COLUMNS = ("time", "base_speed", "follower_speed", "slip", "clutch_torque", "normal_force",
-               "temperature", "power", "heat", "locked", "engaged", "faulted", "shift_position")
+# A clutch's columns, in the order of ClutchSample's fields (SI units, K).
+CLUTCH_COLUMNS = ("slip", "clutch_torque", "normal_force", "temperature", "power", "heat",
+                  "locked", "engaged", "faulted", "shift_position")
+CSV_COLUMNS = ("time", "base_speed", "follower_speed", *CLUTCH_COLUMNS)
 
 
-def csv_row(sample: Sample) -> list[str]:
+def csv_columns(params: Params) -> tuple[str, ...]:
+    """The single clutch's columns, or a driveline's: time, each shaft's angle and speed,
+    each clutch's outputs (as listed)."""
+    driveline = params.driveline
+    if driveline is None:
+        return CSV_COLUMNS
+    return ("time",
+            *(f"{s.name}.{what}" for s in driveline.shafts for what in ("angle", "speed")),
+            *(f"{c.name}.{column}" for c in driveline.clutches for column in CLUTCH_COLUMNS))
+
+
+def csv_row(sample: Sample | DrivelineSample) -> list[str]:
     """Full-precision text of the outputs (repr round-trips every float); booleans 0/1."""
-    values = (sample.time_s, sample.base_speed_rad_s, sample.follower_speed_rad_s,
-              sample.slip_rad_s, sample.clutch_torque_nm, sample.normal_force_n,
-              sample.temperature_k, sample.power_w, sample.heat_j, int(sample.locked),
-              int(sample.engaged), int(sample.faulted), sample.shift_position_m)
-    return [repr(v) for v in values]
+    if isinstance(sample, DrivelineSample):
+        values = [sample.time_s, *itertools.chain(*sample.shafts),
+                  *itertools.chain(*sample.clutches)]
+    else:
+        values = [sample.time_s, sample.base_speed_rad_s, sample.follower_speed_rad_s,
+                  *sample[-len(CLUTCH_COLUMNS):]]
+    return [repr(int(v)) if isinstance(v, bool) else repr(v) for v in values]
 
 
 class CsvSink:
     """Writes to `<path>.partial` and renames to `path` only when `finish()` is called, so a
     run that fails never leaves a file that looks complete."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, columns: tuple[str, ...] = CSV_COLUMNS):
         self.path = Path(path)
         self.partial_path = self.path.with_name(self.path.name + ".partial")
         # Held open across the run; closed by finish() or abandon().
         self._file = open(self.partial_path, "w", newline="", encoding="utf-8")
         self._writer = csv.writer(self._file)
-        self._writer.writerow(CSV_COLUMNS)
+        self._writer.writerow(columns)
 
     def __call__(self, tick: Tick) -> None:
         self._writer.writerow(csv_row(tick.sample))
@@ -42,3 +62,16 @@ class CsvSink:
     def abandon(self) -> None:
         """Close after a failure, keeping the `.partial` file for inspection."""
         self._file.close()
+
+
+def write_parameters_beside(csv_path: Path, params: Params) -> Path:
+    """A driveline run's parameters next to its CSV, `<name>.parameters.yaml`: the values
+    as given (`parameters`) and what each clutch resolved to (`clutches`), written whole
+    or not at all."""
+    path = csv_path.with_name(csv_path.stem + ".parameters.yaml")
+    partial = path.with_name(path.name + ".partial")
+    document = {"parameters": params.to_dict(),
+                "clutches": params.driveline.resolved_clutch_values()}
+    partial.write_text(yaml.safe_dump(document, sort_keys=False), encoding="utf-8")
+    os.replace(partial, path)
+    return path

@@ -4,8 +4,14 @@ import gc
 
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.stop import PlantStop
-from clutch_sim.run.commands import COMMAND_NAMES
-from clutch_sim.run.scenario import Scenario, check_limits, pop_due_events
+from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.scenario import (
+    Scenario,
+    ScenarioError,
+    check_inputs,
+    check_limits,
+    pop_due_events,
+)
 from clutch_sim.run.session import Event, Session, TickObserver
 
 
@@ -19,8 +25,13 @@ def settle_heap() -> None:
 
 def scenario_params(params: Params, scenario: Scenario) -> Params:
     """The parameters with the scenario's initial-state overrides applied (validated), once
-    the scenario's inputs are checked against their limits."""
+    the scenario's inputs are checked against the plant's inputs and their limits."""
+    if scenario.initial_overrides and params.driveline is not None:
+        raise ScenarioError(f"{scenario.source}: initial: is not used with a driveline (the "
+                            "initial speeds and locks are shafts.*.initial_speed and "
+                            "clutches.*.initial.locked in the parameters)")
     params = params.replace(scenario.initial_overrides) if scenario.initial_overrides else params
+    check_inputs(scenario, list(command_defaults(params)))
     check_limits(scenario, params)
     return params
 
@@ -42,9 +53,8 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -
         time_s = session.next_tick_time_s()
         for event in pop_due_events(pending, time_s, session.period_s):
             session.request(Event(event.action))
-        inputs = scenario.inputs_at(time_s, session.params["plant.drive_torque"],
-                                    session.params["plant.load_torque"])
-        for name, value in zip(COMMAND_NAMES, inputs, strict=True):
+        inputs = scenario.inputs_at(time_s, session.commands.defaults)
+        for name, value in inputs.items():
             if last_sent.get(name) != value:
                 session.receive(name, value)
                 last_sent[name] = value

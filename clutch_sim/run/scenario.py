@@ -1,22 +1,27 @@
-"""Scenario files: a duration, optional initial state, input profiles and events.
+"""Scenario files: a duration, optional initial state, input signals and events.
 
-Input profiles are [time, value] points, linear in between and held before the first and
-after the last point. Events fire at the first publish instant at or after their time.
+An input is a profile of [time, value] points, linear in between and held before the first
+and after the last point, or a generator: a sine or a step from a start time. Input names
+are the plant's to check (check_inputs): a parse does not know which plant will run it.
+Events fire at the first publish instant at or after their time.
 """
 
 import bisect
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from clutch_sim.config.params_file import read_yaml
-from clutch_sim.model.plant import Inputs
-from clutch_sim.run.commands import COMMAND_NAMES, command_limits, command_refusal
+from clutch_sim.run.commands import command_limits, command_refusal
 
 EVENT_ACTIONS = ("trigger_fault", "reset_fault", "reset")
 INITIAL_KEYS = {"base_speed": "initial.base_speed", "follower_speed": "initial.follower_speed",
                 "locked": "initial.locked"}
+# Each generator's keys and their defaults: a bare {sine: {}} is a unit sine from t = 0.
+SINE_KEYS = {"amplitude": 1.0, "frequency": 0.0, "phase": 0.0, "offset": 0.0,
+             "start_time": 0.0}
+STEP_KEYS = {"height": 1.0, "offset": 0.0, "start_time": 0.0}
 
 
 class ScenarioError(ValueError):
@@ -25,6 +30,8 @@ class ScenarioError(ValueError):
 
 class Profile:
     """Piecewise-linear signal through [time_s, value] points."""
+
+    kind = "profile"
 
     def __init__(self, points: list[tuple[float, float]]):
         self.times_s = [t for t, _ in points]
@@ -40,6 +47,54 @@ class Profile:
         v0, v1 = self.values[index - 1], self.values[index]
         return v0 + (v1 - v0) * (time_s - t0) / (t1 - t0)
 
+    def extremes(self) -> list[tuple[float | None, float]]:
+        """The points, with their times: linear in between, it never goes beyond them."""
+        return list(zip(self.times_s, self.values, strict=True))
+
+
+@dataclass(frozen=True)
+class Sine:
+    """offset + amplitude * sin(2 pi frequency (t - start_time) + phase) from start_time on,
+    the offset before (frequency in Hz, phase in rad)."""
+
+    amplitude: float = 1.0
+    frequency_hz: float = 0.0
+    phase_rad: float = 0.0
+    offset: float = 0.0
+    start_time_s: float = 0.0
+    kind = "sine"
+
+    def __call__(self, time_s: float) -> float:
+        if time_s < self.start_time_s:
+            return self.offset
+        angle = 2.0 * math.pi * self.frequency_hz * (time_s - self.start_time_s)
+        return self.offset + self.amplitude * math.sin(angle + self.phase_rad)
+
+    def extremes(self) -> list[tuple[float | None, float]]:
+        """Its crests and the offset: a bound on what it can reach, whatever the duration."""
+        return [(None, self.offset + abs(self.amplitude)),
+                (None, self.offset - abs(self.amplitude)), (None, self.offset)]
+
+
+@dataclass(frozen=True)
+class Step:
+    """offset before start_time, offset + height from it on."""
+
+    height: float = 1.0
+    offset: float = 0.0
+    start_time_s: float = 0.0
+    kind = "step"
+
+    def __call__(self, time_s: float) -> float:
+        return self.offset + self.height if time_s >= self.start_time_s else self.offset
+
+    def extremes(self) -> list[tuple[float | None, float]]:
+        """Its only two values."""
+        return [(None, self.offset), (None, self.offset + self.height)]
+
+
+Signal = Profile | Sine | Step
+
 
 @dataclass(frozen=True)
 class Event:
@@ -51,32 +106,42 @@ class Event:
 class Scenario:
     duration_s: float
     initial_overrides: dict[str, object] = field(default_factory=dict)
-    profiles: dict[str, Profile] = field(default_factory=dict)
+    profiles: dict[str, Signal] = field(default_factory=dict)  # every input's signal, by name
     events: list[Event] = field(default_factory=list)
     document: dict = field(default_factory=dict)  # as read, for recording
     source: str = "scenario"  # how errors name it, e.g. "scenario 'engagement.yaml'"
 
-    def inputs_at(self, time_s: float, default_drive_nm: float, default_load_nm: float) -> Inputs:
-        """Commands at `time_s`; unprofiled torques take the given defaults, forces zero."""
-        def value(name: str, default: float) -> float:
-            profile = self.profiles.get(name)
-            return default if profile is None else profile(time_s)
+    def inputs_at(self, time_s: float, defaults: Mapping[str, float]) -> dict[str, float]:
+        """Every command of `defaults` (in its order) at `time_s`: the scenario's signal for
+        it, or its default when the scenario has none."""
+        return {name: default if (signal := self.profiles.get(name)) is None else signal(time_s)
+                for name, default in defaults.items()}
 
-        return Inputs(value("normal_force", 0.0), value("shift_force", 0.0),
-                      value("drive_torque", default_drive_nm),
-                      value("load_torque", default_load_nm))
+
+def check_inputs(scenario: Scenario, command_names: Sequence[str]) -> None:
+    """Refuse (ScenarioError) an input the plant has no command for: the parse could not."""
+    for name in scenario.profiles:
+        if name not in command_names:
+            raise ScenarioError(f"{scenario.source}: inputs.{name}: not one of "
+                                + ", ".join(command_names))
 
 
 def check_limits(scenario: Scenario, params: Mapping[str, object]) -> None:
-    """Refuse (ScenarioError) an input point the node would reject as a command. Checking
-    the points is enough: a profile is linear between them."""
+    """Refuse (ScenarioError) an input value the node would reject as a command. Checking
+    each signal's extremes is enough: it never goes beyond them. An input without a limit
+    is refused as unknown rather than let through unchecked."""
     limits = command_limits(params)
-    for name, profile in scenario.profiles.items():
-        for time_s, value in zip(profile.times_s, profile.values, strict=True):
+    check_inputs(scenario, list(limits))
+    for name, signal in scenario.profiles.items():
+        for time_s, value in signal.extremes():
             refusal = command_refusal(name, value, limits)
-            if refusal:
-                raise ScenarioError(f"{scenario.source}: inputs.{name} at t = {time_s:g} s: "
-                                    f"{value:g} is {refusal}")
+            if not refusal:
+                continue
+            if time_s is None:
+                raise ScenarioError(f"{scenario.source}: inputs.{name} ({signal.kind}) reaches "
+                                    f"{value:g}, which is {refusal}")
+            raise ScenarioError(f"{scenario.source}: inputs.{name} at t = {time_s:g} s: "
+                                f"{value:g} is {refusal}")
 
 
 def pop_due_events(pending: list[Event], time_s: float, period_s: float) -> list[Event]:
@@ -128,27 +193,60 @@ def _parse_initial(initial: object, source: str) -> dict[str, object]:
     return overrides
 
 
-def _parse_inputs(inputs: object, source: str) -> dict[str, Profile]:
+def _parse_inputs(inputs: object, source: str) -> dict[str, Signal]:
     if not isinstance(inputs, dict):
         raise ScenarioError(f"{source}: inputs must be a mapping of input names")
-    profiles = {}
-    for name, points in inputs.items():
+    signals = {}
+    for name, spec in inputs.items():
+        if not isinstance(name, str) or not name:
+            raise ScenarioError(f"{source}: inputs: an input name must be a non-empty string, "
+                                f"got {name!r}")
         where = f"{source}: inputs.{name}"
-        if name not in COMMAND_NAMES:
-            raise ScenarioError(f"{where}: not one of " + ", ".join(COMMAND_NAMES))
-        if not isinstance(points, list) or not points:
-            raise ScenarioError(f"{where}: expected a non-empty list of [time, value] points")
-        parsed = []
-        for index, point in enumerate(points):
-            if not isinstance(point, list) or len(point) != 2:
-                raise ScenarioError(f"{where}[{index}]: expected [time, value], got {point!r}")
-            parsed.append((_number(f"{where}[{index}] time", point[0]),
-                           _number(f"{where}[{index}] value", point[1])))
-        for index in range(1, len(parsed)):
-            if parsed[index][0] <= parsed[index - 1][0]:
-                raise ScenarioError(f"{where}[{index}]: times must be strictly increasing")
-        profiles[name] = Profile(parsed)
-    return profiles
+        if isinstance(spec, dict):
+            signals[name] = _parse_generator(spec, where)
+        elif isinstance(spec, list) and spec:
+            signals[name] = _parse_profile(spec, where)
+        else:
+            raise ScenarioError(f"{where}: expected a non-empty list of [time, value] points, "
+                                "{sine: {...}} or {step: {...}}")
+    return signals
+
+
+def _parse_profile(points: list, where: str) -> Profile:
+    parsed = []
+    for index, point in enumerate(points):
+        if not isinstance(point, list) or len(point) != 2:
+            raise ScenarioError(f"{where}[{index}]: expected [time, value], got {point!r}")
+        parsed.append((_number(f"{where}[{index}] time", point[0]),
+                       _number(f"{where}[{index}] value", point[1])))
+    for index in range(1, len(parsed)):
+        if parsed[index][0] <= parsed[index - 1][0]:
+            raise ScenarioError(f"{where}[{index}]: times must be strictly increasing")
+    return Profile(parsed)
+
+
+def _parse_generator(spec: dict, where: str) -> Sine | Step:
+    if len(spec) != 1 or next(iter(spec)) not in ("sine", "step"):
+        got = ", ".join(map(str, spec)) or "nothing"
+        raise ScenarioError(f"{where}: expected exactly one of sine, step, got {got}")
+    kind, settings = next(iter(spec.items()))
+    where = f"{where}.{kind}"
+    settings = {} if settings is None else settings  # a bare `step:` takes every default
+    if not isinstance(settings, dict):
+        raise ScenarioError(f"{where}: expected a mapping of settings, got {settings!r}")
+    keys = SINE_KEYS if kind == "sine" else STEP_KEYS
+    unknown = [key for key in settings if key not in keys]
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key {unknown[0]!r} (expected "
+                            + ", ".join(keys) + ")")
+    values = {key: _number(f"{where}.{key}", settings[key]) if key in settings else default
+              for key, default in keys.items()}
+    if kind == "step":
+        return Step(values["height"], values["offset"], values["start_time"])
+    if values["frequency"] < 0.0:
+        raise ScenarioError(f"{where}.frequency: must be at least 0, got {values['frequency']:g}")
+    return Sine(values["amplitude"], values["frequency"], values["phase"], values["offset"],
+                values["start_time"])
 
 
 def _parse_events(events: object, source: str) -> list[Event]:

@@ -16,9 +16,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from clutch_sim.config.parameters import Params
-from clutch_sim.model.plant import ClutchPlant, Sample
+from clutch_sim.model.driveline import DrivelineSample, make_plant
+from clutch_sim.model.plant import Sample
 from clutch_sim.model.stop import PlantStop, StateLimitError
-from clutch_sim.run.commands import CommandInputs, command_limits
+from clutch_sim.run.commands import (
+    CommandInputs,
+    command_defaults,
+    command_limits,
+    inputs_factory,
+)
 from clutch_sim.sim_time import time_at_step_s
 
 
@@ -53,7 +59,7 @@ class Session:
         scenario, whose inputs never go stale, with 0)."""
         self.params = params
         self._timeout_override = command_timeout_s
-        self.plant = ClutchPlant(params)
+        self.plant = make_plant(params)
         self.commands = self._new_commands()
         self.steps_per_period = round(params["sim.step_rate"] / params["sim.publish_rate"])
         self.period_s = 1.0 / params["sim.publish_rate"]
@@ -64,14 +70,14 @@ class Session:
         self.stopped_reason = ""  # why the plant stands still until a reset ('' if running)
         self._held_steps = 0  # steps of simulated time passed since the plant stopped
         # An initial state the plant cannot sample (a table out of range) is refused here.
-        self.last_sample = _checked(self.plant.sample())
+        self.last_sample = _checked(self.plant.sample(), self.plant)
 
     def _new_commands(self) -> CommandInputs:
         timeout_s = self._timeout_override
         if timeout_s is None:
             timeout_s = self.params["sim.command_timeout"]
-        return CommandInputs(self.params["plant.drive_torque"], self.params["plant.load_torque"],
-                             timeout_s, command_limits(self.params))
+        return CommandInputs(command_defaults(self.params), timeout_s,
+                             command_limits(self.params), inputs_factory(self.params))
 
     @property
     def time_s(self) -> float:
@@ -95,7 +101,7 @@ class Session:
 
     def fault_refusal(self) -> str:
         """Why an external fault trigger would be refused now ('' if it would fire)."""
-        return self.plant.faults.refusal()
+        return self.plant.fault_refusal()
 
     def tick(self, periods: int = 1) -> Tick:
         """Advance `periods` publish periods (none on the very first tick), apply what is
@@ -120,7 +126,7 @@ class Session:
         if not self.stopped_reason:
             try:
                 self.plant.set_inputs(inputs)
-                self.last_sample = _checked(self.plant.sample())
+                self.last_sample = _checked(self.plant.sample(), self.plant)
             except PlantStop as error:
                 self._stop(error)
         sample = self.last_sample
@@ -153,15 +159,14 @@ class Session:
             self.plant.reset_fault()
         elif event.action == "reset":
             # The initial state; simulated time goes on so clocks never run backwards.
-            self.plant = ClutchPlant(self.params,
-                                     start_steps=self.plant.steps + self._held_steps)
+            self.plant = make_plant(self.params,
+                                    start_steps=self.plant.steps + self._held_steps)
             self.commands = self._new_commands()
             self.stopped_reason, self._held_steps = "", 0
         elif event.action == "parameters":
             self.params = self.params.replace(event.changes)
             self.plant.apply_live_parameters(self.params)
-            self.commands.set_defaults(self.params["plant.drive_torque"],
-                                       self.params["plant.load_torque"])
+            self.commands.set_defaults(command_defaults(self.params))
             if self._timeout_override is None:
                 self.commands.timeout_s = self.params["sim.command_timeout"]
             self.commands.limits = command_limits(self.params)
@@ -169,10 +174,18 @@ class Session:
             raise ValueError(f"unknown event action {event.action!r}")
 
 
-def _checked(sample: Sample) -> Sample:
-    """`sample`, or StateLimitError naming the first output that is not finite."""
-    if all(map(math.isfinite, sample)):  # every tick: the names only when one is not
-        return sample
-    name, value = next((n, v) for n, v in zip(Sample._fields, sample, strict=True)
-                       if not math.isfinite(v))
+def _checked(sample: Sample | DrivelineSample, plant) -> Sample | DrivelineSample:
+    """`sample` of `plant`, or StateLimitError naming the first output that is not
+    finite."""
+    if isinstance(sample, Sample):
+        if all(map(math.isfinite, sample)):  # every tick: the names only when one is not
+            return sample
+        named = zip(Sample._fields, sample, strict=True)
+    else:
+        if (math.isfinite(sample.time_s)
+                and all(all(map(math.isfinite, shaft)) for shaft in sample.shafts)
+                and all(all(map(math.isfinite, clutch)) for clutch in sample.clutches)):
+            return sample
+        named = sample.named_values(plant.shaft_names, plant.clutch_names)
+    name, value = next((n, v) for n, v in named if not math.isfinite(v))
     raise StateLimitError(f"output {name} is {value}")

@@ -5,7 +5,8 @@ import argparse
 import signal
 import sys
 
-from clutch_sim.run.scenario import load_scenario
+from clutch_sim.run.commands import COMMAND_NAMES
+from clutch_sim.run.scenario import check_inputs, load_scenario
 from msg_adapters.ros_parameters import override_argument
 
 HELP = "play a scenario's inputs to a running node in real time"
@@ -26,6 +27,7 @@ def run(args: argparse.Namespace) -> int:
     from msg_adapters.scenario_driver import ScenarioDriver
 
     scenario = load_scenario(args.scenario)
+    check_inputs(scenario, COMMAND_NAMES)  # the node's command topics (a single clutch)
     rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))

@@ -2,11 +2,11 @@
 
 import argparse
 
-from clutch_sim.analysis.summary import SummaryBuilder, format_summary
+from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder, format_summary
 from clutch_sim.config.params_file import load_params
-from clutch_sim.run.csv_output import CsvSink
+from clutch_sim.run.csv_output import CsvSink, csv_columns, write_parameters_beside
 from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
-from clutch_sim.run.scenario import load_scenario
+from clutch_sim.run.scenario import ScenarioError, load_scenario
 
 SIMULATE_NAMESPACE = "/clutch"  # the shipped launch file's, so a replay reaches its topics
 NODE_NAME = "clutch_sim"
@@ -26,9 +26,13 @@ def run(args: argparse.Namespace) -> int:
     params = load_params(args.params)
     scenario = load_scenario(args.scenario)
     run_params = scenario_params(params, scenario)  # a bad scenario: refused before any file
-    summary = SummaryBuilder()
+    driveline = run_params.driveline
+    if driveline is not None and args.record:
+        raise ScenarioError("--record does not take a driveline yet: recording drivelines "
+                            "comes with their node support; --csv records the run")
+    summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(driveline)
     observers = [lambda tick: summary.add(tick.sample)]
-    csv_sink = CsvSink(args.csv) if args.csv else None
+    csv_sink = CsvSink(args.csv, csv_columns(run_params)) if args.csv else None
     if csv_sink:
         observers.append(csv_sink)
     recorder = None
@@ -41,7 +45,9 @@ def run(args: argparse.Namespace) -> int:
     except BaseException:
         if csv_sink:
             csv_sink.abandon()
-            print(f"clutch-sim simulate: run stopped at t = {summary.summary.duration_s:.4f} s; "
+            duration_s = (summary.summary.duration_s if driveline is None
+                          else summary.duration_s)
+            print(f"clutch-sim simulate: run stopped at t = {duration_s:.4f} s; "
                   f"rows so far kept in {csv_sink.partial_path}")
         if recorder:
             recorder.close()
@@ -49,9 +55,11 @@ def run(args: argparse.Namespace) -> int:
         raise
     if csv_sink:
         csv_sink.finish()
-    print(format_summary(summary.summary))
+    print(format_summary(summary.summary) if driveline is None else summary.format())
     if csv_sink:
         print(f"csv                 {csv_sink.path}")
+        if driveline is not None:
+            print(f"parameters          {write_parameters_beside(csv_sink.path, run_params)}")
     if recorder:
         recorder.close()
         if recorder.error:

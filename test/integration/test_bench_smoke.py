@@ -27,6 +27,23 @@ RUNS = [
     (["model_steps.py", "--seconds", "0.05", "--repeats", "1"],
      [r"^fixed +[\d,]+ +1\.00$",
       r"^fixed friction (meets|MISSES) the 100,000 steps/s target$"], 10),
+    # At least one whole 3-block cycle of the 4-shaft case, in which every clutch locks and
+    # unlocks once.
+    (["driveline_steps.py", "--seconds", "0.05", "--repeats", "1"],
+     [r"^single clutch \(ClutchPlant\) +[\d,]+ +1\.00$",
+      r"^4 shafts, 3 clutches, locking and unlocking +[\d,]+ +[\d.]+$",
+      r"^4-shaft case: [1-9]\d* locks and [1-9]\d* unlocks \(locks/unlocks: "
+      r"c1 [1-9]\d*/[1-9]\d*, c2 [1-9]\d*/[1-9]\d*, c3 [1-9]\d*/[1-9]\d*\) in \d+ blocks of "
+      r"1000 steps over 1 repeat\(s\)$",
+      r"^two-shaft fast path (keeps its loss within|LOSES more than) 10 % vs the single "
+      r"clutch: ratio [\d.]+ ",
+      r"^4 shafts, 3 clutches (meets|MISSES) the 50,000 steps/s target: [\d,]+ steps/s here, "
+      r"ratio [\d.]+ to the single clutch; projection \(not a measurement\): [\d,]+ steps/s"],
+     15),
+    (["single_clutch_vs_commit.py", "--baseline", "HEAD", "--rounds", "1", "--seconds", "0.05"],
+     [r"^baseline +[\d,]+ +[\d,]+ +[\d,]+$", r"^this tree +[\d,]+ +[\d,]+ +[\d,]+$",
+      r"^this tree (keeps|LOSES) the single clutch's speed within 10 % of HEAD: ratio of "
+      r"medians [\d.]+$"], 20),
     (["simulate_record.py", "--repeats", "1"],
      [r"^simulate --record +median wall +[\d.]+ ms = +[\d.]+ x real time",
       r"^whole command with start-up: [\d.]+ s$",

@@ -4,7 +4,6 @@ import csv
 
 import pytest
 
-from clutch_sim.run.scenario import ScenarioError, parse_scenario
 from support import CONFIG
 
 HEADER = ("time,base_speed,follower_speed,slip,clutch_torque,normal_force,temperature,power,"
@@ -92,14 +91,3 @@ def test_table_range_error_stops_the_run_and_keeps_the_partial_file(cli, tmp_pat
     assert "relative velocity 200.0" in result.stderr
     assert not out.exists() and (tmp_path / "run.csv.partial").exists()
 
-
-def test_scenario_profile_interpolates_and_holds():
-    scenario = parse_scenario({"duration": 1.0, "inputs": {
-        "normal_force": [[0.1, 0.0], [0.3, 1500.0]], "drive_torque": [[0.0, 7.0]]}})
-    inputs = scenario.inputs_at(0.2, 1.0, 2.0)
-    assert inputs.normal_force_n == pytest.approx(750.0)
-    assert inputs.drive_torque_nm == 7.0 and inputs.load_torque_nm == 2.0
-    assert scenario.inputs_at(0.0, 0, 0).normal_force_n == 0.0
-    assert scenario.inputs_at(5.0, 0, 0).normal_force_n == 1500.0
-    with pytest.raises(ScenarioError):
-        parse_scenario([1, 2])

@@ -85,7 +85,25 @@ def test_a_sample_with_a_non_finite_output_is_refused_by_name():
     from clutch_sim.model.stop import StateLimitError
     from clutch_sim.run.session import _checked
 
-    sample = Session(validate({})).last_sample
-    assert _checked(sample) is sample
+    session = Session(validate({}))
+    sample = session.last_sample
+    assert _checked(sample, session.plant) is sample
     with pytest.raises(StateLimitError, match="output clutch_torque_nm is nan"):
-        _checked(sample._replace(clutch_torque_nm=float("nan")))
+        _checked(sample._replace(clutch_torque_nm=float("nan")), session.plant)
+
+
+def test_a_driveline_sample_with_a_non_finite_output_is_refused_by_name():
+    from clutch_sim.model.stop import StateLimitError
+    from clutch_sim.run.session import _checked
+
+    session = Session(validate({
+        "driveline.shafts": ["a", "b", "c"], "driveline.clutches": ["c1", "c2"],
+        "shafts.a.inertia": 0.1, "shafts.b.inertia": 0.1, "shafts.c.inertia": 0.1,
+        "clutches.c1.base": "a", "clutches.c1.follower": "b",
+        "clutches.c2.base": "b", "clutches.c2.follower": "c"}))
+    sample = session.last_sample
+    assert _checked(sample, session.plant) is sample
+    broken = sample._replace(clutches=(sample.clutches[0],
+                                       sample.clutches[1]._replace(power_w=float("inf"))))
+    with pytest.raises(StateLimitError, match="output c2.power_w is inf"):
+        _checked(broken, session.plant)

@@ -1,0 +1,105 @@
+"""One cone clutch's own physics: normal force, friction torques, heat, linkage and faults.
+
+The shafts it joins are the plant's business: the single-clutch plant (`plant.py`) and the
+driveline (`driveline.py`) both build on this, so every clutch behaves the same in either.
+"""
+
+from typing import NamedTuple
+
+from clutch_sim.config.parameters import Params
+from clutch_sim.model.faults import FaultMonitor
+from clutch_sim.model.friction import coefficient_function
+from clutch_sim.model.geometry import effective_radius_m
+from clutch_sim.model.linkage import ShiftLinkage
+
+
+class ClutchSample(NamedTuple):
+    """One clutch's outputs at an instant (SI units, temperature in K)."""
+
+    slip_rad_s: float
+    clutch_torque_nm: float
+    normal_force_n: float
+    temperature_k: float
+    power_w: float
+    heat_j: float
+    locked: bool
+    engaged: bool
+    faulted: bool
+    shift_position_m: float
+
+
+class ConeClutch:
+    """State of one clutch (locked flag, temperature, heat, linkage, faults) and the derived
+    constants of its parameters. Not thread safe."""
+
+    def __init__(self, params: Params, start_time_s: float = 0.0):
+        self.locked = params["initial.locked"]
+        self.temperature_k = params["thermal.initial_temperature"]
+        self.heat_j = 0.0
+        self.conserving_port = params["geometry.shift_linkage_control"] == "conserving_port"
+        self.linkage = ShiftLinkage(params)
+        self.faults = FaultMonitor(params, start_time_s)
+        self._configure_clutch(params)
+        self._command_force_n = 0.0
+
+    def _configure_clutch(self, params: Params) -> None:
+        """Derived constants of the parameters that take effect live."""
+        self._radius_m = effective_radius_m(params["geometry.outer_diameter"],
+                                            params["geometry.inner_diameter"],
+                                            params["geometry.half_angle"])
+        self._coefficients = coefficient_function(params)
+        self._tolerance_rad_s = params["friction.velocity_tolerance"]
+        self._threshold_n = params["friction.threshold_force"]
+        self._drag_nm_s = params["friction.viscous_drag_coefficient"]
+        self._heat_capacity_j_k = params["thermal.mass"]
+        self._ambient_k = params["thermal.ambient_temperature"]
+        self._conductance_w_k = params["thermal.ambient_conductance"]
+        self._max_temperature_k = params["limits.max_temperature"]
+
+    def apply_clutch_parameters(self, params: Params, normal_force_command_n: float) -> None:
+        """Use new live values from the next step, keeping the state."""
+        self._configure_clutch(params)
+        self.set_normal_force_command(normal_force_command_n)  # the threshold may have changed
+        travel_m, speed_m_s = self.linkage.travel_m, self.linkage.speed_m_s
+        self.linkage = ShiftLinkage(params)
+        self.linkage.travel_m, self.linkage.speed_m_s = travel_m, speed_m_s
+
+    def set_normal_force_command(self, force_n: float) -> None:
+        """The physical-signal command, worked out once per input change."""
+        self._command_force_n = self._after_threshold_n(max(0.0, force_n))
+
+    def _after_threshold_n(self, force_n: float) -> float:
+        return force_n if force_n > self._threshold_n else 0.0
+
+    def _applied_normal_force_n(self) -> float:
+        """Normal force on the contact after the threshold, N (a pull reads as zero)."""
+        if self.conserving_port:
+            return self._after_threshold_n(self.linkage.contact_force_n())
+        return self._command_force_n
+
+    def _torque_limits_nm(self, normal_force_n: float, slip_speed_rad_s: float
+                          ) -> tuple[float, float]:
+        """(kinetic, static) friction torque magnitudes at this force and |slip|."""
+        if self.faults.blocks_power:
+            return 0.0, 0.0
+        kinetic, static = self._coefficients(self.temperature_k, slip_speed_rad_s)
+        return kinetic * normal_force_n * self._radius_m, static * normal_force_n * self._radius_m
+
+    def _add_heat(self, energy_j: float) -> None:
+        self.heat_j += energy_j
+        self.temperature_k += energy_j / self._heat_capacity_j_k
+
+    def _step_thermal(self, work_j: float, dt_s: float) -> None:
+        """C dT/dt = P + G (T_amb - T), the conductance implicit."""
+        self.heat_j += work_j
+        capacity, conductance = self._heat_capacity_j_k, self._conductance_w_k
+        self.temperature_k = (
+            (capacity * self.temperature_k + work_j + dt_s * conductance * self._ambient_k)
+            / (capacity + dt_s * conductance))
+
+    def _temperature_within_limit(self) -> bool:
+        """False beyond limits.max_temperature, and for NaN."""
+        return 0.0 <= self.temperature_k <= self._max_temperature_k
+
+    def reset_fault(self) -> None:
+        self.faults.reset_fault()

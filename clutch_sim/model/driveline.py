@@ -1,0 +1,617 @@
+"""A driveline: shafts (inertias), cone clutches and ideal gears, stepped at a fixed rate.
+
+Every clutch keeps the single-clutch conventions between its own base and follower shaft
+(slip w = wF - wB, its torque on the follower, minus that on the base); a shaft torque is
+positive along positive rotation; a gear holds base speed = ratio x follower speed.
+
+Locked clutches and gears are constraints: the shafts they join form rigid groups
+(`rigid_groups.py`) with one speed each. At each step, for the inputs held over it:
+
+1. Decide which clutches are locked. The locked ones stay, and every engaged unlocked clutch
+   within its velocity tolerance is a candidate (in name order; one that would contradict
+   the gears, a DCT's second clutch on another ratio, is not: it keeps slipping, a tie-up).
+   The constraint torques of that set come from the whole driveline's dynamics. While any
+   exceeds its static limit, the one with the largest |torque| / limit (ties: the first by
+   name) unlocks, slipping the way the unbalanced torque pushes, and the rest are solved
+   again: the weaker of two clutches in a chain breaks, the stronger holds.
+2. Merge the groups of newly locked clutches, one clutch at a time in name order, by the
+   impulse that conserves momentum; the kinetic energy lost heats that clutch. The impulse
+   passes through the other locked clutches whatever their limit; their breakaway is
+   decided at the next step.
+3. Integrate the group speeds: friction held over the step, shaft damping and viscous drag
+   implicit (backward Euler, as the single-clutch plant). When a slipping clutch's slip
+   reaches zero within the step and it can hold there, the step is split at the earliest
+   such crossing (simultaneous crossings lock together), and the rest of it runs locked.
+
+Two shafts, one clutch and no gear is the single-clutch plant: `make_plant` steps it with
+that plant's arithmetic, so its outputs are the single-clutch plant's, float for float.
+"""
+
+import math
+from typing import NamedTuple
+
+from clutch_sim.config.parameters import Params
+from clutch_sim.model.clutch_mode import can_hold, sign
+from clutch_sim.model.cone_clutch import ClutchSample, ConeClutch
+from clutch_sim.model.plant import ClutchPlant, Inputs, Sample
+from clutch_sim.model.rigid_groups import Topology, gear_bodies
+from clutch_sim.model.stop import StateLimitError
+from clutch_sim.sim_time import time_at_step_s
+
+SIMULTANEOUS = 1e-12  # crossings this close (fraction of a step) lock together
+
+
+class ShaftSample(NamedTuple):
+    angle_rad: float
+    speed_rad_s: float
+
+
+class DrivelineSample(NamedTuple):
+    """The outputs at one instant; shafts and clutches in the order listed."""
+
+    time_s: float
+    shafts: tuple[ShaftSample, ...]
+    clutches: tuple[ClutchSample, ...]
+
+    def named_values(self, shaft_names: list[str], clutch_names: list[str]):
+        """(name, value) of every output, e.g. ('engine.speed', 150.0)."""
+        yield "time", self.time_s
+        for name, shaft in zip(shaft_names, self.shafts, strict=True):
+            yield f"{name}.angle", shaft.angle_rad
+            yield f"{name}.speed", shaft.speed_rad_s
+        for name, clutch in zip(clutch_names, self.clutches, strict=True):
+            for field, value in zip(ClutchSample._fields, clutch, strict=True):
+                yield f"{name}.{field}", value
+
+
+def command_names(params: Params) -> list[str]:
+    """A driveline's inputs in order: each clutch's normal and shift force, each shaft's
+    torque (as listed)."""
+    driveline = params.driveline
+    return ([f"{c.name}/{kind}" for c in driveline.clutches
+             for kind in ("normal_force", "shift_force")]
+            + [f"{s.name}/torque" for s in driveline.shafts])
+
+
+class _Decision(NamedTuple):
+    locked: frozenset[int]
+    directions: list[float]  # slip sign each unlocked clutch's kinetic torque opposes
+    forces_n: list[float]
+    kinetic_nm: list[float]
+    static_nm: list[float]
+
+
+class DrivelinePlant:
+    """The general driveline. Shafts, clutches and gears are held sorted by name (the order
+    everything is assembled in); inputs and outputs use the listed order."""
+
+    def __init__(self, params: Params, start_steps: int = 0):
+        self.params = params
+        driveline = params.driveline
+        self.step_rate_hz = params["sim.step_rate"]
+        self.dt_s = 1.0 / self.step_rate_hz
+        self.steps = start_steps
+        shafts = sorted(driveline.shafts, key=lambda s: s.name)
+        index = {shaft.name: i for i, shaft in enumerate(shafts)}
+        self.shaft_names = [shaft.name for shaft in driveline.shafts]
+        self.clutch_names = [clutch.name for clutch in driveline.clutches]
+        self._listed_shafts = [index[name] for name in self.shaft_names]
+        clutches = sorted(driveline.clutches, key=lambda c: c.name)
+        clutch_index = {clutch.name: k for k, clutch in enumerate(clutches)}
+        self._listed_clutches = [clutch_index[name] for name in self.clutch_names]
+        self._ends = [(index[c.base], index[c.follower]) for c in clutches]
+        self.clutches = [ConeClutch(c.params, self.time_s) for c in clutches]
+        self._bodies = gear_bodies(len(shafts), sorted(
+            (index[g.base], index[g.follower], g.ratio) for g in driveline.gears))
+        self._angles = [0.0] * len(shafts)
+        speeds = [shaft.initial_speed_rad_s for shaft in shafts]
+        self._configure(params)
+        self._topology = self._topology_for(
+            frozenset(k for k, clutch in enumerate(self.clutches) if clutch.locked))
+        self._set_group_speeds(self._topology.group_speeds(speeds, self._inertias))
+        # Input k of the listed order -> (what, sorted index).
+        self._input_slots = ([(what, clutch_index[name]) for name in self.clutch_names
+                              for what in ("normal_force", "shift_force")]
+                             + [("torque", index[name]) for name in self.shaft_names])
+        self.inputs: tuple[float, ...] | None = None
+        self.set_inputs(tuple(0.0 if what != "torque" else shafts[i].torque_nm
+                              for what, i in self._input_slots))
+        for clutch in self.clutches:
+            clutch.faults.update(self.time_s, clutch.temperature_k)
+
+    def _configure(self, params: Params) -> None:
+        shafts = sorted(params.driveline.shafts, key=lambda s: s.name)
+        self._inertias = [shaft.inertia_kg_m2 for shaft in shafts]
+        self._dampings = [shaft.damping_nm_s_rad for shaft in shafts]
+        self._max_speed_rad_s = params["limits.max_speed"]
+        self._topologies: dict[frozenset[int], Topology] = {}
+        self._inverses: dict[frozenset[int], list[list[float]]] = {}
+
+    def apply_live_parameters(self, params: Params) -> None:
+        """New validated parameters (the same graph) from the next step, keeping the state."""
+        shaft_speeds = self._shaft_speeds()
+        self.params = params
+        self._configure(params)
+        clutches = sorted(params.driveline.clutches, key=lambda c: c.name)
+        for k, (clutch, spec) in enumerate(zip(self.clutches, clutches, strict=True)):
+            clutch.apply_clutch_parameters(spec.params, self._normal_force_command(k))
+        self._topology = self._topology_for(self._topology.locked)
+        self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
+
+    @property
+    def time_s(self) -> float:
+        return time_at_step_s(self.steps, self.step_rate_hz)
+
+    def set_inputs(self, inputs: tuple[float, ...]) -> None:
+        """Commands for the coming steps in command order; every value must be finite."""
+        if inputs is self.inputs:
+            return
+        for name, value in zip(command_names(self.params), inputs, strict=True):
+            if not math.isfinite(value):
+                raise ValueError(f"input {name} must be finite, got {value}")
+        self.inputs = inputs
+        self._torques_nm = [0.0] * len(self._inertias)
+        self._shift_forces_n = [0.0] * len(self.clutches)
+        for (what, i), value in zip(self._input_slots, inputs, strict=True):
+            if what == "torque":
+                self._torques_nm[i] = value
+            elif what == "shift_force":
+                self._shift_forces_n[i] = value
+            else:
+                self.clutches[i].set_normal_force_command(value)
+
+    def _normal_force_command(self, k: int) -> float:
+        slot = self._input_slots.index(("normal_force", k))
+        return self.inputs[slot]
+
+    def fault_refusal(self) -> str:
+        """Why an external fault trigger would be refused now: no clutch would fire."""
+        refusals = [clutch.faults.refusal() for clutch in self.clutches]
+        if any(not refusal for refusal in refusals):
+            return ""
+        return "no clutch can take a fault: " + "; ".join(
+            f"{self.clutch_names[listed]}: {refusals[k]}"
+            for listed, k in enumerate(self._listed_clutches))
+
+    def trigger_fault(self) -> str:
+        """External trigger of every clutch whose fault is enabled and not yet active."""
+        refusal = self.fault_refusal()
+        for clutch in self.clutches:
+            if not clutch.faults.refusal():
+                clutch.faults.trigger(self.time_s)
+        return refusal
+
+    def reset_fault(self) -> None:
+        for clutch in self.clutches:
+            clutch.reset_fault()
+
+    def advance(self, steps: int) -> None:
+        for _ in range(steps):
+            self._step()
+
+    # -- rigid groups -----------------------------------------------------------------
+
+    def _topology_for(self, locked: frozenset[int]) -> Topology:
+        topology = self._topologies.get(locked)
+        if topology is None:
+            topology = Topology(locked, self._bodies, self._ends, self._inertias,
+                                self._dampings)
+            self._topologies[locked] = topology
+        return topology
+
+    def _set_group_speeds(self, group_speeds: list[float]) -> None:
+        self._speeds = group_speeds
+        self._w = self._topology.shaft_speeds(group_speeds)
+
+    def _shaft_speeds(self) -> list[float]:
+        """Shaft speeds in sorted order (do not modify)."""
+        return self._w
+
+    def _shaft_torques(self, shaft_speeds: list[float], decision: _Decision,
+                       locked: frozenset[int]) -> list[float]:
+        """Torque on each shaft: its input, its damping, and the friction and drag of the
+        clutches not in `locked`."""
+        torques = [t - b * w for t, b, w in
+                   zip(self._torques_nm, self._dampings, shaft_speeds, strict=True)]
+        for k, clutch in enumerate(self.clutches):
+            if k in locked:
+                continue
+            base, follower = self._ends[k]
+            torque = (-decision.directions[k] * decision.kinetic_nm[k]
+                      - clutch._drag_nm_s * (shaft_speeds[follower] - shaft_speeds[base]))
+            torques[follower] += torque
+            torques[base] -= torque
+        return torques
+
+    def _constraint_torques(self, topology: Topology, shaft_speeds: list[float],
+                            decision: _Decision) -> dict[int, float]:
+        torques = self._shaft_torques(shaft_speeds, decision, topology.locked)
+        return {k: sum(c * torques[i] for i, c in coefficients)
+                for k, coefficients in topology.load_map.items()}
+
+    # -- one step ---------------------------------------------------------------------
+
+    def _decide(self) -> _Decision:
+        current = self._topology
+        speeds = self._speeds
+        slips, directions, forces, kinetic, static, candidates = [], [], [], [], [], []
+        at_rest = False  # an engaged, unlocked clutch at exactly zero slip
+        for k, clutch in enumerate(self.clutches):
+            is_locked = k in current.locked
+            slip = 0.0 if is_locked else current.slip(k, speeds)
+            force_n = clutch._applied_normal_force_n()
+            kinetic_nm, static_nm = clutch._torque_limits_nm(force_n, abs(slip))
+            slips.append(slip)
+            directions.append(1.0 if slip > 0.0 else (-1.0 if slip < 0.0 else 0.0))
+            forces.append(force_n)
+            kinetic.append(kinetic_nm)
+            static.append(static_nm)
+            if not is_locked:
+                if (abs(slip) < clutch._tolerance_rad_s
+                        and (kinetic_nm > 0.0 or clutch.faults.blocks_unlock)):
+                    candidates.append(k)
+                at_rest = at_rest or (slip == 0.0 and kinetic_nm > 0.0)
+        decision = _Decision(current.locked, directions, forces, kinetic, static)
+        if candidates or current.locked:
+            locked = self._settle_locks(decision, slips, candidates)
+            if locked is not current.locked:
+                decision = decision._replace(locked=locked)
+        if at_rest:
+            self._direct_stuck_slips(decision, slips)
+        return decision
+
+    def _settle_locks(self, decision: _Decision, slips: list[float],
+                      candidates: list[int]) -> frozenset[int]:
+        """The locked set of the coming step: the locked clutches and the candidates that
+        keep it consistent, less those that break away (most overloaded first). Sets the
+        slip direction of each clutch that breaks away at zero slip."""
+        current = self._topology
+        if not candidates:  # the usual step: the same set, if it still holds
+            torques = self._constraint_torques(current, self._w, decision)
+            if self._most_overloaded(current, torques, decision) < 0:
+                return current.locked
+        locked = set(current.locked)
+        for k in candidates:
+            if self._topology_for(frozenset(locked | {k})).consistent:
+                locked.add(k)
+        while True:
+            topology = self._topology_for(frozenset(locked))
+            torques = self._constraint_torques(topology, self._merged_speeds(topology),
+                                               decision)
+            worst = self._most_overloaded(topology, torques, decision)
+            if worst < 0:
+                break
+            locked.discard(worst)
+            if slips[worst] == 0.0:
+                decision.directions[worst] = -sign(torques[worst])
+        for k in locked:
+            decision.directions[k] = 0.0
+        return topology.locked
+
+    def _most_overloaded(self, topology: Topology, torques: dict[int, float],
+                         decision: _Decision) -> int:
+        """The locked clutch with the largest |constraint torque| / static limit among those
+        that cannot hold (ties: the first by name), or -1 when all hold."""
+        worst, worst_ratio = -1, 0.0
+        for k in topology.locked_in_order:
+            static_nm = decision.static_nm[k]
+            if can_hold(decision.kinetic_nm[k] > 0.0, torques[k], static_nm,
+                        self.clutches[k].faults.blocks_unlock):
+                continue
+            ratio = abs(torques[k]) / static_nm if static_nm > 0.0 else math.inf
+            if worst < 0 or ratio > worst_ratio:
+                worst, worst_ratio = k, ratio
+        return worst
+
+    def _merged_speeds(self, topology: Topology) -> list[float]:
+        """Shaft speeds after the impulse that makes the current speeds rigid in
+        `topology` (the current speeds when it is the current topology)."""
+        if topology is self._topology:
+            return self._w
+        return topology.shaft_speeds(topology.group_speeds(self._w, self._inertias))
+
+    def _direct_stuck_slips(self, decision: _Decision, slips: list[float]) -> None:
+        """An engaged clutch at exactly zero slip that cannot lock (a tie-up at standstill)
+        opposes the slip the rest of the driveline drives: the sign of its slip's
+        acceleration with it free."""
+        pending = [k for k, slip in enumerate(slips) if slip == 0.0
+                   and k not in decision.locked and decision.directions[k] == 0.0
+                   and decision.kinetic_nm[k] > 0.0]
+        if not pending:
+            return
+        topology = self._topology_for(decision.locked)
+        torques = self._shaft_torques(self._merged_speeds(topology), decision,
+                                      decision.locked)
+        generalised = [0.0] * topology.group_count
+        for i, torque in enumerate(torques):
+            generalised[topology.group_of[i]] += topology.factor[i] * torque
+        accelerations = [q / j for q, j in zip(generalised, topology.inertia, strict=True)]
+        for k in pending:
+            decision.directions[k] = sign(topology.slip(k, accelerations))
+
+    def _step(self) -> None:
+        decision = self._decide()
+        if decision.locked != self._topology.locked:
+            self._change_locks(decision.locked)
+        work_j = [0.0] * len(self.clutches)
+        self._integrate(decision, work_j)
+        dt = self.dt_s
+        for k, clutch in enumerate(self.clutches):
+            clutch._step_thermal(work_j[k], dt)
+            if clutch.conserving_port:
+                clutch.linkage.step(self._shift_forces_n[k], dt)
+        self.steps += 1
+        max_speed = self._max_speed_rad_s
+        for speed in self._w:  # false for NaN too
+            if not abs(speed) <= max_speed:
+                raise StateLimitError(self._limit_breach())
+        for clutch in self.clutches:
+            if not clutch._temperature_within_limit():
+                raise StateLimitError(self._limit_breach())
+            if clutch.faults.automatic:
+                clutch.faults.update(self.time_s, clutch.temperature_k)
+
+    def _limit_breach(self) -> str:
+        speeds = self._shaft_speeds()
+        for listed, i in enumerate(self._listed_shafts):
+            if not abs(speeds[i]) <= self._max_speed_rad_s:
+                return (f"shaft {self.shaft_names[listed]} speed {speeds[i]} rad/s is beyond "
+                        f"limits.max_speed ({self._max_speed_rad_s:g} rad/s)")
+        for listed, k in enumerate(self._listed_clutches):
+            clutch = self.clutches[k]
+            if not clutch._temperature_within_limit():
+                return (f"clutch {self.clutch_names[listed]} temperature "
+                        f"{clutch.temperature_k} K is beyond limits.max_temperature "
+                        f"({clutch._max_temperature_k:g} K)")
+        return "state beyond its limits"
+
+    def _change_locks(self, locked: frozenset[int]) -> None:
+        """Unlock what the decision unlocked (speeds carry on), then lock the new ones one
+        at a time in name order, each merge's kinetic energy loss heating that clutch."""
+        shaft_speeds = self._shaft_speeds()
+        kept = self._topology.locked & locked
+        for k in self._topology.locked - locked:
+            self.clutches[k].locked = False
+        self._topology = self._topology_for(kept)
+        for k in sorted(locked - kept):
+            shaft_speeds = self._lock(k, shaft_speeds)
+        self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
+
+    def _lock(self, k: int, shaft_speeds: list[float]) -> list[float]:
+        topology = self._topology_for(self._topology.locked | {k})
+        merged = topology.shaft_speeds(topology.group_speeds(shaft_speeds, self._inertias))
+        lost_j = 0.5 * sum(j * (w * w - m * m) for j, w, m in
+                           zip(self._inertias, shaft_speeds, merged, strict=True))
+        self.clutches[k]._add_heat(max(0.0, lost_j))
+        self.clutches[k].locked = True
+        self._topology = topology
+        return merged
+
+    def _integrate(self, decision: _Decision, work_j: list[float]) -> None:
+        """Advance one step, split at lock instants."""
+        remaining = 1.0
+        while True:
+            topology = self._topology
+            h = remaining * self.dt_s
+            speeds = self._speeds
+            change = self._speed_change(topology, decision, h, remaining == 1.0)
+            new_speeds = [v + dv for v, dv in zip(speeds, change, strict=True)]
+            slipping = topology.unlocked_in_order
+            old_slips = [topology.slip(k, speeds) for k in slipping]
+            new_slips = [topology.slip(k, new_speeds) for k in slipping]
+            split = self._lock_crossing(decision, topology, speeds, change, old_slips,
+                                        new_slips)
+            if split is None:
+                new_shaft_speeds = topology.shaft_speeds(new_speeds)
+                angles = self._angles
+                for i, speed in enumerate(new_shaft_speeds):
+                    angles[i] += h * speed
+                self._add_work(decision, slipping, old_slips, new_slips, h, work_j)
+                self._speeds, self._w = new_speeds, new_shaft_speeds
+                return
+            fraction, locking, crossing_speeds = split
+            crossing_slips = [topology.slip(k, crossing_speeds) for k in slipping]
+            end = topology.shaft_speeds(crossing_speeds)
+            for i, (w0, w1) in enumerate(zip(self._w, end, strict=True)):
+                self._angles[i] += fraction * h * 0.5 * (w0 + w1)
+            self._add_work(decision, slipping, old_slips, crossing_slips, fraction * h,
+                           work_j)
+            shaft_speeds = end
+            for k in locking:
+                shaft_speeds = self._lock(k, shaft_speeds)
+            self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
+            remaining *= 1.0 - fraction
+
+    def _speed_change(self, topology: Topology, decision: _Decision, h: float,
+                      whole_step: bool) -> list[float]:
+        """Backward Euler in the linear terms over h: (M + h D) dv = h (Q - D v)."""
+        speeds = self._speeds
+        generalised = [-b * v for b, v in zip(topology.damping, speeds, strict=True)]
+        group_of, factor = topology.group_of, topology.factor
+        for i, torque in enumerate(self._torques_nm):
+            generalised[group_of[i]] += factor[i] * torque
+        directions, kinetic = decision.directions, decision.kinetic_nm
+        for k in topology.unlocked_in_order:
+            group_f, factor_f, group_b, factor_b = topology.slip_terms[k]
+            torque = -directions[k] * kinetic[k]
+            drag = self.clutches[k]._drag_nm_s
+            if drag:
+                torque -= drag * (factor_f * speeds[group_f] - factor_b * speeds[group_b])
+            generalised[group_f] += factor_f * torque
+            generalised[group_b] -= factor_b * torque
+        inverse = self._inverses.get(topology.locked) if whole_step else None
+        if inverse is None:
+            drags = [(k, self.clutches[k]._drag_nm_s) for k in topology.unlocked_in_order
+                     if self.clutches[k]._drag_nm_s > 0.0]
+            inverse = topology.implicit_inverse(h, drags, self._ends)
+            if whole_step:
+                self._inverses[topology.locked] = inverse
+        diagonal, full = inverse
+        if diagonal is not None:  # no drag couples the groups
+            return [h * a * q for a, q in zip(diagonal, generalised, strict=True)]
+        return [h * sum(a * q for a, q in zip(row, generalised, strict=True)) for row in full]
+
+    def _lock_crossing(self, decision, topology, speeds, change, old_slips, new_slips):
+        """(fraction, clutches, group speeds at the crossing) of the earliest zero slip
+        within the step at which the clutches crossing can hold, or None."""
+        crossings = []
+        directions = decision.directions
+        for k, slip, new_slip in zip(topology.unlocked_in_order, old_slips, new_slips,
+                                     strict=True):
+            direction = directions[k]
+            if direction != 0.0 and direction * new_slip <= 0.0 and new_slip != slip:
+                crossings.append((slip / (slip - new_slip), k))
+        if not crossings:
+            return None
+        crossings.sort()
+        while crossings:
+            fraction = crossings[0][0]
+            locking = [k for f, k in crossings if f <= fraction + SIMULTANEOUS]
+            crossings = crossings[len(locking):]
+            at_crossing = [v + fraction * dv for v, dv in zip(speeds, change, strict=True)]
+            candidate = self._topology_for(topology.locked | frozenset(locking))
+            if not candidate.consistent:
+                continue
+            merged = candidate.shaft_speeds(
+                candidate.group_speeds(topology.shaft_speeds(at_crossing), self._inertias))
+            torques = self._constraint_torques(candidate, merged, decision)
+            if all(can_hold(decision.kinetic_nm[k] > 0.0, torques[k], decision.static_nm[k],
+                            self.clutches[k].faults.blocks_unlock) for k in locking):
+                return fraction, sorted(locking), at_crossing
+        return None
+
+    @staticmethod
+    def _add_work(decision, slipping, old_slips, new_slips, h, work_j) -> None:
+        """Friction work tau_K x mean slip x h: the kinetic energy the friction removes."""
+        for k, old_slip, new_slip in zip(slipping, old_slips, new_slips, strict=True):
+            friction_on_base_nm = decision.directions[k] * decision.kinetic_nm[k]
+            work_j[k] += max(0.0, friction_on_base_nm * 0.5 * (old_slip + new_slip) * h)
+
+    # -- outputs ----------------------------------------------------------------------
+
+    def sample(self) -> DrivelineSample:
+        decision = self._decide()
+        topology = self._topology
+        shaft_speeds = self._shaft_speeds()
+        constraint = self._constraint_torques(topology, shaft_speeds, decision)
+        shafts = tuple(ShaftSample(self._angles[i], shaft_speeds[i])
+                       for i in self._listed_shafts)
+        clutches = []
+        for k in self._listed_clutches:
+            clutch = self.clutches[k]
+            if k in topology.locked:
+                slip, torque_nm = 0.0, constraint[k]
+            else:
+                slip = topology.slip(k, self._speeds)
+                torque_nm = (-decision.directions[k] * decision.kinetic_nm[k]
+                             - clutch._drag_nm_s * slip)
+            clutches.append(ClutchSample(
+                slip, torque_nm, decision.forces_n[k], clutch.temperature_k,
+                abs(slip * decision.kinetic_nm[k]), clutch.heat_j, k in topology.locked,
+                decision.kinetic_nm[k] > 0.0, clutch.faults.active,
+                clutch.linkage.position_m))
+        return DrivelineSample(self.time_s, shafts, tuple(clutches))
+
+
+class TwoShaftDriveline:
+    """Two shafts and one clutch: the single-clutch plant's arithmetic behind the driveline's
+    inputs and outputs (load torque = -follower torque, an exact negation)."""
+
+    def __init__(self, params: Params, start_steps: int = 0):
+        self.params = params
+        driveline = params.driveline
+        (clutch,) = driveline.clutches
+        self.shaft_names = [shaft.name for shaft in driveline.shafts]
+        self.clutch_names = [clutch.name]
+        self._base_listed_first = self.shaft_names[0] == clutch.base
+        self._plant = ClutchPlant(_single_clutch_params(params), start_steps)
+        self.inputs: tuple[float, ...] | None = None
+        shafts = {shaft.name: shaft for shaft in driveline.shafts}
+        self._torque_slots = (2, 3) if self._base_listed_first else (3, 2)
+        defaults = [0.0, 0.0, 0.0, 0.0]
+        defaults[self._torque_slots[0]] = shafts[clutch.base].torque_nm
+        defaults[self._torque_slots[1]] = shafts[clutch.follower].torque_nm
+        self.set_inputs(tuple(defaults))
+
+    @property
+    def steps(self) -> int:
+        return self._plant.steps
+
+    @property
+    def step_rate_hz(self) -> float:
+        return self._plant.step_rate_hz
+
+    @property
+    def time_s(self) -> float:
+        return self._plant.time_s
+
+    @property
+    def clutches(self) -> list[ConeClutch]:
+        return [self._plant]
+
+    def set_inputs(self, inputs: tuple[float, ...]) -> None:
+        if inputs is self.inputs:
+            return
+        base_slot, follower_slot = self._torque_slots
+        self._plant.set_inputs(Inputs(inputs[0], inputs[1], inputs[base_slot],
+                                      -inputs[follower_slot]))
+        self.inputs = inputs
+
+    def apply_live_parameters(self, params: Params) -> None:
+        self.params = params
+        self._plant.apply_live_parameters(_single_clutch_params(params))
+
+    def advance(self, steps: int) -> None:
+        self._plant.advance(steps)
+
+    def fault_refusal(self) -> str:
+        return self._plant.fault_refusal()
+
+    def trigger_fault(self) -> str:
+        return self._plant.trigger_fault()
+
+    def reset_fault(self) -> None:
+        self._plant.reset_fault()
+
+    def sample(self) -> DrivelineSample:
+        s = self._plant.sample()
+        base = ShaftSample(s.base_angle_rad, s.base_speed_rad_s)
+        follower = ShaftSample(s.follower_angle_rad, s.follower_speed_rad_s)
+        shafts = (base, follower) if self._base_listed_first else (follower, base)
+        clutch = ClutchSample._make(s[-len(ClutchSample._fields):])
+        return DrivelineSample(s.time_s, shafts, (clutch,))
+
+
+def _single_clutch_params(params: Params) -> Params:
+    """The single-clutch parameter set of a two-shaft, one-clutch driveline."""
+    (clutch,) = params.driveline.clutches
+    shafts = {shaft.name: shaft for shaft in params.driveline.shafts}
+    base, follower = shafts[clutch.base], shafts[clutch.follower]
+    return clutch.params.replace({
+        "plant.base_inertia": base.inertia_kg_m2,
+        "plant.follower_inertia": follower.inertia_kg_m2,
+        "plant.base_damping": base.damping_nm_s_rad,
+        "plant.follower_damping": follower.damping_nm_s_rad,
+        "plant.drive_torque": base.torque_nm,
+        "plant.load_torque": -follower.torque_nm,
+        "initial.base_speed": base.initial_speed_rad_s,
+        "initial.follower_speed": follower.initial_speed_rad_s})
+
+
+def is_two_shaft(params: Params) -> bool:
+    driveline = params.driveline
+    return len(driveline.shafts) == 2 and len(driveline.clutches) == 1 and not driveline.gears
+
+
+def make_plant(params: Params, start_steps: int = 0):
+    """The plant the parameters describe: the single clutch, the two-shaft driveline on the
+    single clutch's arithmetic, or the general driveline."""
+    if params.driveline is None:
+        return ClutchPlant(params, start_steps)
+    if is_two_shaft(params):
+        return TwoShaftDriveline(params, start_steps)
+    return DrivelinePlant(params, start_steps)
+
+
+__all__ = ["ClutchSample", "DrivelinePlant", "DrivelineSample", "Sample", "ShaftSample",
+           "TwoShaftDriveline", "command_names", "make_plant"]

@@ -1,0 +1,242 @@
+"""Driveline physics against closed forms: momentum and energy at every lock, gear-coupled
+locks, breakaway in a chain, the DCT tie-up, order independence, and the two-shaft driveline
+equal, float for float, to the single-clutch plant on every shipped scenario."""
+
+import math
+
+import pytest
+
+from clutch_sim.config.parameters import validate
+from clutch_sim.config.params_file import load_params
+from clutch_sim.model.driveline import DrivelinePlant, TwoShaftDriveline, make_plant
+from clutch_sim.model.geometry import effective_radius_m
+from clutch_sim.run.headless import run_scenario
+from clutch_sim.run.scenario import Profile, Scenario, load_scenario
+from support import CONFIG
+
+R_EFF_M = effective_radius_m(0.150, 0.100, 12.0)  # the default cone
+KS, KK = 0.35, 0.30  # default static and kinetic coefficients
+
+
+def force_for_static_limit(limit_nm: float) -> float:
+    return limit_nm / (KS * R_EFF_M)
+
+
+def chain(**changes) -> dict:
+    """Shafts a -c1-> b -c2-> c, free (no damping, no torque) unless changed."""
+    return {"driveline.shafts": ["a", "b", "c"], "driveline.clutches": ["c1", "c2"],
+            "shafts.a.inertia": 0.1, "shafts.b.inertia": 0.1, "shafts.c.inertia": 0.3,
+            "clutches.c1.base": "a", "clutches.c1.follower": "b",
+            "clutches.c2.base": "b", "clutches.c2.follower": "c", **changes}
+
+
+def kinetic_energy_j(plant, sample) -> float:
+    inertia = {s.name: s.inertia_kg_m2 for s in plant.params.driveline.shafts}
+    return sum(0.5 * inertia[name] * shaft.speed_rad_s ** 2
+               for name, shaft in zip(plant.shaft_names, sample.shafts, strict=True))
+
+
+def total_heat_j(sample) -> float:
+    return sum(clutch.heat_j for clutch in sample.clutches)
+
+
+def test_every_lock_turns_the_kinetic_energy_lost_into_clutch_heat():
+    plant = DrivelinePlant(validate(chain(**{"shafts.a.initial_speed": 300.0,
+                                             "shafts.b.initial_speed": 100.0})))
+    start = plant.sample()
+    plant.set_inputs((900.0, 0.0, 600.0, 0.0, 0.0, 0.0, 0.0))
+    locks = 0
+    for _ in range(200):
+        plant.advance(100)
+        sample = plant.sample()
+        lost_j = kinetic_energy_j(plant, start) - kinetic_energy_j(plant, sample)
+        assert total_heat_j(sample) == pytest.approx(lost_j, rel=1e-9, abs=1e-9)
+        locks = sum(c.locked for c in sample.clutches)
+    assert locks == 2  # both locked by the end, at the momentum-conserving common speed
+    common = (0.1 * 300.0 + 0.1 * 100.0) / 0.5
+    assert sample.shafts[2].speed_rad_s == pytest.approx(common, rel=1e-12)
+
+
+def test_a_lock_through_a_gear_reaches_the_ratio_weighted_common_speed():
+    """engine -c-> input -g (input = n x output)-> output. Clutch friction is internal, so
+    J_e w_e + (J_i + J_o / n^2) w_i is conserved; locked, all turn with the engine."""
+    ratio, j_e, j_i, j_o = 3.5, 0.2, 0.02, 1.5
+    plant = DrivelinePlant(validate({
+        "driveline.shafts": ["engine", "input", "output"], "driveline.clutches": ["c"],
+        "driveline.gears": ["g"],
+        "shafts.engine.inertia": j_e, "shafts.engine.initial_speed": 150.0,
+        "shafts.input.inertia": j_i, "shafts.input.initial_speed": 35.0,
+        "shafts.output.inertia": j_o, "shafts.output.initial_speed": 10.0,
+        "clutches.c.base": "engine", "clutches.c.follower": "input",
+        "gears.g.base": "input", "gears.g.follower": "output", "gears.g.ratio": ratio}))
+    plant.set_inputs((3000.0, 0.0, 0.0, 0.0, 0.0))
+    plant.advance(20000)
+    sample = plant.sample()
+    reflected = j_i + j_o / ratio ** 2
+    common = (j_e * 150.0 + reflected * 35.0) / (j_e + reflected)
+    engine, geared_input, output = (s.speed_rad_s for s in sample.shafts)
+    assert sample.clutches[0].locked
+    assert engine == pytest.approx(common, rel=1e-12)
+    assert geared_input == pytest.approx(common, rel=1e-12)
+    assert output == pytest.approx(common / ratio, rel=1e-12)
+    lost_j = (0.5 * (j_e * 150.0 ** 2 + reflected * 35.0 ** 2)
+              - 0.5 * (j_e + reflected) * common ** 2)
+    assert sample.clutches[0].heat_j == pytest.approx(lost_j, rel=1e-9)
+
+
+def test_of_two_locked_clutches_in_a_chain_the_weaker_breaks_away():
+    """Torque T on a, -T on c, all locked at rest, equal inertias of a and b: each clutch
+    carries T. c1 can hold 0.8 T, c2 0.5 T: both are over their limit, c2 the most, so c2
+    unlocks alone (c falls behind: negative slip); with c2 slipping at its kinetic torque
+    K2, c1 carries (T + K2) / 2 < 0.8 T and holds."""
+    torque_nm = 100.0
+    plant = DrivelinePlant(validate(chain(**{
+        "shafts.a.torque": torque_nm, "shafts.c.torque": -torque_nm,
+        "clutches.c1.initial.locked": True, "clutches.c2.initial.locked": True})))
+    f1, f2 = force_for_static_limit(0.8 * torque_nm), force_for_static_limit(0.5 * torque_nm)
+    plant.set_inputs((f1, 0.0, f2, 0.0, torque_nm, 0.0, -torque_nm))
+    plant.advance(1)
+    c1, c2 = plant.sample().clutches
+    kinetic_2 = KK * f2 * R_EFF_M
+    assert c1.locked and not c2.locked
+    assert c2.slip_rad_s < 0.0  # in the direction the unbalanced torque pushes
+    assert c2.clutch_torque_nm == pytest.approx(kinetic_2, rel=1e-12)  # opposes the slip
+    assert c1.clutch_torque_nm == pytest.approx((torque_nm + kinetic_2) / 2, rel=1e-12)
+    plant.advance(100)
+    c1, c2 = plant.sample().clutches
+    assert c1.locked and c2.slip_rad_s < 0.0  # the slip grows the way friction opposes
+
+
+def dct(**changes) -> dict:
+    """The shipped DCT with no damping and no torques: engine -c1-> odd -g1 (3.5)-> output,
+    engine -c2-> even -g2 (2.0)-> output."""
+    values = load_params(CONFIG / "driveline_dct.yaml").to_dict()
+    values = {k: v for k, v in values.items()
+              if k.startswith(("driveline.", "shafts.", "clutches.", "gears."))}
+    values.update({"shafts.engine.damping": 0.0, "shafts.output.damping": 0.0,
+                   "shafts.engine.initial_speed": 105.0, "shafts.output.initial_speed": 30.0,
+                   "shafts.odd.initial_speed": 105.0, "shafts.even.initial_speed": 60.0,
+                   "clutches.c1.initial.locked": True})
+    values.update(changes)
+    return values
+
+
+def test_a_dct_with_both_clutches_closed_on_different_ratios_ties_up():
+    """c1 is locked, so every shaft is one rigid group with the engine; c2 cannot lock (the
+    gears want even = 2/3.5 x engine) and slips at its kinetic torque K2, heating at
+    K2 |slip| and decelerating the group at K2 (1 - 2/3.5) / J_reflected."""
+    plant = DrivelinePlant(validate(dct()))
+    force_n = 2000.0
+    plant.set_inputs((force_n, 0.0, force_n, 0.0, 0.0, 0.0, 0.0, 0.0))
+    start = plant.sample()
+    kinetic_nm = KK * force_n * R_EFF_M
+    even_factor = 2.0 / 3.5  # even speed / engine speed in the group
+    inertia = 0.2 + 0.02 + 0.02 * even_factor ** 2 + 1.5 / 3.5 ** 2
+    deceleration = kinetic_nm * (1.0 - even_factor) / inertia
+    plant.advance(1000)  # 0.1 s
+    sample = plant.sample()
+    c1, c2 = sample.clutches
+    engine = sample.shafts[0].speed_rad_s
+    assert c1.locked and not c2.locked
+    assert engine == pytest.approx(105.0 - deceleration * 0.1, rel=1e-9)
+    assert c2.slip_rad_s == pytest.approx((even_factor - 1.0) * engine, rel=1e-12)
+    assert c2.clutch_torque_nm == pytest.approx(kinetic_nm, rel=1e-12)
+    assert c2.power_w == pytest.approx(kinetic_nm * abs(c2.slip_rad_s), rel=1e-12)
+    lost_j = kinetic_energy_j(plant, start) - kinetic_energy_j(plant, sample)
+    assert c2.heat_j == pytest.approx(lost_j, rel=1e-9)
+    assert c1.heat_j == 0.0
+
+
+def test_results_do_not_depend_on_the_order_elements_are_listed_in():
+    forward = dct(**{"clutches.c1.initial.locked": False})
+    backward = {**forward, "driveline.shafts": ["output", "even", "odd", "engine"],
+                "driveline.clutches": ["c2", "c1"], "driveline.gears": ["g2", "g1"]}
+    plants = [DrivelinePlant(validate(forward)), DrivelinePlant(validate(backward))]
+    # Inputs in each plant's own order: c1 presses first, then c2 takes over under load.
+    for inputs in (((1500.0, 0, 0, 0, 0, 0, 0, -20.0), (0, 0, 1500.0, 0, -20.0, 0, 0, 0)),
+                   ((300.0, 0, 2500.0, 0, 0, 0, 0, -20.0), (2500.0, 0, 300.0, 0, -20.0, 0, 0,
+                                                            0))):
+        for plant, plant_inputs in zip(plants, inputs, strict=True):
+            plant.set_inputs(tuple(float(v) for v in plant_inputs))
+            plant.advance(3000)
+        named = [dict(s.named_values(p.shaft_names, p.clutch_names))
+                 for p, s in ((p, p.sample()) for p in plants)]
+        assert named[0] == named[1]  # bit for bit, every output by name
+    assert any(named[0][f"{c}.locked"] for c in ("c1", "c2"))
+
+
+def test_the_general_solver_matches_the_single_clutch_arithmetic_on_two_shafts():
+    params = validate({
+        "driveline.shafts": ["b", "f"], "driveline.clutches": ["c"],
+        "shafts.b.inertia": 0.1, "shafts.f.inertia": 0.2, "shafts.b.initial_speed": 200.0,
+        "shafts.b.damping": 0.01, "shafts.f.torque": -5.0, "clutches.c.base": "b",
+        "clutches.c.follower": "f", "friction.viscous_drag_coefficient": 0.02})
+    fast, general = TwoShaftDriveline(params), DrivelinePlant(params)
+    assert isinstance(make_plant(params), TwoShaftDriveline)
+    for force_n in (1500.0, 0.0, 1500.0):
+        for plant in (fast, general):
+            plant.set_inputs((force_n, 0.0, 0.0, -5.0))
+        for _ in range(100):
+            fast.advance(10)
+            general.advance(10)
+            a, b = fast.sample(), general.sample()
+            assert a.clutches[0].locked == b.clutches[0].locked
+            for x, y in zip(a.named_values(["b", "f"], ["c"]),
+                            b.named_values(["b", "f"], ["c"]), strict=True):
+                assert x[1] == pytest.approx(y[1], rel=1e-9, abs=1e-9), x[0]
+
+
+# The shipped scenarios, each with the parameters it is written for.
+SHIPPED = [("engagement.yaml", {}), ("lock_and_breakaway.yaml", {}),
+           ("shift_force.yaml", {"geometry.shift_linkage_control": "conserving_port"}),
+           ("fault_cannot_unlock.yaml", {"faults.enabled": True,
+                                         "faults.behavior": "cannot_unlock",
+                                         "faults.trigger": "external"})]
+RENAMED = {"normal_force": "c/normal_force", "shift_force": "c/shift_force",
+           "drive_torque": "base/torque", "load_torque": "follower/torque"}
+
+
+def as_driveline(values: dict, scenario: Scenario) -> tuple[dict, Scenario]:
+    """A single-clutch set and scenario in the driveline form: inertias, damping, torques
+    and initial speeds into shafts.*, load_torque into the negative follower torque."""
+    single = {**values, **scenario.initial_overrides}
+    driveline = {k: v for k, v in single.items()
+                 if not k.startswith(("plant.", "initial.base", "initial.follower"))}
+    driveline.update({"driveline.shafts": ["base", "follower"], "driveline.clutches": ["c"],
+                      "clutches.c.base": "base", "clutches.c.follower": "follower"})
+    for end in ("base", "follower"):
+        driveline[f"shafts.{end}.inertia"] = single.get(f"plant.{end}_inertia",
+                                                        0.1 if end == "base" else 0.2)
+        driveline[f"shafts.{end}.damping"] = single.get(f"plant.{end}_damping", 0.0)
+        driveline[f"shafts.{end}.initial_speed"] = single.get(f"initial.{end}_speed", 0.0)
+    driveline["shafts.base.torque"] = single.get("plant.drive_torque", 0.0)
+    driveline["shafts.follower.torque"] = -single.get("plant.load_torque", 0.0)
+    profiles = {}
+    for name, profile in scenario.profiles.items():
+        sign_ = -1.0 if name == "load_torque" else 1.0
+        profiles[RENAMED[name]] = Profile([(t, sign_ * v) for t, v in
+                                           zip(profile.times_s, profile.values, strict=True)])
+    return driveline, Scenario(scenario.duration_s, {}, profiles, scenario.events)
+
+
+@pytest.mark.parametrize(("scenario_file", "changes"), SHIPPED)
+def test_a_two_shaft_driveline_equals_the_single_clutch_plant(scenario_file, changes):
+    scenario = load_scenario(CONFIG / "scenarios" / scenario_file)
+    values = {**load_params(CONFIG / "cone_clutch.yaml").to_dict(), **changes}
+    values = {k: v for k, v in values.items() if not k.startswith("joints.")}
+    single_samples, driveline_samples = [], []
+    run_scenario(validate(values), scenario, lambda tick: single_samples.append(tick.sample))
+    driveline_values, driveline_scenario = as_driveline(values, scenario)
+    run_scenario(validate(driveline_values), driveline_scenario,
+                 lambda tick: driveline_samples.append(tick.sample))
+    assert len(single_samples) == len(driveline_samples) > 100
+    for one, other in zip(single_samples, driveline_samples, strict=True):
+        base, follower = other.shafts
+        (clutch,) = other.clutches
+        assert (one.time_s, one.base_angle_rad, one.follower_angle_rad, one.base_speed_rad_s,
+                one.follower_speed_rad_s) == (other.time_s, base.angle_rad,
+                                              follower.angle_rad, base.speed_rad_s,
+                                              follower.speed_rad_s)
+        assert tuple(one)[5:] == tuple(clutch)  # slip ... shift position, equal as floats
+    assert any(s.locked for s in single_samples)
+    assert all(math.isfinite(s.clutch_torque_nm) for s in single_samples)
