@@ -8,11 +8,13 @@ sleeps until shortly before a message is due and spin-waits the rest, which keep
 tens of microseconds of the schedule on an idle machine. Messages with the same log time go
 out back to back, in the order the topics first appear in the bag.
 
-Publishers are reliable with depth 10. Before playing, the player waits (at most
-``--wait-for-subscribers`` seconds) until every topic has a subscriber, so a recorder that
-is already running gets the first messages too; at the end it waits up to 0.25 s until
-they have all been acknowledged. With ``--clock`` it publishes /clock (rosgraph_msgs/Clock) with
-the bag's log time at every message and every 10 ms of wall time in between.
+Publishers are reliable with depth 1000: a subscriber stalled for up to a second (a loaded
+VM stops processes for tens of ms) loses nothing of a 1 kHz topic. Before playing, the
+player waits (at most ``--wait-for-subscribers`` seconds) until every topic has a
+subscriber, so a recorder that is already running gets the first messages too; at the end
+it waits up to 0.25 s until they have all been acknowledged. With ``--clock`` it publishes
+/clock (rosgraph_msgs/Clock) with the bag's log time at every message and every 10 ms of
+wall time in between.
 
 All times are integers in nanoseconds unless a name says otherwise (``_s``: seconds).
 """
@@ -52,7 +54,7 @@ MATCH_POLL_S = 0.01
 SETTLE_S = 0.1
 """After every publisher has matched, wait this long (s) before the first message, so the
 subscribers' side of each reliable connection has matched too (a sample sent before that is
-dropped by the subscriber and, at depth 10, may be gone before it asks again)."""
+dropped by the subscriber and may be gone before it asks again)."""
 WARM_UP_TOPIC = "~/_warm_up"
 """A hidden topic (ignored by `ros2 topic list` and `ros2 bag record -a`) on which the
 publish path runs before playback: a process's first publishes cost 0.1-0.5 ms more than
@@ -62,7 +64,7 @@ FLUSH_TIMEOUT_S = 0.25
 """At the end, keep the publishers at most this long (s) until subscribers have acknowledged
 everything: enough for what is still in flight on this host to be taken, though Fast DDS
 subscribers acknowledge only on the writer's heartbeat, which can take ~3 s."""
-REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
@@ -247,7 +249,7 @@ class Progress:
 
 
 class Player:
-    """Publishes a `Schedule` on its topics (reliable, depth 10) and optionally /clock."""
+    """Publishes a `Schedule` on its topics (reliable, depth 1000) and optionally /clock."""
 
     def __init__(self, node: Node, schedule: Schedule, rate: float, clock: bool,
                  progress: Progress):

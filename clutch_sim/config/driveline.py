@@ -85,6 +85,16 @@ def is_driveline_name(name: str) -> bool:
     return name.split(".", 1)[0] in DRIVELINE_SECTIONS
 
 
+def is_graph_name(name: str) -> bool:
+    """Whether the name shapes the graph (fixed at start): the lists, what a clutch or gear
+    joins, a gear's ratio."""
+    section, _, rest = name.partition(".")
+    field = rest.partition(".")[2]
+    return (section == "driveline"
+            or (section in ("clutches", "gears") and field in ("base", "follower"))
+            or (section == "gears" and field == "ratio"))
+
+
 def is_replaced_name(name: str) -> bool:
     return name.split(".", 1)[0] in REPLACED_SECTIONS or name in REPLACED_PARAMETERS
 

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from clutch_sim.config.driveline import (
     Driveline,
     is_driveline_name,
+    is_graph_name,
     is_replaced_name,
     resolve_driveline,
 )
@@ -42,7 +43,12 @@ class Params(Mapping):
 
     def replace(self, changes: Mapping[str, object]) -> "Params":
         """A validated copy with `changes` applied on top of the values given so far
-        (raises ParameterError)."""
+        (raises ParameterError). A driveline's graph is fixed: changing it is refused."""
+        if self.driveline is not None:
+            for name, value in changes.items():
+                if is_graph_name(name) and self._values.get(name) != value:
+                    raise ParameterError(name, value, "the driveline's graph (driveline.*, "
+                                                      "base, follower, ratio) is fixed at start")
         return validate({**self._given, **changes})
 
     def to_dict(self) -> dict[str, object]:

@@ -545,10 +545,6 @@ class TwoShaftDriveline:
     def time_s(self) -> float:
         return self._plant.time_s
 
-    @property
-    def clutches(self) -> list[ConeClutch]:
-        return [self._plant]
-
     def set_inputs(self, inputs: tuple[float, ...]) -> None:
         if inputs is self.inputs:
             return

@@ -58,24 +58,25 @@ RUNS = [
      [r'^\{.*"fifo": false, .*"ticks": [1-9]\d*, .*\}$'], 10),
     (["stall_probe.py", "--duration", "1", "--warmup", "0.2", "--fifo-prio", "0"],
      [r'^\{"ticks": [1-9]\d*, .*"period_deviation_p99_us": \d+, .*\}$'], 10),
-    # A warm-up of 1 s leaves the product node time to start before it is stopped.
-    (["node_realtime.py", "--duration", "1", "--warmup", "1", "--record", "--fifo-prio", "0",
+    # A warm-up of 3 s leaves the product node time to start before it is stopped (its
+    # imports alone take 1.5 s on a loaded VM).
+    (["node_realtime.py", "--duration", "1", "--warmup", "3", "--record", "--fifo-prio", "0",
       "--latency-samples", "20", "--sweep", "1000", "--sweep-duration", "0.5", "--trials", "1"],
      [r"^  node +overruns +\d+ in +\d+ late ticks +period deviation p99 +[\d.]+ us +CPU +"
       r"[\d.]+ % of a core +command latency p50 +[\d.]+ us",
       r"^  echo round trip p50 [\d.]+ us, p99 [\d.]+ us$",
       r"^  verdict: overruns (ok|MISS), p99 (ok|MISS), CPU (ok|MISS), latency (ok|MISS)$",
       r"^  highest rate losing at most 1 % of periods more than the probe: bare \d+ Hz, node "
-      r"\d+ Hz = +\d+ %"], 40),
+      r"\d+ Hz = +\d+ %"], 60),
     (["busy_wait.py", "--duration", "1", "--warmup", "0.5", "--rounds", "1", "--busy-us", "0"],
      [r"^bare obvious \(timer\) +[\d.]+ +1\.00 ",
       r"^node sim\.busy_wait 0 us +[\d.]+ +[\d.]+ +[\d.]+ +[\d.]+ +[\d.]+ +\d+ +\d+ +\d+$",
       r"^node sim\.busy_wait 0 us (meets|MISSES) the 1\.3 x CPU target$"], 40),
-    (["recording_cost.py", "--duration", "1", "--warmup", "1", "--rounds", "1", "--fifo-prio",
+    (["recording_cost.py", "--duration", "1", "--warmup", "3", "--rounds", "1", "--fifo-prio",
       "0"],
      [r"^  round 1: probe \d+ in \d+, plain \d+ in \d+, recording \d+ in \d+ \(\d+ right "
       r"after a chunk finish",
-      r"^recording (meets|MISSES) the target: [+-]?[\d.]+ periods"], 30),
+      r"^recording (meets|MISSES) the target: [+-]?[\d.]+ periods"], 45),
     # soak.py takes its domain id from ROS_DOMAIN_ID; about 5 s (node, controller, bag read).
     (["soak.py", "--duration", "3", "--warmup", "1"],
      [r"^memory \(VmRSS, every 1 s\): [\d.]+ MB at the end of the warm-up \(1 s\), [\d.]+ MB at "

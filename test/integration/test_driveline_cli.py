@@ -8,8 +8,8 @@ import yaml
 
 from support import CONFIG, ChildProcess, node_command, unique_domain_id
 
-DCT = str(CONFIG / "driveline_dct.yaml")
-UPSHIFT = str(CONFIG / "scenarios/dct_upshift.yaml")
+DCT = str(CONFIG / "drivelines/dct.yaml")
+UPSHIFT = str(CONFIG / "drivelines/scenarios/dct_upshift.yaml")
 
 
 def test_simulate_writes_the_driveline_columns_and_the_resolved_parameters(cli, tmp_path):

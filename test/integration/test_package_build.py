@@ -32,6 +32,8 @@ def test_colcon_build_installs_the_ros_package(tmp_path):
     assert (share / "launch" / "clutch_sim.launch.py").exists()
     assert (share / "config" / "cone_clutch.yaml").exists()
     assert (share / "config" / "scenarios" / "engagement.yaml").exists()
+    assert (share / "config" / "drivelines" / "dct.yaml").exists()
+    assert (share / "config" / "drivelines" / "scenarios" / "dct_upshift.yaml").exists()
     index = prefix / "share" / "ament_index" / "resource_index" / "packages" / "clutch_sim"
     assert index.exists()
 

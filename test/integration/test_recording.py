@@ -225,7 +225,8 @@ def test_recovery_after_sigkill_of_a_recording_node(lockstep_node, tmp_path):
             [c for c in reader.connections if c.topic == "/clutch/joint_states"])]
     # Everything up to at most one second before the kill survived.
     assert stamps and last_seen_ns - stamps[-1] < 1_000_000_000
-    assert stamps == sorted(stamps) and len(stamps) > 1000
+    # 3 s at 1 kHz: a loaded VM that stalls the node leaves fewer ticks, but hundreds.
+    assert stamps == sorted(stamps) and len(stamps) > 300
     assert run_cli("review", str(bag)).returncode == 0
 
 

@@ -7,7 +7,7 @@ from clutch_sim.config.parameters import ParameterError, validate
 from clutch_sim.config.params_file import load_params
 from support import CONFIG
 
-DCT = CONFIG / "driveline_dct.yaml"
+DCT = CONFIG / "drivelines/dct.yaml"
 DCT_SHAFTS = ("engine", "odd", "even", "output")
 
 
@@ -359,3 +359,21 @@ def test_initial_speeds_that_disagree_with_a_gear_are_shown_in_full():
     error = refusal(minimal() | {"shafts.b.initial_speed": 10.0,
                                  "shafts.c.initial_speed": 5.00000005})
     assert "c 5.00000005 rad/s" in str(error)
+
+
+@pytest.mark.parametrize(("name", "value"), [
+    ("driveline.clutches", ["c1", "c2"]), ("clutches.c1.follower", "c"),
+    ("gears.g1.ratio", 3.0), ("gears.g1.base", "a")])
+def test_a_change_to_the_graph_is_refused_once_validated(name, value):
+    params = validate(minimal())
+    with pytest.raises(ParameterError) as caught:
+        params.replace({name: value})
+    assert caught.value.name == name and "fixed at start" in str(caught.value)
+
+
+def test_a_change_of_a_shaft_or_clutch_value_is_taken_and_the_graph_may_be_restated():
+    params = validate(minimal())
+    changed = params.replace({"shafts.a.inertia": 0.5, "gears.g1.ratio": 2.0,
+                              "clutches.c1.friction.kinetic_coefficient": 0.2})
+    assert changed.driveline.shafts[0].inertia_kg_m2 == 0.5
+    assert changed.driveline.clutches[0].params["friction.kinetic_coefficient"] == 0.2

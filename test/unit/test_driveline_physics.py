@@ -110,7 +110,7 @@ def test_of_two_locked_clutches_in_a_chain_the_weaker_breaks_away():
 def dct(**changes) -> dict:
     """The shipped DCT with no damping and no torques: engine -c1-> odd -g1 (3.5)-> output,
     engine -c2-> even -g2 (2.0)-> output."""
-    values = load_params(CONFIG / "driveline_dct.yaml").to_dict()
+    values = load_params(CONFIG / "drivelines/dct.yaml").to_dict()
     values = {k: v for k, v in values.items()
               if k.startswith(("driveline.", "shafts.", "clutches.", "gears."))}
     values.update({"shafts.engine.damping": 0.0, "shafts.output.damping": 0.0,
@@ -240,3 +240,39 @@ def test_a_two_shaft_driveline_equals_the_single_clutch_plant(scenario_file, cha
         assert tuple(one)[5:] == tuple(clutch)  # slip ... shift position, equal as floats
     assert any(s.locked for s in single_samples)
     assert all(math.isfinite(s.clutch_torque_nm) for s in single_samples)
+
+
+def test_a_live_top_level_change_reaches_the_clutches_that_do_not_override_it():
+    """c1 sets its own kinetic coefficient (0.28), c2 takes the top level's: a live change
+    of the top level changes c2's slipping torque only, from the next tick on."""
+    from clutch_sim.run.session import Event, Session
+
+    session = Session(validate(dct(**{"clutches.c1.initial.locked": False,
+                                       "shafts.engine.initial_speed": 150.0})))
+    session.receive("c1/normal_force", 1000.0)
+    session.receive("c2/normal_force", 1000.0)
+    before = session.tick().sample.clutches
+    session.request(Event("parameters", {"friction.kinetic_coefficient": 0.2}))
+    after = session.tick().sample.clutches
+    assert abs(after[0].clutch_torque_nm) == pytest.approx(0.28 * 1000.0 * R_EFF_M, rel=1e-12)
+    assert abs(before[1].clutch_torque_nm) == pytest.approx(KK * 1000.0 * R_EFF_M, rel=1e-12)
+    assert abs(after[1].clutch_torque_nm) == pytest.approx(0.2 * 1000.0 * R_EFF_M, rel=1e-12)
+
+
+@pytest.mark.parametrize(("driveline", "scenario_file"), [
+    ("launch", "launch"), ("dct", "dct_upshift"), ("chain", "chain_sequence")])
+def test_every_shipped_driveline_runs_its_scenario_and_every_clutch_locks(driveline,
+                                                                          scenario_file):
+    params = load_params(CONFIG / "drivelines" / f"{driveline}.yaml")
+    scenario = load_scenario(CONFIG / "drivelines" / "scenarios" / f"{scenario_file}.yaml")
+    samples = []
+    run_scenario(params, scenario, lambda tick: samples.append(tick.sample))
+    assert len(samples) == round(scenario.duration_s * 1000) + 1
+    for k, clutch in enumerate(params.driveline.clutches):
+        assert any(s.clutches[k].locked for s in samples), clutch.name
+    index = {shaft.name: i for i, shaft in enumerate(params.driveline.shafts)}
+    for gear in params.driveline.gears:
+        for s in samples[::50]:
+            base = s.shafts[index[gear.base]].speed_rad_s
+            follower = s.shafts[index[gear.follower]].speed_rad_s
+            assert base == pytest.approx(gear.ratio * follower, rel=1e-12, abs=1e-12)

@@ -1,4 +1,4 @@
-# For config/driveline_dct.yaml: launch on c1 (odd gear), then hand the engine torque over
+# For config/drivelines/dct.yaml: launch on c1 (odd gear), then hand the engine torque over
 # to c2 (even gear) while the output load resists: c1 releases as c2 closes, and for a
 # moment both fight (a tie-up).
 duration: 1.5
