@@ -17,20 +17,31 @@ def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticSt
                             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
 
 
+def _clutch_status(name: str, time_s: float, clutch, stopped_reason: str) -> DiagnosticStatus:
+    """A clutch's status from a Sample or a driveline's ClutchSample (the same fields)."""
+    ok, warn, error = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+    if stopped_reason:
+        level, message = error, stopped_reason
+    elif clutch.faulted:
+        level, message = warn, "faulted"
+    else:
+        level, message = ok, "locked" if clutch.locked else "unlocked"
+    return _status(name, level, message, {
+        "time_s": time_s, "locked": clutch.locked, "engaged": clutch.engaged,
+        "faulted": clutch.faulted, "temperature_k": clutch.temperature_k,
+        "slip_rad_s": clutch.slip_rad_s, "heat_j": clutch.heat_j})
+
+
 def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth, mode: str,
                         stopped_reason: str, recording_error: str) -> DiagnosticArray:
     prefix = f"{node.get_fully_qualified_name()}: "
     ok, warn, error = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
-    if stopped_reason:
-        clutch_level, clutch_message = error, stopped_reason
-    elif sample.faulted:
-        clutch_level, clutch_message = warn, "faulted"
-    else:
-        clutch_level, clutch_message = ok, "locked" if sample.locked else "unlocked"
-    clutch = _status(prefix + "clutch", clutch_level, clutch_message, {
-        "time_s": sample.time_s, "locked": sample.locked, "engaged": sample.engaged,
-        "faulted": sample.faulted, "temperature_k": sample.temperature_k,
-        "slip_rad_s": sample.slip_rad_s, "heat_j": sample.heat_j})
+    # One status per clutch: the single clutch's "clutch", a driveline's "clutch <name>".
+    clutches = ([("clutch", sample)] if not node.clutch_names else
+                [(f"clutch {name}", clutch)
+                 for name, clutch in zip(node.clutch_names, sample.clutches, strict=True)])
+    statuses = [_clutch_status(prefix + name, sample.time_s, clutch, stopped_reason)
+                for name, clutch in clutches]
     rejected = sum(commands.rejected.values())
     if commands.timed_out_now:
         input_level = warn
@@ -61,6 +72,6 @@ def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth,
                               "behind_wall_time_ms": loop.behind_ms()})
     recording = _status(prefix + "recording", error if recording_error else ok,
                         recording_error or "ok", {})
-    message = DiagnosticArray(status=[clutch, inputs, loop_status, recording])
+    message = DiagnosticArray(status=[*statuses, inputs, loop_status, recording])
     message.header.stamp = node.get_clock().now().to_msg()
     return message

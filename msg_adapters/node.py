@@ -31,7 +31,7 @@ from clutch_sim.config.driveline import is_driveline_name
 from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
 from clutch_sim.model.stop import PlantStop
-from clutch_sim.run.commands import COMMAND_NAMES, command_refusal
+from clutch_sim.run.commands import command_refusal
 from clutch_sim.run.headless import settle_heap
 from clutch_sim.run.loop_health import LoopHealth
 from clutch_sim.run.recording_names import EVENTS_TOPIC
@@ -39,10 +39,15 @@ from clutch_sim.run.session import Event, Session
 from clutch_sim.sim_time import to_ns
 from msg_adapters.diagnostics import diagnostics_message
 from msg_adapters.lockstep_loop import LockstepLoop
-from msg_adapters.messages.state_messages import STATE_TYPES, StateEncoder
+from msg_adapters.messages.state_messages import StateEncoder, state_types
 from msg_adapters.realtime_loop import RealtimeLoop
 from msg_adapters.recorder import Recorder
-from msg_adapters.ros_parameters import current_values, declare_all, plain_value
+from msg_adapters.ros_parameters import (
+    current_values,
+    declare_all,
+    declare_driveline,
+    plain_value,
+)
 from msg_adapters.scheduling import keep_heap_resident, set_fifo_priority, set_timer_slack
 
 NODE_NAME = "clutch_sim"
@@ -54,9 +59,15 @@ class ClutchSimNode(Node):
     def __init__(self, **node_options):
         super().__init__(NODE_NAME, **node_options)
         declare_all(self)
-        self.params = validate(current_values(self))
+        overrides = {name: p.value for name, p in self._parameter_overrides.items()}
+        self._driveline_names = declare_driveline(self, overrides)
+        self.params = validate(current_values(self, self._driveline_names, set(overrides)))
         self.mode = self.params["sim.mode"]
         self._refuse_unknown_overrides()
+        if self.params.driveline is not None and self.params["record.enabled"]:
+            raise ParameterError("record.enabled", True,
+                                 "recording a driveline is not built yet: run it without "
+                                 "recording, or headless with clutch-sim simulate --csv")
         # An initial state outside a table with extrapolation 'error' is refused here, at
         # start, like a bad parameter (TableRangeError), before any bag is created.
         self.session = Session(self.params)
@@ -65,11 +76,11 @@ class ClutchSimNode(Node):
         self._state_encoder = StateEncoder(self.params, self.get_name(),
                                            with_clock=self.params["sim.publish_clock"])
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        for name in COMMAND_NAMES:
+        for name in self.session.commands.names:
             self.create_subscription(Float64, name, self._command_callback(name), reliable)
         self._state_publishers = {
             topic: self.create_publisher(kind, topic, reliable)
-            for topic, kind in STATE_TYPES.items()}
+            for topic, kind in state_types(self.params).items()}
         if self.params["sim.publish_clock"]:
             self._state_publishers["clock"] = self.create_publisher(ClockMessage, "/clock",
                                                                     reliable)
@@ -78,6 +89,11 @@ class ClutchSimNode(Node):
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/reset_fault", self._on_reset_fault)
         self.create_service(Trigger, "~/trigger_fault", self._on_trigger_fault)
+        for clutch in self.clutch_names:  # a driveline's, each its own
+            self.create_service(Trigger, f"~/{clutch}/reset_fault",
+                                self._fault_service(self._on_reset_fault, clutch))
+            self.create_service(Trigger, f"~/{clutch}/trigger_fault",
+                                self._fault_service(self._on_trigger_fault, clutch))
         self.create_service(Trigger, "~/step", self._on_step)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics,
@@ -91,12 +107,14 @@ class ClutchSimNode(Node):
         """A parameters file or -p naming no parameter is refused as the validator refuses
         it, not silently ignored (rclpy keeps overrides it was never asked to declare)."""
         for name, parameter in self._parameter_overrides.items():
-            if is_driveline_name(name):
-                raise ParameterError(name, parameter.value,
-                                     "the node runs the single clutch only so far: run a "
-                                     "driveline headless with clutch-sim simulate")
             if not (self.has_parameter(name) or name.startswith("qos_overrides.")):
                 raise unknown_parameter(name, parameter.value)
+
+    @property
+    def clutch_names(self) -> list[str]:
+        """A driveline's clutches, as listed (none for the single clutch)."""
+        driveline = self.params.driveline
+        return [] if driveline is None else [clutch.name for clutch in driveline.clutches]
 
     @property
     def stopped_reason(self) -> str:
@@ -145,16 +163,20 @@ class ClutchSimNode(Node):
         response.message = "initial state and no fault from the next tick; time goes on"
         return response
 
-    def _on_reset_fault(self, request, response):
-        self.session.request(Event("reset_fault"))
+    @staticmethod
+    def _fault_service(handler, clutch: str):
+        return lambda request, response: handler(request, response, clutch)
+
+    def _on_reset_fault(self, request, response, clutch: str = ""):
+        self.session.request(Event("reset_fault", clutch=clutch))
         response.success = True
         response.message = "fault cleared from the next tick"
         return response
 
-    def _on_trigger_fault(self, request, response):
-        refusal = self.session.fault_refusal()
+    def _on_trigger_fault(self, request, response, clutch: str = ""):
+        refusal = self.session.fault_refusal(clutch)
         if not refusal:
-            self.session.request(Event("trigger_fault"))
+            self.session.request(Event("trigger_fault", clutch=clutch))
         response.success = not refusal
         response.message = refusal or "fault fires at the next tick"
         return response
@@ -163,7 +185,8 @@ class ClutchSimNode(Node):
     def _on_set_parameters(self, changes) -> SetParametersResult:
         """Validate the whole set with the changes; refuse with the validator's text."""
         values = {change.name: plain_value(change.value) for change in changes
-                  if change.name in PARAMETERS_BY_NAME}
+                  if change.name in PARAMETERS_BY_NAME
+                  or (is_driveline_name(change.name) and change.value is not None)}
         try:
             self.params = self.params.replace(values)
         except ParameterError as error:
@@ -189,7 +212,7 @@ class ClutchSimNode(Node):
         report it in the log and in diagnostics (ERROR)."""
         path = self.params["record.path"] or datetime.now().strftime(
             "clutch_sim_%Y_%m_%d-%H_%M_%S")
-        topics = {name: self.resolve_topic_name(name) for name in COMMAND_NAMES}
+        topics = {name: self.resolve_topic_name(name) for name in self.session.commands.names}
         topics.update({role: publisher.topic_name
                        for role, publisher in self._state_publishers.items()})
         topics[EVENTS_TOPIC] = f"{self.get_fully_qualified_name()}/{EVENTS_TOPIC}"

@@ -4,6 +4,13 @@ import array
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 
+from clutch_sim.config.driveline import (
+    CLUTCH_PARAMETERS,
+    SHAFT_FIELDS,
+    is_driveline_name,
+    is_graph_name,
+    is_replaced_name,
+)
 from clutch_sim.config.schema import (
     AT_START,
     BOOL,
@@ -55,8 +62,45 @@ def plain_value(value: object) -> object:
     return value
 
 
-def current_values(node) -> dict[str, object]:
-    return {spec.name: plain_value(node.get_parameter(spec.name).value) for spec in PARAMETERS}
+def declare_driveline(node, overrides: dict[str, object]) -> list[str]:
+    """Declare a driveline's parameters: those a parameters file or `-p` gives (their names
+    are the driveline's own), and, not set, every other shaft field and clutch parameter of
+    the listed shafts and clutches, so `ros2 param set` can give one live. All dynamically
+    typed, the graph read-only. Returns every name declared."""
+    given = [name for name in overrides if is_driveline_name(name)]
+    listed = {section: overrides.get(f"driveline.{section}", [])
+              for section in ("shafts", "clutches")}
+    settable = [f"shafts.{shaft}.{field}" for shaft in _names(listed["shafts"])
+                for field in SHAFT_FIELDS]
+    settable += [f"clutches.{clutch}.{name}" for clutch in _names(listed["clutches"])
+                 for name in CLUTCH_PARAMETERS]
+    for name in given + [name for name in settable if name not in overrides]:
+        graph = is_graph_name(name)
+        node.declare_parameter(name, overrides.get(name), ParameterDescriptor(
+            name=name, dynamic_typing=True, read_only=graph,
+            description="driveline graph: read-only while running" if graph else
+            "driveline section (README: Drivelines); unset: the top-level value. Takes "
+            "effect at the next step."))
+    return given + [name for name in settable if name not in overrides]
+
+
+def _names(listed: object) -> list[str]:
+    """The names of a driveline list as given (the validator refuses a malformed one)."""
+    return [n for n in listed if isinstance(n, str)] if isinstance(listed, list) else []
+
+
+def current_values(node, driveline_names: list[str] = (),
+                   given: set[str] = frozenset()) -> dict[str, object]:
+    """The node's parameter values for the validator. With a driveline, the single-clutch
+    parameters it replaces are left out unless `given` (then the validator refuses them)."""
+    values = {spec.name: plain_value(node.get_parameter(spec.name).value) for spec in PARAMETERS
+              if not (driveline_names and is_replaced_name(spec.name)
+                      and spec.name not in given)}
+    for name in driveline_names:
+        value = node.get_parameter(name).value
+        if value is not None:  # not set: the top-level value (or the default) holds
+            values[name] = plain_value(value)
+    return values
 
 
 def override_argument(name: str, value: object) -> str:

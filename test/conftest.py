@@ -20,12 +20,14 @@ def lockstep_node():
     started = []
 
     def start(*ros_args: str, namespace: str = "/clutch", mode: str = "lockstep",
-              file_size_limit_bytes: int | None = None):
+              file_size_limit_bytes: int | None = None, state_topics: dict | None = None,
+              services: tuple[str, ...] = ()):
         domain_id = unique_domain_id()
         process = NodeProcess(domain_id, ["-r", f"__ns:={namespace}", "-p",
                                           f"sim.mode:={mode}", *ros_args],
                               file_size_limit_bytes)
-        controller = Controller(domain_id, namespace)
+        controller = Controller(domain_id, namespace, state_topics=state_topics,
+                                services=services)
         started.append((process, controller))
         controller.wait_ready(process)
         return controller, process

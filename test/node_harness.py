@@ -32,7 +32,12 @@ class Controller:
     """Plays the controller under test: publishes commands, calls services, collects state."""
 
     def __init__(self, domain_id: int, namespace: str = "/clutch",
-                 node_name: str = "clutch_sim"):
+                 node_name: str = "clutch_sim", state_topics: dict | None = None,
+                 services: tuple[str, ...] = ()):
+        """`state_topics`: role -> message type of the node's state topics (the single
+        clutch's by default); `services`: the node's services beyond step, reset,
+        reset_fault and trigger_fault (e.g. a driveline clutch's 'c1/trigger_fault')."""
+        state_topics = state_topics or STATE_TOPICS
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = Node("controller_under_test", context=self.context)
@@ -41,8 +46,9 @@ class Controller:
         self.ns = namespace.rstrip("/")
         self.service_prefix = f"{self.ns}/{node_name}"
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        self.received: dict[str, list] = {topic: [] for topic in STATE_TOPICS}
-        for topic, kind in STATE_TOPICS.items():
+        self.state_topics = dict(state_topics)
+        self.received: dict[str, list] = {topic: [] for topic in state_topics}
+        for topic, kind in state_topics.items():
             self.node.create_subscription(kind, f"{self.ns}/{topic}",
                                           self.received[topic].append, reliable)
         self.diagnostics: list[DiagnosticArray] = []
@@ -50,7 +56,8 @@ class Controller:
                                       reliable)
         self.publishers: dict[str, object] = {}
         self.clients = {name: self.node.create_client(Trigger, f"{self.service_prefix}/{name}")
-                        for name in ("step", "reset", "reset_fault", "trigger_fault")}
+                        for name in ("step", "reset", "reset_fault", "trigger_fault",
+                                     *services)}
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=1.0)
@@ -70,7 +77,8 @@ class Controller:
             if node_process is not None and node_process.process.poll() is not None:
                 raise RuntimeError("node exited: " + node_process.output()[1])
             return (all(c.service_is_ready() for c in self.clients.values())
-                    and all(self.node.count_publishers(f"{self.ns}/{t}") for t in STATE_TOPICS))
+                    and all(self.node.count_publishers(f"{self.ns}/{t}")
+                            for t in self.state_topics))
         self.spin_until(ready, timeout_s, "the node's services and topics")
         # service_is_ready() says our side has matched the node's service. The node matches
         # our reply reader on its own discovery schedule, and rmw_fastrtps drops a reply

@@ -39,11 +39,13 @@ from clutch_sim.model.stop import StateLimitError
 from clutch_sim.sim_time import time_at_step_s
 
 SIMULTANEOUS = 1e-12  # crossings this close (fraction of a step) lock together
+MAX_SPLITS = 16  # zero crossings a step is split at, at most
 
 
 class ShaftSample(NamedTuple):
     angle_rad: float
     speed_rad_s: float
+    effort_nm: float  # the net torque of the clutches and gears on the shaft
 
 
 class DrivelineSample(NamedTuple):
@@ -59,6 +61,7 @@ class DrivelineSample(NamedTuple):
         for name, shaft in zip(shaft_names, self.shafts, strict=True):
             yield f"{name}.angle", shaft.angle_rad
             yield f"{name}.speed", shaft.speed_rad_s
+            yield f"{name}.effort", shaft.effort_nm
         for name, clutch in zip(clutch_names, self.clutches, strict=True):
             for field, value in zip(ClutchSample._fields, clutch, strict=True):
                 yield f"{name}.{field}", value
@@ -79,6 +82,8 @@ class _Decision(NamedTuple):
     forces_n: list[float]
     kinetic_nm: list[float]
     static_nm: list[float]
+    # Tie-up clutches holding their group at rest: clutch -> its static torque (follower).
+    holding_nm: dict[int, float]
 
 
 class DrivelinePlant:
@@ -104,6 +109,7 @@ class DrivelinePlant:
         self._bodies = gear_bodies(len(shafts), sorted(
             (index[g.base], index[g.follower], g.ratio) for g in driveline.gears))
         self._angles = [0.0] * len(shafts)
+        self._holding: set[int] = set()  # tie-up clutches holding their group at rest
         speeds = [shaft.initial_speed_rad_s for shaft in shafts]
         self._configure(params)
         self._topology = self._topology_for(
@@ -164,26 +170,37 @@ class DrivelinePlant:
         slot = self._input_slots.index(("normal_force", k))
         return self.inputs[slot]
 
-    def fault_refusal(self) -> str:
-        """Why an external fault trigger would be refused now: no clutch would fire."""
-        refusals = [clutch.faults.refusal() for clutch in self.clutches]
-        if any(not refusal for refusal in refusals):
-            return ""
-        return "no clutch can take a fault: " + "; ".join(
-            f"{self.clutch_names[listed]}: {refusals[k]}"
-            for listed, k in enumerate(self._listed_clutches))
+    def _named_clutches(self, clutch: str) -> list[tuple[str, ConeClutch]]:
+        """(name, clutch) of the one named, or of every clutch for ''."""
+        named = [(self.clutch_names[listed], self.clutches[k])
+                 for listed, k in enumerate(self._listed_clutches)]
+        return [(name, c) for name, c in named if not clutch or name == clutch]
 
-    def trigger_fault(self) -> str:
-        """External trigger of every clutch whose fault is enabled and not yet active."""
-        refusal = self.fault_refusal()
-        for clutch in self.clutches:
-            if not clutch.faults.refusal():
-                clutch.faults.trigger(self.time_s)
+    def fault_refusal(self, clutch: str = "") -> str:
+        """Why an external fault trigger of `clutch` ('' for every clutch whose fault is
+        enabled) would be refused now ('' if one would fire)."""
+        refusals = [(name, c.faults.refusal()) for name, c in self._named_clutches(clutch)]
+        if not refusals:
+            return f"no clutch '{clutch}' in this driveline"
+        if any(not refusal for _, refusal in refusals):
+            return ""
+        if clutch:
+            return refusals[0][1]
+        return "no clutch can take a fault: " + "; ".join(
+            f"{name}: {refusal}" for name, refusal in refusals)
+
+    def trigger_fault(self, clutch: str = "") -> str:
+        """External trigger of `clutch`, or of every clutch whose fault is enabled and not
+        yet active ('')."""
+        refusal = self.fault_refusal(clutch)
+        for _, named in self._named_clutches(clutch):
+            if not named.faults.refusal():
+                named.faults.trigger(self.time_s)
         return refusal
 
-    def reset_fault(self) -> None:
-        for clutch in self.clutches:
-            clutch.reset_fault()
+    def reset_fault(self, clutch: str = "") -> None:
+        for _, named in self._named_clutches(clutch):
+            named.reset_fault()
 
     def advance(self, steps: int) -> None:
         for _ in range(steps):
@@ -217,8 +234,10 @@ class DrivelinePlant:
             if k in locked:
                 continue
             base, follower = self._ends[k]
-            torque = (-decision.directions[k] * decision.kinetic_nm[k]
-                      - clutch._drag_nm_s * (shaft_speeds[follower] - shaft_speeds[base]))
+            torque = decision.holding_nm.get(k)
+            if torque is None:
+                torque = (-decision.directions[k] * decision.kinetic_nm[k]
+                          - clutch._drag_nm_s * (shaft_speeds[follower] - shaft_speeds[base]))
             torques[follower] += torque
             torques[base] -= torque
         return torques
@@ -251,14 +270,51 @@ class DrivelinePlant:
                         and (kinetic_nm > 0.0 or clutch.faults.blocks_unlock)):
                     candidates.append(k)
                 at_rest = at_rest or (slip == 0.0 and kinetic_nm > 0.0)
-        decision = _Decision(current.locked, directions, forces, kinetic, static)
+        decision = _Decision(current.locked, directions, forces, kinetic, static, {})
         if candidates or current.locked:
             locked = self._settle_locks(decision, slips, candidates)
             if locked is not current.locked:
                 decision = decision._replace(locked=locked)
+        if self._holding:
+            self._settle_holds(decision)
         if at_rest:
             self._direct_stuck_slips(decision, slips)
         return decision
+
+    def _settle_holds(self, decision: _Decision) -> None:
+        """Tie-up clutches keep holding their group at rest while their static friction can
+        (the group's speed exactly zero, the clutch engaged); the others let go and slip the
+        way the driveline pushes (set by _direct_stuck_slips, their slip being zero)."""
+        topology = self._topology_for(decision.locked)
+        speeds = (self._speeds if topology is self._topology
+                  else topology.group_speeds(self._w, self._inertias))
+        for k in sorted(self._holding):
+            torque_nm = self._holding_torque(k, topology, speeds, decision)
+            if torque_nm is None:
+                self._holding.discard(k)
+            else:
+                decision.holding_nm[k] = torque_nm
+
+    def _holding_torque(self, k: int, topology: Topology, group_speeds: list[float],
+                        decision: _Decision) -> float | None:
+        """The torque tie-up clutch k must put on its follower to hold its group at rest, or
+        None when it cannot: its shafts not in one group on contradicting ratios, the group
+        not at rest, or the torque beyond its static limit. At rest its slip is zero, so
+        the group's generalised torque Q (damping none) must be balanced:
+        Q + torque (factor_F - factor_B) = 0."""
+        group_f, factor_f, group_b, factor_b = topology.slip_terms[k]
+        if (group_f != group_b or factor_f == factor_b or group_speeds[group_f] != 0.0
+                or not (decision.kinetic_nm[k] > 0.0
+                        or self.clutches[k].faults.blocks_unlock)):
+            return None
+        torques = self._shaft_torques(topology.shaft_speeds(group_speeds), decision,
+                                      topology.locked | {k})
+        generalised = sum(topology.factor[i] * torques[i] for i in topology.members[group_f])
+        torque_nm = -generalised / (factor_f - factor_b)
+        if not can_hold(True, torque_nm, decision.static_nm[k],
+                        self.clutches[k].faults.blocks_unlock):
+            return None
+        return torque_nm
 
     def _settle_locks(self, decision: _Decision, slips: list[float],
                       candidates: list[int]) -> frozenset[int]:
@@ -315,17 +371,14 @@ class DrivelinePlant:
         opposes the slip the rest of the driveline drives: the sign of its slip's
         acceleration with it free."""
         pending = [k for k, slip in enumerate(slips) if slip == 0.0
-                   and k not in decision.locked and decision.directions[k] == 0.0
-                   and decision.kinetic_nm[k] > 0.0]
+                   and k not in decision.locked and k not in decision.holding_nm
+                   and decision.directions[k] == 0.0 and decision.kinetic_nm[k] > 0.0]
         if not pending:
             return
         topology = self._topology_for(decision.locked)
-        torques = self._shaft_torques(self._merged_speeds(topology), decision,
-                                      decision.locked)
-        generalised = [0.0] * topology.group_count
-        for i, torque in enumerate(torques):
-            generalised[topology.group_of[i]] += topology.factor[i] * torque
-        accelerations = [q / j for q, j in zip(generalised, topology.inertia, strict=True)]
+        accelerations = self._group_accelerations(
+            topology, self._shaft_torques(self._merged_speeds(topology), decision,
+                                          decision.locked))
         for k in pending:
             decision.directions[k] = sign(topology.slip(k, accelerations))
 
@@ -333,6 +386,7 @@ class DrivelinePlant:
         decision = self._decide()
         if decision.locked != self._topology.locked:
             self._change_locks(decision.locked)
+            self._redirect_slips(decision)  # the merge's impulse may turn a small slip
         work_j = [0.0] * len(self.clutches)
         self._integrate(decision, work_j)
         dt = self.dt_s
@@ -377,6 +431,15 @@ class DrivelinePlant:
             shaft_speeds = self._lock(k, shaft_speeds)
         self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
 
+    def _redirect_slips(self, decision: _Decision) -> None:
+        """After a merge within the step, each slipping clutch's friction opposes its slip
+        as it now is (the impulse may have turned a small slip the other way)."""
+        topology = self._topology
+        for k in topology.unlocked_in_order:
+            slip = topology.slip(k, self._speeds)
+            if slip * decision.directions[k] < 0.0 or (slip and not decision.directions[k]):
+                decision.directions[k] = 1.0 if slip > 0.0 else -1.0
+
     def _lock(self, k: int, shaft_speeds: list[float]) -> list[float]:
         topology = self._topology_for(self._topology.locked | {k})
         merged = topology.shaft_speeds(topology.group_speeds(shaft_speeds, self._inertias))
@@ -388,39 +451,64 @@ class DrivelinePlant:
         return merged
 
     def _integrate(self, decision: _Decision, work_j: list[float]) -> None:
-        """Advance one step, split at lock instants."""
+        """Advance one step, split where a slip reaches zero (a lock, a tie-up coming to
+        rest, or friction turning with a slip that passes through)."""
         remaining = 1.0
-        while True:
-            topology = self._topology
-            h = remaining * self.dt_s
-            speeds = self._speeds
-            change = self._speed_change(topology, decision, h, remaining == 1.0)
-            new_speeds = [v + dv for v, dv in zip(speeds, change, strict=True)]
-            slipping = topology.unlocked_in_order
-            old_slips = [topology.slip(k, speeds) for k in slipping]
-            new_slips = [topology.slip(k, new_speeds) for k in slipping]
+        for _ in range(MAX_SPLITS):
+            motion = self._motion(decision, remaining)
+            topology, h, speeds, change, new_speeds, slipping, old_slips, new_slips = motion
             split = self._lock_crossing(decision, topology, speeds, change, old_slips,
                                         new_slips)
             if split is None:
-                new_shaft_speeds = topology.shaft_speeds(new_speeds)
-                angles = self._angles
-                for i, speed in enumerate(new_shaft_speeds):
-                    angles[i] += h * speed
-                self._add_work(decision, slipping, old_slips, new_slips, h, work_j)
-                self._speeds, self._w = new_speeds, new_shaft_speeds
+                self._finish(decision, motion, work_j)
                 return
-            fraction, locking, crossing_speeds = split
+            fraction, locking, holding, passing, crossing_speeds = split
+            for k in holding:  # the group comes to rest there
+                crossing_speeds[topology.slip_terms[k][0]] = 0.0
             crossing_slips = [topology.slip(k, crossing_speeds) for k in slipping]
             end = topology.shaft_speeds(crossing_speeds)
             for i, (w0, w1) in enumerate(zip(self._w, end, strict=True)):
                 self._angles[i] += fraction * h * 0.5 * (w0 + w1)
             self._add_work(decision, slipping, old_slips, crossing_slips, fraction * h,
                            work_j)
+            for k, direction in passing.items():  # from the crossing on
+                decision.directions[k] = direction
+            for k, torque_nm in holding.items():  # and stays there while it holds
+                decision.holding_nm[k] = torque_nm
+                decision.directions[k] = 0.0
+                self._holding.add(k)
             shaft_speeds = end
             for k in locking:
                 shaft_speeds = self._lock(k, shaft_speeds)
             self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
+            self._redirect_slips(decision)
             remaining *= 1.0 - fraction
+        # More crossings than that in one step: the rest of it without another split.
+        self._finish(decision, self._motion(decision, remaining), work_j)
+
+    def _motion(self, decision: _Decision, remaining: float) -> tuple:
+        """The rest of the step (`remaining` of it) as the current topology would move:
+        (topology, h, group speeds, their change, new speeds, the slipping clutches, their
+        slips before and after)."""
+        topology = self._topology
+        h = remaining * self.dt_s
+        speeds = self._speeds
+        change = self._speed_change(topology, decision, h, remaining == 1.0)
+        new_speeds = [v + dv for v, dv in zip(speeds, change, strict=True)]
+        slipping = topology.unlocked_in_order
+        return (topology, h, speeds, change, new_speeds, slipping,
+                [topology.slip(k, speeds) for k in slipping],
+                [topology.slip(k, new_speeds) for k in slipping])
+
+    def _finish(self, decision: _Decision, motion: tuple, work_j: list[float]) -> None:
+        """Take the motion to the end of the step: angles (backward Euler), friction work."""
+        topology, h, _, _, new_speeds, slipping, old_slips, new_slips = motion
+        new_shaft_speeds = topology.shaft_speeds(new_speeds)
+        angles = self._angles
+        for i, speed in enumerate(new_shaft_speeds):
+            angles[i] += h * speed
+        self._add_work(decision, slipping, old_slips, new_slips, h, work_j)
+        self._speeds, self._w = new_speeds, new_shaft_speeds
 
     def _speed_change(self, topology: Topology, decision: _Decision, h: float,
                       whole_step: bool) -> list[float]:
@@ -433,6 +521,8 @@ class DrivelinePlant:
         directions, kinetic = decision.directions, decision.kinetic_nm
         for k in topology.unlocked_in_order:
             group_f, factor_f, group_b, factor_b = topology.slip_terms[k]
+            if k in decision.holding_nm:
+                continue  # its group is held at rest
             torque = -directions[k] * kinetic[k]
             drag = self.clutches[k]._drag_nm_s
             if drag:
@@ -448,18 +538,26 @@ class DrivelinePlant:
                 self._inverses[topology.locked] = inverse
         diagonal, full = inverse
         if diagonal is not None:  # no drag couples the groups
-            return [h * a * q for a, q in zip(diagonal, generalised, strict=True)]
-        return [h * sum(a * q for a, q in zip(row, generalised, strict=True)) for row in full]
+            change = [h * a * q for a, q in zip(diagonal, generalised, strict=True)]
+        else:
+            change = [h * sum(a * q for a, q in zip(row, generalised, strict=True))
+                      for row in full]
+        for k in decision.holding_nm:  # held at rest by a tie-up clutch's static friction
+            change[topology.slip_terms[k][0]] = 0.0
+        return change
 
     def _lock_crossing(self, decision, topology, speeds, change, old_slips, new_slips):
-        """(fraction, clutches, group speeds at the crossing) of the earliest zero slip
-        within the step at which the clutches crossing can hold, or None."""
+        """(fraction, clutches locking, tie-up clutches coming to hold at rest with their
+        torques, clutches slipping on through zero with their new slip direction, group
+        speeds at the crossing) of the earliest zero slip within the step, or None."""
         crossings = []
         directions = decision.directions
         for k, slip, new_slip in zip(topology.unlocked_in_order, old_slips, new_slips,
                                      strict=True):
             direction = directions[k]
-            if direction != 0.0 and direction * new_slip <= 0.0 and new_slip != slip:
+            # A crossing from the side the friction opposes to the other, within the step.
+            if (direction != 0.0 and direction * slip >= 0.0 and direction * new_slip <= 0.0
+                    and new_slip != slip):
                 crossings.append((slip / (slip - new_slip), k))
         if not crossings:
             return None
@@ -471,14 +569,29 @@ class DrivelinePlant:
             at_crossing = [v + fraction * dv for v, dv in zip(speeds, change, strict=True)]
             candidate = self._topology_for(topology.locked | frozenset(locking))
             if not candidate.consistent:
+                holding = self._holds_at_rest(locking, topology, at_crossing, decision)
+                if holding:
+                    return fraction, [], holding, {}, at_crossing
                 continue
             merged = candidate.shaft_speeds(
                 candidate.group_speeds(topology.shaft_speeds(at_crossing), self._inertias))
             torques = self._constraint_torques(candidate, merged, decision)
             if all(can_hold(decision.kinetic_nm[k] > 0.0, torques[k], decision.static_nm[k],
                             self.clutches[k].faults.blocks_unlock) for k in locking):
-                return fraction, sorted(locking), at_crossing
+                return fraction, sorted(locking), {}, {}, at_crossing
+            if fraction > 0.0:  # it slips on through zero, the way the driveline pushes
+                return fraction, [], {}, {k: -sign(torques[k]) for k in locking}, at_crossing
         return None
+
+    def _holds_at_rest(self, crossing: list[int], topology: Topology,
+                       at_crossing: list[float], decision: _Decision) -> dict[int, float]:
+        """The tie-up clutches among `crossing` (zero slip on contradicting ratios: their
+        group at rest) that can hold it there, with their torques; {} if any cannot."""
+        at_rest = list(at_crossing)
+        for k in crossing:
+            at_rest[topology.slip_terms[k][0]] = 0.0
+        holding = {k: self._holding_torque(k, topology, at_rest, decision) for k in crossing}
+        return {} if None in holding.values() else holding
 
     @staticmethod
     def _add_work(decision, slipping, old_slips, new_slips, h, work_j) -> None:
@@ -489,18 +602,39 @@ class DrivelinePlant:
 
     # -- outputs ----------------------------------------------------------------------
 
+    @staticmethod
+    def _group_accelerations(topology: Topology, torques: list[float]) -> list[float]:
+        """Each group's acceleration under these torques on its shafts (explicit)."""
+        generalised = [0.0] * topology.group_count
+        for i, torque in enumerate(torques):
+            generalised[topology.group_of[i]] += topology.factor[i] * torque
+        return [q / j for q, j in zip(generalised, topology.inertia, strict=True)]
+
+    def _coupling_torques(self, topology: Topology, shaft_speeds: list[float],
+                          decision: _Decision) -> list[float]:
+        """The net torque the clutches and gears put on each shaft now:
+        J_i a_i - (its input torque - its damping), with the groups accelerating as one."""
+        accelerations = self._group_accelerations(
+            topology, self._shaft_torques(shaft_speeds, decision, topology.locked))
+        return [j * f * accelerations[g] - (t - b * w) for j, f, g, t, b, w in zip(
+            self._inertias, topology.factor, topology.group_of, self._torques_nm,
+            self._dampings, shaft_speeds, strict=True)]
+
     def sample(self) -> DrivelineSample:
         decision = self._decide()
         topology = self._topology
         shaft_speeds = self._shaft_speeds()
         constraint = self._constraint_torques(topology, shaft_speeds, decision)
-        shafts = tuple(ShaftSample(self._angles[i], shaft_speeds[i])
+        efforts = self._coupling_torques(topology, shaft_speeds, decision)
+        shafts = tuple(ShaftSample(self._angles[i], shaft_speeds[i], efforts[i])
                        for i in self._listed_shafts)
         clutches = []
         for k in self._listed_clutches:
             clutch = self.clutches[k]
             if k in topology.locked:
                 slip, torque_nm = 0.0, constraint[k]
+            elif k in decision.holding_nm:
+                slip, torque_nm = 0.0, decision.holding_nm[k]
             else:
                 slip = topology.slip(k, self._speeds)
                 torque_nm = (-decision.directions[k] * decision.kinetic_nm[k]
@@ -560,19 +694,23 @@ class TwoShaftDriveline:
     def advance(self, steps: int) -> None:
         self._plant.advance(steps)
 
-    def fault_refusal(self) -> str:
+    def fault_refusal(self, clutch: str = "") -> str:
+        if clutch not in ("", *self.clutch_names):
+            return f"no clutch '{clutch}' in this driveline"
         return self._plant.fault_refusal()
 
-    def trigger_fault(self) -> str:
-        return self._plant.trigger_fault()
+    def trigger_fault(self, clutch: str = "") -> str:
+        return self.fault_refusal(clutch) or self._plant.trigger_fault()
 
-    def reset_fault(self) -> None:
-        self._plant.reset_fault()
+    def reset_fault(self, clutch: str = "") -> None:
+        if clutch in ("", *self.clutch_names):
+            self._plant.reset_fault()
 
     def sample(self) -> DrivelineSample:
         s = self._plant.sample()
-        base = ShaftSample(s.base_angle_rad, s.base_speed_rad_s)
-        follower = ShaftSample(s.follower_angle_rad, s.follower_speed_rad_s)
+        base = ShaftSample(s.base_angle_rad, s.base_speed_rad_s, -s.clutch_torque_nm)
+        follower = ShaftSample(s.follower_angle_rad, s.follower_speed_rad_s,
+                               s.clutch_torque_nm)
         shafts = (base, follower) if self._base_listed_first else (follower, base)
         clutch = ClutchSample._make(s[-len(ClutchSample._fields):])
         return DrivelineSample(s.time_s, shafts, (clutch,))

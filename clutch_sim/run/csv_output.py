@@ -32,7 +32,8 @@ def csv_columns(params: Params) -> tuple[str, ...]:
 def csv_row(sample: Sample | DrivelineSample) -> list[str]:
     """Full-precision text of the outputs (repr round-trips every float); booleans 0/1."""
     if isinstance(sample, DrivelineSample):
-        values = [sample.time_s, *itertools.chain(*sample.shafts),
+        values = [sample.time_s,
+                  *itertools.chain(*((s.angle_rad, s.speed_rad_s) for s in sample.shafts)),
                   *itertools.chain(*sample.clutches)]
     else:
         values = [sample.time_s, sample.base_speed_rad_s, sample.follower_speed_rad_s,

@@ -31,10 +31,12 @@ from clutch_sim.sim_time import time_at_step_s
 @dataclass(frozen=True)
 class Event:
     """A request applied at a tick. `changes` holds the parameter values of a
-    "parameters" event (already validated)."""
+    "parameters" event (already validated); `clutch` names the one clutch of a driveline a
+    fault request is for ('' for every clutch)."""
 
     action: str
     changes: dict = field(default_factory=dict)
+    clutch: str = ""
 
 
 @dataclass
@@ -99,9 +101,10 @@ class Session:
         """An event, applied at the next tick before the commands."""
         self._pending_events.append(event)
 
-    def fault_refusal(self) -> str:
-        """Why an external fault trigger would be refused now ('' if it would fire)."""
-        return self.plant.fault_refusal()
+    def fault_refusal(self, clutch: str = "") -> str:
+        """Why an external fault trigger (of one driveline clutch) would be refused now ('' if
+        it would fire)."""
+        return self.plant.fault_refusal(clutch) if clutch else self.plant.fault_refusal()
 
     def tick(self, periods: int = 1) -> Tick:
         """Advance `periods` publish periods (none on the very first tick), apply what is
@@ -154,9 +157,9 @@ class Session:
 
     def _apply(self, event: Event) -> None:
         if event.action == "trigger_fault":
-            self.plant.trigger_fault()
+            self.plant.trigger_fault(event.clutch) if event.clutch else self.plant.trigger_fault()
         elif event.action == "reset_fault":
-            self.plant.reset_fault()
+            self.plant.reset_fault(event.clutch) if event.clutch else self.plant.reset_fault()
         elif event.action == "reset":
             # The initial state; simulated time goes on so clocks never run backwards.
             self.plant = make_plant(self.params,

@@ -1,6 +1,6 @@
 # A stepped chain of three clutches, engine -c1-> s1 -c2-> s2 -c3-> output, as a stepped
 # automatic's shift elements lock one after another. c3 is the strongest (larger cone).
-clutch_sim:
+/**:
   ros__parameters:
     driveline:
       shafts: [engine, s1, s2, output]

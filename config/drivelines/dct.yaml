@@ -2,7 +2,7 @@
 # gears) and c2 (even gears); each input shaft drives the output through its gear, so both
 # paths meet again at the output. Every clutch takes the top-level sections (geometry,
 # friction, thermal, ...) and overrides only what differs.
-clutch_sim:
+/**:
   ros__parameters:
     driveline:
       shafts: [engine, odd, even, output]

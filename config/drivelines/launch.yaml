@@ -2,7 +2,7 @@
 # (one ratio, 12) drive the vehicle, whose inertia is the car's mass reflected at the wheels
 # (1500 kg at a 0.3 m radius) and whose torque is the rolling and air resistance there.
 # Every clutch takes the top-level sections and overrides only what differs.
-clutch_sim:
+/**:
   ros__parameters:
     driveline:
       shafts: [engine, input, vehicle]

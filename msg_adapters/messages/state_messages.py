@@ -10,6 +10,7 @@ from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
 from clutch_sim.config.parameters import Params
+from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
 from clutch_sim.run.signals import BOOL_TOPICS, FLOAT_TOPICS, temperature_c
 from clutch_sim.sim_time import split_ns, to_ns
@@ -17,35 +18,70 @@ from msg_adapters.messages import cdr
 
 STATE_TYPES = {"joint_states": JointState, **{t: Float64 for t in FLOAT_TOPICS},
                **{t: Bool for t in BOOL_TOPICS}, "temperature": Temperature}
+# A clutch's own topics: those of the single clutch but joint_states.
+CLUTCH_STATE_TYPES = {role: kind for role, kind in STATE_TYPES.items() if role != "joint_states"}
+
+
+def state_types(params: Params) -> dict[str, type]:
+    """The state topics of the plant, by role (relative name): the single clutch's, or for a
+    driveline joint_states and `<clutch>/<topic>` for each clutch."""
+    if params.driveline is None:
+        return STATE_TYPES
+    return {"joint_states": JointState,
+            **{f"{clutch.name}/{role}": kind for clutch in params.driveline.clutches
+               for role, kind in CLUTCH_STATE_TYPES.items()}}
 
 
 class StateEncoder:
-    """The state messages of one publish period as CDR bytes, keyed by role: the relative
-    state topic names of STATE_TYPES, and 'clock' (rosgraph_msgs/Clock) if `with_clock`.
-    All carry the sample's simulated stamp."""
+    """The state messages of one publish period as CDR bytes, keyed by role (as
+    `state_types` names them), and 'clock' (rosgraph_msgs/Clock) if `with_clock`. All carry
+    the sample's simulated stamp."""
 
     def __init__(self, params: Params, frame_id: str, with_clock: bool = False):
-        """Joint names from `params`; `frame_id` is the Temperature header's frame
-        (JointState's stays empty)."""
-        self._joint_encoder = cdr.JointStateEncoder(
-            (params["joints.base_name"], params["joints.follower_name"]))
-        self._temperature_encoder = cdr.TemperatureEncoder(frame_id)
+        """Joint names from `params` (a driveline's: its shaft names); `frame_id` is the
+        Temperature header's frame (a driveline clutch's: `<frame_id>/<clutch>`; JointState's
+        stays empty)."""
+        driveline = params.driveline
+        if driveline is None:
+            joint_names = (params["joints.base_name"], params["joints.follower_name"])
+            self._clutches = None
+            self._temperature_encoder = cdr.TemperatureEncoder(frame_id)
+        else:
+            joint_names = tuple(shaft.name for shaft in driveline.shafts)
+            self._clutches = [(clutch.name, cdr.TemperatureEncoder(f"{frame_id}/{clutch.name}"))
+                              for clutch in driveline.clutches]
+        self._joint_encoder = cdr.JointStateEncoder(joint_names)
         self._with_clock = with_clock
 
-    def encode(self, sample: Sample) -> dict[str, bytes]:
-        """Effort is the clutch torque acting on each shaft (-tau_c on the base), the
-        temperature in degrees Celsius; the stamp is the sample's time, whole nanoseconds."""
+    def encode(self, sample: Sample | DrivelineSample) -> dict[str, bytes]:
+        """Effort is the net clutch (and gear) torque on each shaft (the single clutch's:
+        -tau_c on the base), the temperature in degrees Celsius; the stamp is the sample's
+        time, whole nanoseconds."""
         sec, nanosec = split_ns(to_ns(sample.time_s))
-        states = {"joint_states": self._joint_encoder.encode(
-            sec, nanosec, (sample.base_angle_rad, sample.follower_angle_rad),
-            (sample.base_speed_rad_s, sample.follower_speed_rad_s),
-            (-sample.clutch_torque_nm, sample.clutch_torque_nm))}
-        for topic, field in FLOAT_TOPICS.items():
-            states[topic] = cdr.encode_float64(getattr(sample, field))
-        for topic, field in BOOL_TOPICS.items():
-            states[topic] = cdr.encode_bool(getattr(sample, field))
-        states["temperature"] = self._temperature_encoder.encode(
-            sec, nanosec, temperature_c(sample), 0.0)
+        if self._clutches is None:
+            states = {"joint_states": self._joint_encoder.encode(
+                sec, nanosec, (sample.base_angle_rad, sample.follower_angle_rad),
+                (sample.base_speed_rad_s, sample.follower_speed_rad_s),
+                (-sample.clutch_torque_nm, sample.clutch_torque_nm))}
+            self._encode_clutch(states, "", sample, self._temperature_encoder, sec, nanosec)
+        else:
+            shafts = sample.shafts
+            states = {"joint_states": self._joint_encoder.encode(
+                sec, nanosec, tuple(s.angle_rad for s in shafts),
+                tuple(s.speed_rad_s for s in shafts), tuple(s.effort_nm for s in shafts))}
+            for (name, encoder), clutch in zip(self._clutches, sample.clutches, strict=True):
+                self._encode_clutch(states, f"{name}/", clutch, encoder, sec, nanosec)
         if self._with_clock:
             states["clock"] = cdr.encode_clock(sec, nanosec)
         return states
+
+    @staticmethod
+    def _encode_clutch(states: dict[str, bytes], prefix: str, clutch, temperature_encoder,
+                       sec: int, nanosec: int) -> None:
+        """A clutch's topics from a Sample or ClutchSample (the same field names)."""
+        for topic, field in FLOAT_TOPICS.items():
+            states[prefix + topic] = cdr.encode_float64(getattr(clutch, field))
+        for topic, field in BOOL_TOPICS.items():
+            states[prefix + topic] = cdr.encode_bool(getattr(clutch, field))
+        states[prefix + "temperature"] = temperature_encoder.encode(
+            sec, nanosec, temperature_c(clutch), 0.0)

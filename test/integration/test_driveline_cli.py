@@ -70,8 +70,10 @@ def test_simulate_refuses_to_record_a_driveline_before_writing_anything(cli, tmp
     assert not bag.exists()
 
 
-def test_the_node_refuses_a_driveline_by_name():
-    process = ChildProcess(node_command("--params-file", DCT), unique_domain_id())
+def test_the_node_refuses_to_record_a_driveline_by_name(tmp_path):
+    process = ChildProcess(node_command("--params-file", DCT, "-p", "record.enabled:=true",
+                                        "-p", f"record.path:={tmp_path / 'bag'}"),
+                           unique_domain_id())
     assert process.finish(timeout_s=60) == 2
-    assert "driveline." in process.stderr and "clutch-sim simulate" in process.stderr
-    assert "Traceback" not in process.stderr
+    assert "record.enabled" in process.stderr and "driveline" in process.stderr
+    assert "Traceback" not in process.stderr and not (tmp_path / "bag").exists()

@@ -6,6 +6,8 @@ import time
 
 import pytest
 from rcl_interfaces.msg import ParameterType, ParameterValue
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 
 from clutch_sim.model.geometry import effective_radius_m
 from node_harness import sim_time, speeds
@@ -251,18 +253,30 @@ def test_signals_stop_the_node_cleanly_within_a_second(lockstep_node, sig):
 
 
 def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
+    """Each joint state arrives some lag after its stamp: the smallest (arrival - stamp) of
+    a stretch of messages is the offset of the wall and simulated clocks, whatever backlog
+    a loaded machine leaves the subscriber in. A node that keeps pace keeps that offset."""
     controller, _ = lockstep_node(mode="realtime")
     # Only joint_states: a Python controller taking all ten state topics at 1 kHz falls
-    # behind on a loaded machine, and the last stamp it has seen would lag wall time.
+    # behind on a loaded machine.
     for subscription in list(controller.node.subscriptions):
         if not subscription.topic_name.endswith("/joint_states"):
             controller.node.destroy_subscription(subscription)
-    joint_states = controller.received["joint_states"]
-    controller.spin_until(lambda: len(joint_states) > 10, 10.0, "realtime state")
-    wall_start, sim_start = time.monotonic(), sim_time({"joint_states": joint_states[-1]})
-    controller.spin_until(lambda: time.monotonic() - wall_start > 2.0, 10.0, "two seconds")
-    sim_elapsed = sim_time({"joint_states": joint_states[-1]}) - sim_start
-    assert sim_elapsed == pytest.approx(2.0, abs=0.1)
+    arrivals = []  # (wall s, simulated s) of each joint state as it arrives
+    controller.node.create_subscription(
+        JointState, "/clutch/joint_states",
+        lambda m: arrivals.append((time.monotonic(), sim_time({"joint_states": m}))),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    controller.spin_until(lambda: arrivals and arrivals[-1][0] - arrivals[0][0] > 3.0, 20.0,
+                          "3 s of realtime state")
+
+    def clock_offset_s(stretch) -> float:
+        return min(wall - simulated for wall, simulated in stretch)
+
+    first = [a for a in arrivals if a[0] < arrivals[0][0] + 0.5]
+    last = [a for a in arrivals if a[0] > arrivals[-1][0] - 0.5]
+    assert last[-1][1] - first[0][1] > 2.5  # simulated time ran
+    assert clock_offset_s(last) - clock_offset_s(first) == pytest.approx(0.0, abs=0.1)
     assert not controller.call("step").success  # ~/step belongs to lockstep
 
 

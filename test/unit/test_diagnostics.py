@@ -17,6 +17,8 @@ PERIOD_NS = 1_000_000
 class StubNode:
     """What diagnostics_message asks of the node."""
 
+    clutch_names: list[str] = []  # the single clutch
+
     def get_fully_qualified_name(self) -> str:
         return "/clutch/clutch_sim"
 

@@ -276,3 +276,76 @@ def test_every_shipped_driveline_runs_its_scenario_and_every_clutch_locks(drivel
             base = s.shafts[index[gear.base]].speed_rad_s
             follower = s.shafts[index[gear.follower]].speed_rad_s
             assert base == pytest.approx(gear.ratio * follower, rel=1e-12, abs=1e-12)
+
+
+def test_a_lock_within_a_step_never_moves_a_shaft_further_than_its_speed_allows():
+    """A light middle shaft: c2 locks early in the step, after which c1's slip is already
+    past zero on the other side. No crossing outside the step may be taken for a lock
+    (it once extrapolated to a 'fraction' of -1e4 steps)."""
+    plant = DrivelinePlant(validate(chain(**{
+        "shafts.a.inertia": 1.0, "shafts.b.inertia": 0.001, "shafts.c.inertia": 1.0,
+        "shafts.b.initial_speed": -0.3, "shafts.c.initial_speed": 0.5})))
+    start = plant.sample()
+    plant.set_inputs((force_for_static_limit(1.0), 0.0, force_for_static_limit(11.7), 0.0,
+                      0.0, 0.0, 0.0))
+    plant.advance(1)
+    sample = plant.sample()
+    for shaft in sample.shafts:
+        assert abs(shaft.angle_rad) <= 0.5 * plant.dt_s
+    lost_j = kinetic_energy_j(plant, start) - kinetic_energy_j(plant, sample)
+    assert total_heat_j(sample) == pytest.approx(lost_j, rel=1e-9)
+
+
+def test_a_dct_tied_up_at_rest_holds_while_its_static_friction_can():
+    """At rest with c1 locked and c2 clamped on the other ratio, the driveline cannot turn:
+    c2 holds it with the torque T / (1 - 2 / 3.5) that balances the engine's T, heats not
+    at all, and lets go (slipping) once that exceeds its static limit."""
+    values = dct(**{f"shafts.{s}.initial_speed": 0.0 for s in ("engine", "odd", "even",
+                                                               "output")})
+    plant = DrivelinePlant(validate(values))
+    force_n = 2000.0
+    plant.set_inputs((force_n, 0.0, force_n, 0.0, 20.0, 0.0, 0.0, 0.0))
+    plant.advance(2000)
+    sample = plant.sample()
+    assert [s.speed_rad_s for s in sample.shafts] == [0.0] * 4
+    c1, c2 = sample.clutches
+    assert c2.clutch_torque_nm == pytest.approx(20.0 / (1.0 - 2.0 / 3.5), rel=1e-12)
+    assert (c2.slip_rad_s, c2.heat_j, c1.heat_j) == (0.0, 0.0, 0.0)
+    static_nm = KS * force_n * R_EFF_M
+    breaking_nm = 1.01 * static_nm * (1.0 - 2.0 / 3.5)  # just beyond what c2 can hold
+    plant.set_inputs((force_n, 0.0, force_n, 0.0, breaking_nm, 0.0, 0.0, 0.0))
+    plant.advance(100)
+    sample = plant.sample()
+    assert sample.shafts[0].speed_rad_s > 0.0 and sample.clutches[1].heat_j > 0.0
+
+
+def test_a_tie_up_slows_the_driveline_to_rest_and_holds_it_without_chatter():
+    """Free shafts, c1 locked, c2 clamped: c2's friction brakes the group to rest, turning
+    all its kinetic energy into c2's heat, and the driveline then stays at rest exactly."""
+    plant = DrivelinePlant(validate(dct()))
+    start = plant.sample()
+    plant.set_inputs((2000.0, 0.0, 2000.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    plant.advance(30000)  # 3 s: the group stops after about 1.8 s
+    sample = plant.sample()
+    assert [s.speed_rad_s for s in sample.shafts] == [0.0] * 4
+    assert sample.clutches[1].heat_j == pytest.approx(kinetic_energy_j(plant, start),
+                                                      rel=1e-9)
+    angles = [s.angle_rad for s in sample.shafts]
+    plant.advance(1000)
+    assert [s.angle_rad for s in plant.sample().shafts] == angles
+
+
+def test_each_shafts_effort_is_the_net_clutch_and_gear_torque_on_it():
+    """c1 locked, c2 open, engine torque T, no damping: one rigid group accelerating at
+    a = T / J_reflected; each shaft's effort is J_i a_i minus its own input torque."""
+    plant = DrivelinePlant(validate(dct()))
+    torque_nm = 50.0
+    plant.set_inputs((2000.0, 0.0, 0.0, 0.0, torque_nm, 0.0, 0.0, 0.0))
+    shafts = plant.sample().shafts
+    factors = {"engine": 1.0, "odd": 1.0, "even": 2.0 / 3.5, "output": 1.0 / 3.5}
+    inertias = {"engine": 0.2, "odd": 0.02, "even": 0.02, "output": 1.5}
+    acceleration = torque_nm / sum(inertias[n] * factors[n] ** 2 for n in factors)
+    for name, shaft in zip(plant.shaft_names, shafts, strict=True):
+        own_nm = torque_nm if name == "engine" else 0.0
+        expected = inertias[name] * factors[name] * acceleration - own_nm
+        assert shaft.effort_nm == pytest.approx(expected, rel=1e-12), name
