@@ -28,8 +28,8 @@ def run(args: argparse.Namespace) -> int:
     run_params = scenario_params(params, scenario)  # a bad scenario: refused before any file
     driveline = run_params.driveline
     if driveline is not None and args.record:
-        raise ScenarioError("--record does not take a driveline yet: recording drivelines "
-                            "comes with their node support; --csv records the run")
+        raise ScenarioError("--record does not take a driveline yet: bags of drivelines are "
+                            "not built; --csv records the run")
     summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(driveline)
     observers = [lambda tick: summary.add(tick.sample)]
     csv_sink = CsvSink(args.csv, csv_columns(run_params)) if args.csv else None

@@ -3,6 +3,7 @@ locks, breakaway in a chain, the DCT tie-up, order independence, and the two-sha
 equal, float for float, to the single-clutch plant on every shipped scenario."""
 
 import math
+import random
 
 import pytest
 
@@ -349,3 +350,38 @@ def test_each_shafts_effort_is_the_net_clutch_and_gear_torque_on_it():
         own_nm = torque_nm if name == "engine" else 0.0
         expected = inertias[name] * factors[name] * acceleration - own_nm
         assert shaft.effort_nm == pytest.approx(expected, rel=1e-12), name
+
+
+def test_a_free_driveline_turns_exactly_its_lost_kinetic_energy_into_heat():
+    """Five free shafts, a reversing gear, a DCT-like pair meeting at the output and a third
+    clutch beyond it, clamped and released at random for 3,000 steps (locks, breakaways,
+    tie-ups, crossings): the clutches' heat is the kinetic energy lost, every time."""
+    plant = DrivelinePlant(validate({
+        "driveline.shafts": ["e", "i1", "i2", "o", "x"],
+        "driveline.clutches": ["c1", "c2", "c3"], "driveline.gears": ["g1", "g2"],
+        "shafts.e.inertia": 0.2, "shafts.e.initial_speed": 150.0,
+        "shafts.i1.inertia": 0.02, "shafts.i1.initial_speed": 35.0,
+        "shafts.i2.inertia": 0.03, "shafts.i2.initial_speed": -20.0,
+        "shafts.o.inertia": 1.5, "shafts.o.initial_speed": 10.0,
+        "shafts.x.inertia": 0.4, "shafts.x.initial_speed": 40.0,
+        "clutches.c1.base": "e", "clutches.c1.follower": "i1",
+        "clutches.c2.base": "e", "clutches.c2.follower": "i2",
+        "clutches.c3.base": "o", "clutches.c3.follower": "x",
+        "gears.g1.base": "i1", "gears.g1.follower": "o", "gears.g1.ratio": 3.5,
+        "gears.g2.base": "i2", "gears.g2.follower": "o", "gears.g2.ratio": -2.0}))
+    start = plant.sample()
+    choices = random.Random(1)
+    transitions = 0
+    previous = [c.locked for c in start.clutches]
+    for _ in range(60):
+        plant.set_inputs((choices.choice([0.0, 500.0, 3000.0]), 0.0,
+                          choices.choice([0.0, 500.0, 3000.0]), 0.0,
+                          choices.choice([0.0, 800.0]), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+        plant.advance(50)
+        sample = plant.sample()
+        lost_j = kinetic_energy_j(plant, start) - kinetic_energy_j(plant, sample)
+        assert total_heat_j(sample) == pytest.approx(lost_j, rel=1e-9)
+        locked = [c.locked for c in sample.clutches]
+        transitions += sum(a != b for a, b in zip(previous, locked, strict=True))
+        previous = locked
+    assert transitions >= 5
