@@ -64,7 +64,7 @@ def busy_wait_ns(rate_hz: float, busy_wait_us: float) -> int:
 
 
 def product_command(rate_hz: float, bag: Path | None, fifo_priority: int,
-                    busy_wait_us: float) -> list[str]:
+                    busy_wait_us: float, params_file: Path | None = None) -> list[str]:
     command = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
                "__ns:=/bench_node", "-p", "sim.mode:=realtime", "-p",
                f"sim.publish_rate:={rate_hz}", "-p",
@@ -73,6 +73,8 @@ def product_command(rate_hz: float, bag: Path | None, fifo_priority: int,
                f"sim.busy_wait:={busy_wait_us * 1e-6}"]
     if bag is not None:
         command += ["-p", "record.enabled:=true", "-p", f"record.path:={bag}"]
+    if params_file is not None:
+        command += ["--params-file", str(params_file)]
     return command
 
 
@@ -117,13 +119,15 @@ def measured_run(command: list[str], domain_id: int, warmup_s: float, during):
 
 
 def run_node(args, kind: str, rate_hz: float, duration_s: float, domain_id: int,
-             bag: Path | None = None, probe: bool = False) -> dict:
+             bag: Path | None = None, probe: bool = False,
+             params_file: Path | None = None) -> dict:
     """Start one loop ("bare", "node" or the stall "probe"), measure its CPU over
     `duration_s` after the warm-up of `args.warmup` s (optionally with the latency probe
     running against it), stop it with SIGINT and collect its statistics: overruns (whole
     periods lost) and late_ticks (ticks that lost any), counted alike for all three."""
     busy = args.busy_wait_us
-    command = {"node": lambda: product_command(rate_hz, bag, args.fifo_prio, busy),
+    command = {"node": lambda: product_command(rate_hz, bag, args.fifo_prio, busy,
+                                               params_file),
                "bare": lambda: bare_command(rate_hz, duration_s, args.warmup, args.fifo_prio,
                                             busy),
                "probe": lambda: probe_command(rate_hz, args.warmup, args.fifo_prio, busy)}[kind]()

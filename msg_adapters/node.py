@@ -64,10 +64,6 @@ class ClutchSimNode(Node):
         self.params = validate(current_values(self, self._driveline_names, set(overrides)))
         self.mode = self.params["sim.mode"]
         self._refuse_unknown_overrides()
-        if self.params.driveline is not None and self.params["record.enabled"]:
-            raise ParameterError("record.enabled", True,
-                                 "recording a driveline is not built yet: run it without "
-                                 "recording, or headless with clutch-sim simulate --csv")
         # An initial state outside a table with extrapolation 'error' is refused here, at
         # start, like a bad parameter (TableRangeError), before any bag is created.
         self.session = Session(self.params)

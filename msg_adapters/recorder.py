@@ -18,10 +18,11 @@ from std_msgs.msg import Float64, String
 from clutch_sim import __version__
 from clutch_sim.bag import BagError, BagWriter, qos_profile
 from clutch_sim.config.parameters import Params
-from clutch_sim.run.commands import COMMAND_NAMES
+from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.recording_names import (
     COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
+    METADATA_CLUTCHES,
     METADATA_PARAMETERS,
     METADATA_RUN,
     METADATA_SCENARIO,
@@ -32,7 +33,7 @@ from clutch_sim.run.session import Tick, TickObserver
 from clutch_sim.sim_time import to_ns
 from msg_adapters.messages import cdr
 from msg_adapters.messages.definitions import message_definition, type_description_hash
-from msg_adapters.messages.state_messages import STATE_TYPES, StateEncoder
+from msg_adapters.messages.state_messages import StateEncoder, state_types
 
 
 def type_name(message_class) -> str:
@@ -61,8 +62,8 @@ class Recorder:
             raise
 
     def _start(self, topic_names, extra_types, params, run_info, scenario_document) -> None:
-        types = {**{name: Float64 for name in COMMAND_NAMES}, **STATE_TYPES,
-                 EVENTS_TOPIC: String, **extra_types}
+        types = {**{name: Float64 for name in command_defaults(params)},
+                 **state_types(params), EVENTS_TOPIC: String, **extra_types}
         self._channels = {}
         for role, topic in topic_names.items():
             kind = type_name(types[role])
@@ -71,6 +72,10 @@ class Recorder:
                 type_description_hash=type_description_hash(kind))
         self.writer.add_metadata(METADATA_PARAMETERS, {
             name: json.dumps(value) for name, value in params.to_dict().items()})
+        if params.driveline is not None:
+            self.writer.add_metadata(METADATA_CLUTCHES, {
+                name: json.dumps(values)
+                for name, values in params.driveline.resolved_clutch_values().items()})
         if scenario_document is not None:
             self.writer.add_metadata(METADATA_SCENARIO,
                                      {"yaml": yaml.safe_dump(scenario_document, sort_keys=False)})
@@ -90,8 +95,9 @@ class Recorder:
         time_ns = to_ns(tick.time_s)
         queue, channels = self._pending, self._channels
         for event in tick.events:
-            payload = {"action": event.action, **({"changes": event.changes}
-                                                  if event.changes else {})}
+            payload = {"action": event.action,
+                       **({"changes": event.changes} if event.changes else {}),
+                       **({"clutch": event.clutch} if event.clutch else {})}
             queue.append((channels[EVENTS_TOPIC], cdr.encode_string(json.dumps(payload)),
                           time_ns, time_ns))
         notes = [{"action": COMMAND_REJECTED_ACTION, "command": name, "value": repr(value),

@@ -34,6 +34,10 @@ class ScenarioDriver:
                     and all(c.service_is_ready() for c in self.clients.values())):
                 return ""
             rclpy.spin_once(self.node, timeout_sec=0.05)
+        unheard = [p.topic_name for p in self.publishers.values()
+                   if not p.get_subscription_count()]
+        if unheard and all(c.service_is_ready() for c in self.clients.values()):
+            return "the node does not subscribe to " + ", ".join(unheard)
         return f"no clutch_sim node answered within {timeout_s:g} s"
 
     def run(self, rate_hz: float, keep_running) -> float:

@@ -10,8 +10,9 @@ import yaml
 from clutch_sim.bag import BagError
 from clutch_sim.bag.reader import RecordedBag, read_bag
 from clutch_sim.config.parameters import ParameterError, Params, validate
+from clutch_sim.model.driveline import ClutchSample, DrivelineSample, ShaftSample
 from clutch_sim.model.plant import Sample
-from clutch_sim.run.commands import COMMAND_NAMES
+from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.recording_names import (
     COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
@@ -20,11 +21,16 @@ from clutch_sim.run.recording_names import (
     METADATA_SCENARIO,
     METADATA_STATISTICS,
     PLANT_STOPPED_ACTION,
-    STATE_TOPICS,
     run_topic_names,
+    state_roles,
 )
 from clutch_sim.run.session import Event
-from clutch_sim.run.signals import BOOL_TOPICS, FLOAT_TOPICS, KELVIN_AT_ZERO_CELSIUS
+from clutch_sim.run.signals import (
+    BOOL_TOPICS,
+    CLUTCH_SIGNALS,
+    FLOAT_TOPICS,
+    KELVIN_AT_ZERO_CELSIUS,
+)
 from clutch_sim.sim_time import to_s
 
 
@@ -51,31 +57,46 @@ class RecordedRun:
     ticks: list[RecordedTick]
 
     def samples(self) -> list[Sample]:
-        """The recorded states as Samples. Heat is not published: for an insulated clutch it
-        is the thermal mass times the temperature rise (exact), else the recorded dissipated
-        power integrated over time (trapezoidal rule), J."""
-        insulated = self.params["thermal.ambient_conductance"] == 0.0
-        capacity_j_k = self.params["thermal.mass"]
-        samples, heat_j, previous = [], 0.0, None
+        """The recorded states of a single-clutch run as Samples (heat: see _HeatTrack)."""
+        heat = _HeatTrack(self.params)
+        samples = []
         for tick in self.ticks:
             if not tick.signals:
                 continue
             values = tick.signals
-            if previous is not None:
-                dt_s = to_s(tick.time_ns - previous[0])
-                heat_j += 0.5 * (previous[1] + values["power"]) * dt_s
-            previous = (tick.time_ns, values["power"])
             temperature_k = values["temperature_c"] + KELVIN_AT_ZERO_CELSIUS
-            if insulated:
-                heat_j = capacity_j_k * (temperature_k - self.params["thermal.initial_temperature"])
             samples.append(Sample(
                 time_s=to_s(tick.time_ns), base_angle_rad=values["base_angle"],
                 follower_angle_rad=values["follower_angle"],
                 base_speed_rad_s=values["base_speed"],
                 follower_speed_rad_s=values["follower_speed"],
-                temperature_k=temperature_k, heat_j=heat_j,
+                temperature_k=temperature_k,
+                heat_j=heat.add(tick.time_ns, values["power"], temperature_k),
                 **{f: values[t] for t, f in FLOAT_TOPICS.items()},
                 **{f: bool(values[t]) for t, f in BOOL_TOPICS.items()}))
+        return samples
+
+    def driveline_samples(self) -> list[DrivelineSample]:
+        """The recorded states of a driveline run, shafts and clutches as listed."""
+        driveline = self.params.driveline
+        heats = [_HeatTrack(clutch.params) for clutch in driveline.clutches]
+        samples = []
+        for tick in self.ticks:
+            if not tick.signals:
+                continue
+            values = tick.signals
+            shafts = tuple(ShaftSample(values[f"{s.name}.angle"], values[f"{s.name}.speed"],
+                                       values[f"{s.name}.effort"]) for s in driveline.shafts)
+            clutches = []
+            for clutch, heat in zip(driveline.clutches, heats, strict=True):
+                own = {name: values[f"{clutch.name}/{name}"] for name in CLUTCH_SIGNALS}
+                temperature_k = own["temperature_c"] + KELVIN_AT_ZERO_CELSIUS
+                clutches.append(ClutchSample(
+                    temperature_k=temperature_k,
+                    heat_j=heat.add(tick.time_ns, own["power"], temperature_k),
+                    **{f: own[t] for t, f in FLOAT_TOPICS.items()},
+                    **{f: bool(own[t]) for t, f in BOOL_TOPICS.items()}))
+            samples.append(DrivelineSample(to_s(tick.time_ns), shafts, tuple(clutches)))
         return samples
 
     @property
@@ -86,6 +107,29 @@ class RecordedRun:
             for name in tick.rejected:
                 counts[name] = counts.get(name, 0) + 1
         return counts
+
+
+class _HeatTrack:
+    """A clutch's heat, which is not published: for an insulated clutch the thermal mass
+    times the temperature rise (exact), else the recorded dissipated power integrated over
+    time (trapezoidal rule), J."""
+
+    def __init__(self, params):
+        self._insulated = params["thermal.ambient_conductance"] == 0.0
+        self._capacity_j_k = params["thermal.mass"]
+        self._initial_k = params["thermal.initial_temperature"]
+        self._heat_j = 0.0
+        self._previous: tuple[int, float] | None = None
+
+    def add(self, time_ns: int, power_w: float, temperature_k: float) -> float:
+        """The heat at the next recorded instant."""
+        if self._previous is not None:
+            dt_s = to_s(time_ns - self._previous[0])
+            self._heat_j += 0.5 * (self._previous[1] + power_w) * dt_s
+        self._previous = (time_ns, power_w)
+        if self._insulated:
+            self._heat_j = self._capacity_j_k * (temperature_k - self._initial_k)
+        return self._heat_j
 
 
 def load_run(bag_dir: str | Path) -> RecordedRun:
@@ -100,16 +144,18 @@ def load_run(bag_dir: str | Path) -> RecordedRun:
         raise BagError(f"bag {bag_dir}: its recorded parameters are unusable ({error})") from None
     info = bag.metadata[METADATA_RUN]
     scenario_text = bag.metadata.get(METADATA_SCENARIO, {}).get("yaml")
-    names = run_topic_names(info.get("namespace", "/clutch"), info.get("node", "clutch_sim"))
+    names = run_topic_names(info.get("namespace", "/clutch"), info.get("node", "clutch_sim"),
+                            params)
     return RecordedRun(bag, params, info, yaml.safe_load(scenario_text) if scenario_text else None,
-                       bag.metadata.get(METADATA_STATISTICS, {}), names, _ticks(bag, names))
+                       bag.metadata.get(METADATA_STATISTICS, {}), names,
+                       _ticks(bag, names, params))
 
 
-def _ticks(bag: RecordedBag, names: dict[str, str]) -> list[RecordedTick]:
+def _ticks(bag: RecordedBag, names: dict[str, str], params: Params) -> list[RecordedTick]:
     """One RecordedTick per recorded joint_states message (every tick publishes one)."""
     ticks = {m.log_time_ns: RecordedTick(m.log_time_ns)
              for m in bag.messages(names["joint_states"])}
-    for name in COMMAND_NAMES:
+    for name in command_defaults(params):
         for recorded in bag.messages(names[name]):
             _tick_at(ticks, recorded.log_time_ns).commands.append((name, recorded.message.data))
     for recorded in bag.messages(names[EVENTS_TOPIC]):
@@ -120,13 +166,15 @@ def _ticks(bag: RecordedBag, names: dict[str, str]) -> list[RecordedTick]:
             _tick_at(ticks, recorded.log_time_ns).rejected.append(payload["command"])
             continue  # a rejected command changed nothing
         _tick_at(ticks, recorded.log_time_ns).events.append(
-            Event(payload["action"], payload.get("changes", {})))
+            Event(payload["action"], payload.get("changes", {}), payload.get("clutch", "")))
+    roles = state_roles(params)
     states = {role: {m.log_time_ns: m.message for m in bag.messages(names[role])}
-              for role in STATE_TOPICS}
+              for role in roles}
     for time_ns, tick in ticks.items():
-        messages = {role: states[role].get(time_ns) for role in STATE_TOPICS}
+        messages = {role: states[role].get(time_ns) for role in roles}
         if all(message is not None for message in messages.values()):
-            tick.signals = _signals(messages)
+            tick.signals = (_signals(messages) if params.driveline is None
+                            else _driveline_signals(messages, params))
     return [ticks[t] for t in sorted(ticks)]
 
 
@@ -134,6 +182,25 @@ def _tick_at(ticks: dict[int, RecordedTick], time_ns: int) -> RecordedTick:
     if time_ns not in ticks:
         raise BagError(f"an input recorded at {time_ns} ns has no published state at that time")
     return ticks[time_ns]
+
+
+def _driveline_signals(messages: dict, params: Params) -> dict[str, float]:
+    """A driveline's signals (clutch_sim.run.signals' names); joints read by name."""
+    joints = messages["joint_states"]
+    by_name = {name: i for i, name in enumerate(joints.name)}
+    values = {}
+    for shaft in params.driveline.shafts:
+        i = by_name[shaft.name]
+        values.update({f"{shaft.name}.angle": joints.position[i],
+                       f"{shaft.name}.speed": joints.velocity[i],
+                       f"{shaft.name}.effort": joints.effort[i]})
+    for clutch in params.driveline.clutches:
+        prefix = f"{clutch.name}/"
+        values[prefix + "temperature_c"] = messages[prefix + "temperature"].temperature
+        values.update({prefix + topic: messages[prefix + topic].data for topic in FLOAT_TOPICS})
+        values.update({prefix + topic: float(messages[prefix + topic].data)
+                       for topic in BOOL_TOPICS})
+    return values
 
 
 def _signals(messages: dict) -> dict[str, float]:

@@ -5,7 +5,7 @@ from dataclasses import dataclass, field
 from clutch_sim.analysis.recorded_run import RecordedRun
 from clutch_sim.config.parameters import ParameterError, Params
 from clutch_sim.run.session import Session, TickObserver
-from clutch_sim.run.signals import SIGNAL_NAMES, signals
+from clutch_sim.run.signals import SIGNAL_NAMES, signal_names, signals
 from clutch_sim.sim_time import to_ns
 
 
@@ -17,9 +17,14 @@ class Deviation:
 
 @dataclass
 class Comparison:
+    """The largest deviation of every signal (clutch_sim.run.signals' names) of the plant."""
+
+    names: tuple[str, ...] = SIGNAL_NAMES
     ticks: int = 0
-    deviations: dict[str, Deviation] = field(
-        default_factory=lambda: {name: Deviation() for name in SIGNAL_NAMES})
+    deviations: dict[str, Deviation] = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.deviations = self.deviations or {name: Deviation() for name in self.names}
 
     @property
     def largest(self) -> float:
@@ -50,7 +55,10 @@ def resimulate(run: RecordedRun, params: Params | None = None,
     session = Session(params, command_timeout_s=None if applies_command_timeout(run) else 0.0)
     session.observers.extend(observers)
     period_ns = to_ns(session.period_s)
-    comparison = Comparison()
+    comparison = Comparison(signal_names(params))
+    driveline = params.driveline
+    names = (() if driveline is None else ([s.name for s in driveline.shafts],
+                                           [c.name for c in driveline.clutches]))
     previous_ns = None
     for recorded in run.ticks:
         periods = 0 if previous_ns is None else round((recorded.time_ns - previous_ns) / period_ns)
@@ -61,7 +69,7 @@ def resimulate(run: RecordedRun, params: Params | None = None,
             session.receive(name, value)
         tick = session.tick(periods)
         if recorded.signals:
-            _compare(comparison, signals(tick.sample), recorded.signals, tick.time_s)
+            _compare(comparison, signals(tick.sample, *names), recorded.signals, tick.time_s)
     return comparison
 
 

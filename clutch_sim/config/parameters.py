@@ -52,8 +52,10 @@ class Params(Mapping):
         return validate({**self._given, **changes})
 
     def to_dict(self) -> dict[str, object]:
-        """Plain values (lists for vectors), e.g. for YAML or JSON."""
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in self._values.items()}
+        """Plain values (lists for vectors), e.g. for YAML or JSON; a driveline's without the
+        single-clutch parameters its sections replace (so they validate again)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in self._values.items()
+                if self.driveline is None or not is_replaced_name(k)}
 
 
 def unknown_parameter(name: str, value: object) -> ParameterError:

@@ -23,6 +23,16 @@ def command_kind(name: str) -> str:
     return name.rsplit("/", 1)[-1]
 
 
+def is_command_name(name: str) -> bool:
+    """Whether any plant can have this input: the single clutch's, or a driveline's
+    `<clutch>/normal_force`, `<clutch>/shift_force`, `<shaft>/torque`."""
+    if name in COMMAND_NAMES:
+        return True
+    element, _, kind = name.rpartition("/")
+    return bool(element) and "/" not in element and kind in ("normal_force", "shift_force",
+                                                              "torque")
+
+
 def command_defaults(params: Mapping[str, object]) -> dict[str, float]:
     """Every command of the plant, in input order, with the value it holds until one
     arrives: forces zero, torques their parameter default."""

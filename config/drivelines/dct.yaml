@@ -8,11 +8,11 @@
       shafts: [engine, odd, even, output]
       clutches: [c1, c2]
       gears: [g1, g2]
-    shafts:
-      engine: {inertia: 0.2, damping: 0.01, torque: 0.0, initial_speed: 150.0}
-      odd: {inertia: 0.02, initial_speed: 105.0}
-      even: {inertia: 0.02, initial_speed: 60.0}
-      output: {inertia: 1.5, damping: 0.05, initial_speed: 30.0}
+    shafts:   # at rest, the engine idling at 100 rad/s (955 rpm)
+      engine: {inertia: 0.2, damping: 0.01, torque: 0.0, initial_speed: 100.0}
+      odd: {inertia: 0.02}
+      even: {inertia: 0.02}
+      output: {inertia: 1.5, damping: 0.05}
     clutches:
       c1: {base: engine, follower: odd, friction: {kinetic_coefficient: 0.28}}
       c2: {base: engine, follower: even, thermal: {mass: 60.0}}

@@ -11,13 +11,16 @@ from pathlib import Path
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.review import review
-from clutch_sim.config.params_file import load_params
+from clutch_sim.config.params_file import ConfigFileError, load_params
 from clutch_sim.run.headless import scenario_params
 from clutch_sim.run.scenario import load_scenario
 from msg_adapters.package_files import config_file
 from msg_adapters.ros_parameters import override_argument
 
 NAMESPACE = "/clutch"
+# The shipped drivelines and the scenario each is demonstrated with.
+DRIVELINE_SCENARIOS = {"launch": "launch.yaml", "dct": "dct_upshift.yaml",
+                       "chain": "chain_sequence.yaml"}
 
 
 def _stop(node: subprocess.Popen) -> None:
@@ -37,13 +40,22 @@ HELP = "node + stand-in controller + recording + review, end to end"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", help="scenario (default: the shipped engagement)")
     parser.add_argument("--params", help="parameters file for the node (default: defaults)")
+    parser.add_argument("--driveline", choices=sorted(DRIVELINE_SCENARIOS),
+                        help="a shipped driveline (config/drivelines/) with its scenario, in "
+                             "place of --params and the default scenario")
     parser.add_argument("--output", metavar="DIR",
                         help="bag directory (default: clutch_sim_demo_<date>-<time>)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing DIR")
 
 
 def run(args: argparse.Namespace) -> int:
-    scenario_path = Path(args.scenario or config_file("scenarios/engagement.yaml"))
+    default_scenario = "scenarios/engagement.yaml"
+    if args.driveline:
+        if args.params:
+            raise ConfigFileError("demo: --driveline and --params exclude each other")
+        args.params = str(config_file(f"drivelines/{args.driveline}.yaml"))
+        default_scenario = f"drivelines/scenarios/{DRIVELINE_SCENARIOS[args.driveline]}"
+    scenario_path = Path(args.scenario or config_file(default_scenario))
     scenario = load_scenario(scenario_path)
     # A scenario the node would refuse (an initial state or inputs beyond the limits of its
     # parameters) is refused here, before the node starts.
@@ -74,11 +86,11 @@ def run(args: argparse.Namespace) -> int:
         return 1
     finally:
         _stop(node)
-    from clutch_sim.analysis.review_plot import write_review_plot  # matplotlib: 0.6 s
+    from clutch_sim.analysis.review_plot import write_run_plot  # matplotlib: 0.6 s
 
     recorded = load_run(bag)
     result = review(recorded)
     print(result.format(str(bag)))
-    write_review_plot(plot, str(bag), recorded.samples(), result.summary)
+    write_run_plot(plot, str(bag), recorded, result)
     print(f"plot                {plot}")
     return 0

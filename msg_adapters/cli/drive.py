@@ -5,8 +5,8 @@ import argparse
 import signal
 import sys
 
-from clutch_sim.run.commands import COMMAND_NAMES
-from clutch_sim.run.scenario import check_inputs, load_scenario
+from clutch_sim.run.commands import COMMAND_NAMES, is_command_name
+from clutch_sim.run.scenario import ScenarioError, load_scenario
 from msg_adapters.ros_parameters import override_argument
 
 HELP = "play a scenario's inputs to a running node in real time"
@@ -27,7 +27,11 @@ def run(args: argparse.Namespace) -> int:
     from msg_adapters.scenario_driver import ScenarioDriver
 
     scenario = load_scenario(args.scenario)
-    check_inputs(scenario, COMMAND_NAMES)  # the node's command topics (a single clutch)
+    for name in scenario.profiles:  # which plant the node runs, its subscriptions will say
+        if not is_command_name(name):
+            raise ScenarioError(f"{scenario.source}: inputs.{name}: not an input of a clutch "
+                                "or driveline (" + ", ".join(COMMAND_NAMES) + ", or "
+                                "<clutch>/normal_force, <clutch>/shift_force, <shaft>/torque)")
     rclpy.init(args=None, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(True))

@@ -34,11 +34,10 @@ def run(args: argparse.Namespace) -> int:
             print()
             print(other[1].format(args.compare))
     if args.plot:
-        from clutch_sim.analysis.review_plot import write_review_plot
+        from clutch_sim.analysis.review_plot import write_run_plot  # matplotlib: 0.6 s
 
-        overlay = (args.compare, other[0].samples()) if other else None
-        path = write_review_plot(args.plot, str(args.bag), recorded.samples(), result.summary,
-                                 overlay)
+        path = write_run_plot(args.plot, str(args.bag), recorded, result,
+                              (args.compare, other[0]) if other else None)
         if not args.json:
             print(f"plot                {path}")
     return 0

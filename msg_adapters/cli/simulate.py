@@ -6,7 +6,7 @@ from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder,
 from clutch_sim.config.params_file import load_params
 from clutch_sim.run.csv_output import CsvSink, csv_columns, write_parameters_beside
 from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
-from clutch_sim.run.scenario import ScenarioError, load_scenario
+from clutch_sim.run.scenario import load_scenario
 
 SIMULATE_NAMESPACE = "/clutch"  # the shipped launch file's, so a replay reaches its topics
 NODE_NAME = "clutch_sim"
@@ -27,9 +27,6 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     run_params = scenario_params(params, scenario)  # a bad scenario: refused before any file
     driveline = run_params.driveline
-    if driveline is not None and args.record:
-        raise ScenarioError("--record does not take a driveline yet: bags of drivelines are "
-                            "not built; --csv records the run")
     summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(driveline)
     observers = [lambda tick: summary.add(tick.sample)]
     csv_sink = CsvSink(args.csv, csv_columns(run_params)) if args.csv else None
@@ -74,7 +71,8 @@ def start_recorder(args, params, scenario):
     from msg_adapters.recorder import Recorder
 
     return Recorder(args.record, overwrite=args.overwrite,
-                    topic_names=run_topic_names(SIMULATE_NAMESPACE, NODE_NAME), params=params,
+                    topic_names=run_topic_names(SIMULATE_NAMESPACE, NODE_NAME, params),
+                    params=params,
                     run_info={"source": "simulate", "mode": "lockstep",
                               "namespace": SIMULATE_NAMESPACE, "node": NODE_NAME,
                               "command_timeout": "off"},

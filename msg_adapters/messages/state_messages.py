@@ -12,24 +12,21 @@ from std_msgs.msg import Bool, Float64
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
+from clutch_sim.run.recording_names import state_roles
 from clutch_sim.run.signals import BOOL_TOPICS, FLOAT_TOPICS, temperature_c
 from clutch_sim.sim_time import split_ns, to_ns
 from msg_adapters.messages import cdr
 
 STATE_TYPES = {"joint_states": JointState, **{t: Float64 for t in FLOAT_TOPICS},
                **{t: Bool for t in BOOL_TOPICS}, "temperature": Temperature}
-# A clutch's own topics: those of the single clutch but joint_states.
-CLUTCH_STATE_TYPES = {role: kind for role, kind in STATE_TYPES.items() if role != "joint_states"}
 
 
 def state_types(params: Params) -> dict[str, type]:
-    """The state topics of the plant, by role (relative name): the single clutch's, or for a
-    driveline joint_states and `<clutch>/<topic>` for each clutch."""
+    """The state topics of the plant by role, with their message types: the single
+    clutch's, or a driveline's joint_states and `<clutch>/<topic>` per clutch."""
     if params.driveline is None:
-        return STATE_TYPES
-    return {"joint_states": JointState,
-            **{f"{clutch.name}/{role}": kind for clutch in params.driveline.clutches
-               for role, kind in CLUTCH_STATE_TYPES.items()}}
+        return STATE_TYPES  # in the order the single clutch has always published them
+    return {role: STATE_TYPES[role.rsplit("/", 1)[-1]] for role in state_roles(params)}
 
 
 class StateEncoder:

@@ -68,6 +68,11 @@ RUNS = [
       r"^  verdict: overruns (ok|MISS), p99 (ok|MISS), CPU (ok|MISS), latency (ok|MISS)$",
       r"^  highest rate losing at most 1 % of periods more than the probe: bare \d+ Hz, node "
       r"\d+ Hz = +\d+ %"], 60),
+    (["driveline_node.py", "--duration", "1", "--rounds", "1"],
+     [r"^  round 1: probe \d+ lost in \d+ ticks \([\d.]+ %\), CPU \d+ %; node \d+ lost in "
+      r"\d+ ticks",
+      r"^median periods lost: node [\d.]+ %, probe [\d.]+ %, node - probe [+-][\d.]+ % "
+      r"\(target <= 1 %\): (meets|MISSES)$"], 30),
     (["busy_wait.py", "--duration", "1", "--warmup", "0.5", "--rounds", "1", "--busy-us", "0"],
      [r"^bare obvious \(timer\) +[\d.]+ +1\.00 ",
       r"^node sim\.busy_wait 0 us +[\d.]+ +[\d.]+ +[\d.]+ +[\d.]+ +[\d.]+ +\d+ +\d+ +\d+$",

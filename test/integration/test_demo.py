@@ -42,3 +42,31 @@ def test_demo_refuses_a_scenario_beyond_the_limits_before_starting_the_node(tmp_
     assert "inputs.normal_force at t = 0 s: 2e+06 is beyond limits.max_force" in result.stderr
     assert "starting the clutch_sim node" not in result.stdout
     assert not (tmp_path / "bag").exists()
+
+
+def test_demo_of_the_dct_shifts_from_the_first_clutch_to_the_second(tmp_path):
+    bag = tmp_path / "dct"
+    env = {"ROS_DOMAIN_ID": str(unique_domain_id())}
+    result = run_cli("demo", "--driveline", "dct", "--output", str(bag), timeout_s=180.0,
+                     cwd=tmp_path, env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "clutch c1 (engine -> odd)" in result.stdout
+    assert (tmp_path / "dct.png").read_bytes()[:4] == b"\x89PNG"
+    review = json.loads(run_cli("review", str(bag), "--json", env=env).stdout)
+    c1, c2 = review["clutches"]["c1"], review["clutches"]["c2"]
+    # Launch on c1, which opens for the upshift; c2 closes and holds to the end.
+    assert c1["lock_times_s"] and c1["unlock_times_s"]
+    assert c2["lock_times_s"] and not c2["unlock_times_s"]
+    assert c1["lock_times_s"][0] < c2["lock_times_s"][0]
+    speeds = review["final_speeds_rad_s"]
+    assert abs(speeds["engine"] - speeds["even"]) < 1e-9  # c2 locked
+    assert abs(speeds["even"] - 2.0 * speeds["output"]) < 1e-9 * speeds["even"]
+    assert run_cli("resimulate", str(bag), env=env).returncode == 0
+
+
+def test_drive_refuses_an_input_no_plant_has(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("duration: 0.1\ninputs: {c1/normal_forces: [[0.0, 10.0]]}\n")
+    result = run_cli("drive", "--scenario", str(scenario), "--wait", "1")
+    assert result.returncode == 2 and "inputs.c1/normal_forces" in result.stderr
+    assert "<clutch>/normal_force" in result.stderr and "Traceback" not in result.stderr

@@ -1,7 +1,9 @@
 """The node as its own process, driven only through topics and services like a controller."""
 
+import json
 import math
 import signal
+import sys
 import time
 
 import pytest
@@ -11,7 +13,7 @@ from sensor_msgs.msg import JointState
 
 from clutch_sim.model.geometry import effective_radius_m
 from node_harness import sim_time, speeds
-from support import NodeProcess, unique_domain_id
+from support import ROOT, ChildProcess, NodeProcess, unique_domain_id
 
 RADIUS_M = effective_radius_m(0.150, 0.100, 12.0)
 PERIOD_S = 0.001
@@ -255,7 +257,9 @@ def test_signals_stop_the_node_cleanly_within_a_second(lockstep_node, sig):
 def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
     """Each joint state arrives some lag after its stamp: the smallest (arrival - stamp) of
     a stretch of messages is the offset of the wall and simulated clocks, whatever backlog
-    a loaded machine leaves the subscriber in. A node that keeps pace keeps that offset."""
+    a loaded machine leaves the subscriber in. A node that keeps pace keeps that offset,
+    give or take what the machine took from every process meanwhile: the stall probe's lost
+    time over the same seconds."""
     controller, _ = lockstep_node(mode="realtime")
     # Only joint_states: a Python controller taking all ten state topics at 1 kHz falls
     # behind on a loaded machine.
@@ -267,16 +271,23 @@ def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
         JointState, "/clutch/joint_states",
         lambda m: arrivals.append((time.monotonic(), sim_time({"joint_states": m}))),
         QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-    controller.spin_until(lambda: arrivals and arrivals[-1][0] - arrivals[0][0] > 3.0, 20.0,
-                          "3 s of realtime state")
+    controller.spin_until(lambda: arrivals, 20.0, "realtime state")
+    probe = ChildProcess([sys.executable, str(ROOT / "bench" / "stall_probe.py"), "--rate",
+                          "1000", "--duration", "3", "--warmup", "0", "--fifo-prio", "0"])
+    start_s = arrivals[-1][0]
+    controller.spin_until(lambda: arrivals[-1][0] - start_s > 3.0, 20.0, "3 s of state")
+    assert probe.finish(timeout_s=20.0) == 0, probe.stderr
+    machine_took_s = json.loads(probe.stdout.strip().splitlines()[-1])["overruns"] * 1e-3
 
     def clock_offset_s(stretch) -> float:
         return min(wall - simulated for wall, simulated in stretch)
 
-    first = [a for a in arrivals if a[0] < arrivals[0][0] + 0.5]
-    last = [a for a in arrivals if a[0] > arrivals[-1][0] - 0.5]
+    window = [a for a in arrivals if a[0] >= start_s]
+    first = [a for a in window if a[0] < start_s + 0.5]
+    last = [a for a in window if a[0] > window[-1][0] - 0.5]
     assert last[-1][1] - first[0][1] > 2.5  # simulated time ran
-    assert clock_offset_s(last) - clock_offset_s(first) == pytest.approx(0.0, abs=0.1)
+    drift_s = clock_offset_s(last) - clock_offset_s(first)
+    assert abs(drift_s) <= 0.1 + machine_took_s, (drift_s, machine_took_s)
     assert not controller.call("step").success  # ~/step belongs to lockstep
 
 
