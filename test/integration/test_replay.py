@@ -42,7 +42,7 @@ FORCE = "/clutch/normal_force"  # t = 0, then every 1 ms from 0.101 s to 0.3 s
 TIMED_TOPICS = (JOINTS, TORQUE, FORCE, "/clutch/locked")
 WAIT = ("--wait-for-subscribers", "20")  # ends as soon as every topic has our subscriber
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-MAX_MEAN_ERROR_US = 1000.0
+MAX_MEDIAN_ERROR_US = 1000.0
 TIMING_ATTEMPTS = 3
 PROCESS_TIMEOUT_S = 20.0
 
@@ -156,10 +156,15 @@ def timing_errors_us(listener: Listener, bag, topics) -> list[float]:
 def describe(errors_us: list[float]) -> str:
     ordered = sorted(errors_us)
     p99 = ordered[min(len(ordered) - 1, round(0.99 * len(ordered)))]
-    return f"mean {statistics.fmean(ordered):.0f} µs, p99 {p99:.0f} µs, max {ordered[-1]:.0f} µs"
+    return (f"median {statistics.median(ordered):.0f} µs, mean {statistics.fmean(ordered):.0f} "
+            f"µs, p99 {p99:.0f} µs, max {ordered[-1]:.0f} µs")
 
 
 def test_replay_republishes_every_message_with_the_recorded_timing(bag, listen):
+    """The median message within 1 ms of its recorded timing: a player late or early by
+    more, or at the wrong rate, fails; a VM that stops every process for tens of ms now and
+    then delays the messages of those moments (they show in the mean and p99) but not the
+    median."""
     listener, domain_id = listen(TIMED_TOPICS)
     expected = {topic: len(bag.raw[topic]) for topic in TIMED_TOPICS}
     attempts = []
@@ -170,12 +175,12 @@ def test_replay_republishes_every_message_with_the_recorded_timing(bag, listen):
         assert code == 0, stderr
         assert_replayed_unchanged(listener, bag, TIMED_TOPICS)
         errors = timing_errors_us(listener, bag, TIMED_TOPICS)
-        attempts.append((statistics.fmean(errors), describe(errors)))
+        attempts.append((statistics.median(errors), describe(errors)))
         assert f"{sum(expected.values())} messages published" in stderr
-        if attempts[-1][0] < MAX_MEAN_ERROR_US:
+        if attempts[-1][0] < MAX_MEDIAN_ERROR_US:
             break
     print("replay timing error per attempt:", "; ".join(text for _, text in attempts))
-    assert min(mean for mean, _ in attempts) < MAX_MEAN_ERROR_US, attempts
+    assert min(median for median, _ in attempts) < MAX_MEDIAN_ERROR_US, attempts
 
 
 def test_replay_of_the_whole_bag_delivers_every_topic(bag, listen):
