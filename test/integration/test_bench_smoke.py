@@ -15,6 +15,8 @@ import pytest
 
 from support import ROOT, child_env, unique_domain_id
 
+pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
+
 # Scripts that give their runs the consecutive domain ids from --domain-id on: how many.
 CONSECUTIVE_DOMAIN_IDS = {"node_realtime.py": 6, "busy_wait.py": 3, "recording_cost.py": 3}
 

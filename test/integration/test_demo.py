@@ -2,7 +2,11 @@
 
 import json
 
+import pytest
+
 from support import run_cli, unique_domain_id
+
+pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 
 
 def test_demo_engages_locks_heats_up_and_leaves_bag_and_plot(tmp_path):

@@ -119,6 +119,7 @@ def test_a_headless_run_stops_at_the_speed_limit_and_keeps_only_finite_numbers(c
 
 
 # Through the node ----------------------------------------------------------------------------
+@pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 def test_a_recording_realtime_node_fed_hostile_commands_never_outputs_a_non_finite_number(
         lockstep_node, tmp_path):
     bag = tmp_path / "hostile_bag"

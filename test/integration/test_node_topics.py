@@ -254,6 +254,7 @@ def test_signals_stop_the_node_cleanly_within_a_second(lockstep_node, sig):
         assert code == 0 and seconds < 1.0, (mode, code, seconds)
 
 
+@pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
     """Each joint state arrives some lag after its stamp: the smallest (arrival - stamp) of
     a stretch of messages is the offset of the wall and simulated clocks, whatever backlog

@@ -3,7 +3,11 @@
 import subprocess
 import sys
 
+import pytest
+
 from support import ROOT, child_env
+
+pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 
 CHILD = """
 import ctypes

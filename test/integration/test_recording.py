@@ -205,6 +205,7 @@ def test_node_recording_is_complete_after_sigterm(lockstep_node, tmp_path):
     assert result.returncode == 0 and "bit-identical" in result.stdout, result.stdout
 
 
+@pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 def test_recovery_after_sigkill_of_a_recording_node(lockstep_node, tmp_path):
     bag = tmp_path / "killed"
     controller, process = lockstep_node("-p", "record.enabled:=true", "-p",

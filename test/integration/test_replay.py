@@ -25,6 +25,8 @@ from clutch_sim.bag.reader import read_bag
 from msg_adapters.bag_player import load_schedule, message_class
 from support import ChildProcess, cli_command, run_cli, unique_domain_id
 
+pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
+
 try:  # the C++ executor: a callback runs ~0.1 ms sooner, so arrival times are sharper
     from rclpy.experimental import EventsExecutor as _Executor
 except ImportError:  # pragma: no cover - an rclpy without it
