@@ -259,13 +259,14 @@ def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
     """Each joint state arrives some lag after its stamp: the smallest (arrival - stamp) of
     a stretch of messages is the offset of the wall and simulated clocks, whatever backlog
     a loaded machine leaves the subscriber in. A node that keeps pace keeps that offset,
-    give or take what the machine took from every process meanwhile: the stall probe's lost
-    time over the same seconds."""
+    give or take what the machine took from every process meanwhile (the stall probe's lost
+    time over the same seconds) and what the node itself reports it fell behind wall time
+    when it got too little CPU (diagnostics): it may lag, but never silently."""
     controller, _ = lockstep_node(mode="realtime")
-    # Only joint_states: a Python controller taking all ten state topics at 1 kHz falls
-    # behind on a loaded machine.
+    # Only joint_states (and /diagnostics): a Python controller taking all ten state topics
+    # at 1 kHz falls behind on a loaded machine.
     for subscription in list(controller.node.subscriptions):
-        if not subscription.topic_name.endswith("/joint_states"):
+        if not subscription.topic_name.endswith(("/joint_states", "/diagnostics")):
             controller.node.destroy_subscription(subscription)
     arrivals = []  # (wall s, simulated s) of each joint state as it arrives
     controller.node.create_subscription(
@@ -276,9 +277,17 @@ def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
     probe = ChildProcess([sys.executable, str(ROOT / "bench" / "stall_probe.py"), "--rate",
                           "1000", "--duration", "3", "--warmup", "0", "--fifo-prio", "0"])
     start_s = arrivals[-1][0]
+    controller.diagnostics.clear()  # from the window's start on
     controller.spin_until(lambda: arrivals[-1][0] - start_s > 3.0, 20.0, "3 s of state")
     assert probe.finish(timeout_s=20.0) == 0, probe.stderr
     machine_took_s = json.loads(probe.stdout.strip().splitlines()[-1])["overruns"] * 1e-3
+    seen = len(controller.diagnostics)
+    controller.spin_until(lambda: len(controller.diagnostics) > seen, 5.0,
+                          "diagnostics after the window")
+    reported_behind_s = 1e-3 * max(
+        float(value.value) for message in controller.diagnostics for status in message.status
+        if status.name.endswith(": loop") for value in status.values
+        if value.key == "behind_wall_time_ms")
 
     def clock_offset_s(stretch) -> float:
         return min(wall - simulated for wall, simulated in stretch)
@@ -288,7 +297,8 @@ def test_realtime_mode_keeps_simulated_time_with_wall_time(lockstep_node):
     last = [a for a in window if a[0] > window[-1][0] - 0.5]
     assert last[-1][1] - first[0][1] > 2.5  # simulated time ran
     drift_s = clock_offset_s(last) - clock_offset_s(first)
-    assert abs(drift_s) <= 0.1 + machine_took_s, (drift_s, machine_took_s)
+    assert abs(drift_s) <= 0.1 + machine_took_s + reported_behind_s, (
+        drift_s, machine_took_s, reported_behind_s)
     assert not controller.call("step").success  # ~/step belongs to lockstep
 
 
