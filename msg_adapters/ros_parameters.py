@@ -74,14 +74,15 @@ def declare_driveline(node, overrides: dict[str, object]) -> list[str]:
                 for field in SHAFT_FIELDS]
     settable += [f"clutches.{clutch}.{name}" for clutch in _names(listed["clutches"])
                  for name in CLUTCH_PARAMETERS]
-    for name in given + [name for name in settable if name not in overrides]:
+    declared = given + [name for name in settable if name not in overrides]
+    for name in declared:
         graph = is_graph_name(name)
         node.declare_parameter(name, overrides.get(name), ParameterDescriptor(
             name=name, dynamic_typing=True, read_only=graph,
             description="driveline graph: read-only while running" if graph else
             "driveline section (README: Drivelines); unset: the top-level value. Takes "
             "effect at the next step."))
-    return given + [name for name in settable if name not in overrides]
+    return declared
 
 
 def _names(listed: object) -> list[str]:

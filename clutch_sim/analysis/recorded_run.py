@@ -195,19 +195,22 @@ def _driveline_signals(messages: dict, params: Params) -> dict[str, float]:
                        f"{shaft.name}.speed": joints.velocity[i],
                        f"{shaft.name}.effort": joints.effort[i]})
     for clutch in params.driveline.clutches:
-        prefix = f"{clutch.name}/"
-        values[prefix + "temperature_c"] = messages[prefix + "temperature"].temperature
-        values.update({prefix + topic: messages[prefix + topic].data for topic in FLOAT_TOPICS})
-        values.update({prefix + topic: float(messages[prefix + topic].data)
-                       for topic in BOOL_TOPICS})
+        values.update(_clutch_signals(messages, f"{clutch.name}/"))
+    return values
+
+
+def _clutch_signals(messages: dict, prefix: str = "") -> dict[str, float]:
+    """One clutch's signals from the messages of its topics (`prefix`: a driveline
+    clutch's `<name>/`)."""
+    values = {prefix + "temperature_c": messages[prefix + "temperature"].temperature}
+    values.update({prefix + topic: messages[prefix + topic].data for topic in FLOAT_TOPICS})
+    values.update({prefix + topic: float(messages[prefix + topic].data)
+                   for topic in BOOL_TOPICS})
     return values
 
 
 def _signals(messages: dict) -> dict[str, float]:
     joints = messages["joint_states"]
-    values = {"base_angle": joints.position[0], "follower_angle": joints.position[1],
-              "base_speed": joints.velocity[0], "follower_speed": joints.velocity[1],
-              "temperature_c": messages["temperature"].temperature}
-    values.update({topic: messages[topic].data for topic in FLOAT_TOPICS})
-    values.update({topic: float(messages[topic].data) for topic in BOOL_TOPICS})
-    return values
+    return {"base_angle": joints.position[0], "follower_angle": joints.position[1],
+            "base_speed": joints.velocity[0], "follower_speed": joints.velocity[1],
+            **_clutch_signals(messages)}

@@ -55,6 +55,13 @@ class SummaryBuilder:
         self._open: Engagement | None = None
         self._start_time_s = 0.0
 
+    @property
+    def duration_s(self) -> float:
+        return self.summary.duration_s
+
+    def format(self) -> str:
+        return format_summary(self.summary)
+
     def add(self, sample: Sample) -> None:
         summary, previous = self.summary, self._previous
         if previous is None:

@@ -119,6 +119,7 @@ class DrivelinePlant:
         self._input_slots = ([(what, clutch_index[name]) for name in self.clutch_names
                               for what in ("normal_force", "shift_force")]
                              + [("torque", index[name]) for name in self.shaft_names])
+        self._input_names = command_names(params)
         self.inputs: tuple[float, ...] | None = None
         self.set_inputs(tuple(0.0 if what != "torque" else shafts[i].torque_nm
                               for what, i in self._input_slots))
@@ -152,7 +153,7 @@ class DrivelinePlant:
         """Commands for the coming steps in command order; every value must be finite."""
         if inputs is self.inputs:
             return
-        for name, value in zip(command_names(self.params), inputs, strict=True):
+        for name, value in zip(self._input_names, inputs, strict=True):
             if not math.isfinite(value):
                 raise ValueError(f"input {name} must be finite, got {value}")
         self.inputs = inputs
@@ -230,17 +231,23 @@ class DrivelinePlant:
         clutches not in `locked`."""
         torques = [t - b * w for t, b, w in
                    zip(self._torques_nm, self._dampings, shaft_speeds, strict=True)]
-        for k, clutch in enumerate(self.clutches):
+        for k, (base, follower) in enumerate(self._ends):
             if k in locked:
                 continue
-            base, follower = self._ends[k]
-            torque = decision.holding_nm.get(k)
-            if torque is None:
-                torque = (-decision.directions[k] * decision.kinetic_nm[k]
-                          - clutch._drag_nm_s * (shaft_speeds[follower] - shaft_speeds[base]))
+            torque = self._unlocked_torque_nm(k, decision,
+                                              shaft_speeds[follower] - shaft_speeds[base])
             torques[follower] += torque
             torques[base] -= torque
         return torques
+
+    def _unlocked_torque_nm(self, k: int, decision: _Decision, slip_rad_s: float) -> float:
+        """The torque unlocked clutch k puts on its follower: a tie-up's holding torque, or
+        the kinetic torque against its slip direction and the viscous drag."""
+        holding_nm = decision.holding_nm.get(k)
+        if holding_nm is not None:
+            return holding_nm
+        return (-decision.directions[k] * decision.kinetic_nm[k]
+                - self.clutches[k]._drag_nm_s * slip_rad_s)
 
     def _constraint_torques(self, topology: Topology, shaft_speeds: list[float],
                             decision: _Decision) -> dict[int, float]:
@@ -633,12 +640,9 @@ class DrivelinePlant:
             clutch = self.clutches[k]
             if k in topology.locked:
                 slip, torque_nm = 0.0, constraint[k]
-            elif k in decision.holding_nm:
-                slip, torque_nm = 0.0, decision.holding_nm[k]
             else:
-                slip = topology.slip(k, self._speeds)
-                torque_nm = (-decision.directions[k] * decision.kinetic_nm[k]
-                             - clutch._drag_nm_s * slip)
+                slip = 0.0 if k in decision.holding_nm else topology.slip(k, self._speeds)
+                torque_nm = self._unlocked_torque_nm(k, decision, slip)
             clutches.append(ClutchSample(
                 slip, torque_nm, decision.forces_n[k], clutch.temperature_k,
                 abs(slip * decision.kinetic_nm[k]), clutch.heat_j, k in topology.locked,

@@ -36,6 +36,16 @@ def temperature_c(sample: Sample) -> float:
     return sample.temperature_k - KELVIN_AT_ZERO_CELSIUS
 
 
+def clutch_signals(clutch, prefix: str = "") -> dict[str, float]:
+    """One clutch's published values from a Sample or a ClutchSample (the same field names);
+    `prefix`: a driveline clutch's `<name>/`."""
+    values = {prefix + "temperature_c": temperature_c(clutch)}
+    values.update({prefix + topic: getattr(clutch, field) for topic, field in FLOAT_TOPICS.items()})
+    values.update({prefix + topic: float(getattr(clutch, field))
+                   for topic, field in BOOL_TOPICS.items()})
+    return values
+
+
 def signals(sample: Sample | DrivelineSample, shaft_names: list[str] = (),
             clutch_names: list[str] = ()) -> dict[str, float]:
     """Every published value of the sample, booleans as 0.0 / 1.0 (a driveline's by the
@@ -46,16 +56,8 @@ def signals(sample: Sample | DrivelineSample, shaft_names: list[str] = (),
             values.update({f"{name}.angle": shaft.angle_rad, f"{name}.speed": shaft.speed_rad_s,
                            f"{name}.effort": shaft.effort_nm})
         for name, clutch in zip(clutch_names, sample.clutches, strict=True):
-            values[f"{name}/temperature_c"] = temperature_c(clutch)
-            values.update({f"{name}/{topic}": getattr(clutch, field)
-                           for topic, field in FLOAT_TOPICS.items()})
-            values.update({f"{name}/{topic}": float(getattr(clutch, field))
-                           for topic, field in BOOL_TOPICS.items()})
+            values.update(clutch_signals(clutch, f"{name}/"))
         return values
-    values = {"base_angle": sample.base_angle_rad, "follower_angle": sample.follower_angle_rad,
-              "base_speed": sample.base_speed_rad_s,
-              "follower_speed": sample.follower_speed_rad_s,
-              "temperature_c": temperature_c(sample)}
-    values.update({topic: getattr(sample, field) for topic, field in FLOAT_TOPICS.items()})
-    values.update({topic: float(getattr(sample, field)) for topic, field in BOOL_TOPICS.items()})
-    return values
+    return {"base_angle": sample.base_angle_rad, "follower_angle": sample.follower_angle_rad,
+            "base_speed": sample.base_speed_rad_s,
+            "follower_speed": sample.follower_speed_rad_s, **clutch_signals(sample)}

@@ -2,7 +2,7 @@
 
 import argparse
 
-from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder, format_summary
+from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder
 from clutch_sim.config.params_file import load_params
 from clutch_sim.run.csv_output import CsvSink, csv_columns, write_parameters_beside
 from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
@@ -42,9 +42,7 @@ def run(args: argparse.Namespace) -> int:
     except BaseException:
         if csv_sink:
             csv_sink.abandon()
-            duration_s = (summary.summary.duration_s if driveline is None
-                          else summary.duration_s)
-            print(f"clutch-sim simulate: run stopped at t = {duration_s:.4f} s; "
+            print(f"clutch-sim simulate: run stopped at t = {summary.duration_s:.4f} s; "
                   f"rows so far kept in {csv_sink.partial_path}")
         if recorder:
             recorder.close()
@@ -52,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         raise
     if csv_sink:
         csv_sink.finish()
-    print(format_summary(summary.summary) if driveline is None else summary.format())
+    print(summary.format())
     if csv_sink:
         print(f"csv                 {csv_sink.path}")
         if driveline is not None:
