@@ -18,6 +18,7 @@ setup(
     version="0.1.0",
     packages=find_packages(include=["clutch_sim", "clutch_sim.*", "msg_adapters",
                                     "msg_adapters.*"]),
+    package_data={"msg_adapters": ["fastdds_prompt_acks.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -26,6 +27,9 @@ setup(
         ("share/" + package_name + "/config/drivelines", glob("config/drivelines/*.yaml")),
         ("share/" + package_name + "/config/drivelines/scenarios",
          glob("config/drivelines/scenarios/*.yaml")),
+        ("share/" + package_name + "/config/ros2_control",
+         glob("config/ros2_control/*.yaml") + glob("config/ros2_control/*.xacro")
+         + glob("config/ros2_control/*.launch.py")),
         ("share/" + package_name + "/launch", glob("launch/*.py")),
     ],
     python_requires=">=3.11",
@@ -45,6 +49,7 @@ setup(
         "console_scripts": [
             "clutch_sim_node = msg_adapters.node:main",
             "clutch-sim = msg_adapters.cli.main:main",
+            "clutch-sim-controller = msg_adapters.engagement_controller:main",
         ],
     },
 )

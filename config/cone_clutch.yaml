@@ -136,9 +136,20 @@
       step_rate: 10000.0
       # [Hz] Output (publish / CSV row) rate; 0 < value <= 100000; applies at_start
       publish_rate: 1000.0
-      # realtime: advance with the wall clock; lockstep: advance one publish period per ~/step call
-      # (realtime | lockstep); applies at_start
+      # realtime: advance with the wall clock; lockstep: advance sim.periods_per_step publish
+      # periods per ~/step call; triggered: advance one publish period per message on
+      # sim.trigger_topic (README: Triggered lockstep) (realtime | lockstep | triggered); applies
+      # at_start
       mode: realtime
+      # triggered mode: the command topic whose every message applies the commands of the coming
+      # period and advances the plant one publish period (a command topic of the plant, or
+      # joint_commands); applies at_start
+      trigger_topic: normal_force
+      # lockstep mode: publish periods one ~/step call advances; 1 <= value <= 1e+06; applies live
+      periods_per_step: 1
+      # lockstep mode: a ~/step call publishes the state of every period it advances, not only the
+      # last; applies live
+      publish_every_period: false
       # [s] Age after which a command falls back to its default (force 0, torques to
       # plant.*_torque); 0 disables; 0 <= value <= 1e+06; applies live
       command_timeout: 0.0
@@ -156,6 +167,17 @@
       base_name: base_shaft
       # JointState name of the follower shaft; applies at_start
       follower_name: follower_shaft
+      # JointState name of the clutch actuator: its joint_commands effort is the normal force
+      # (physical_signal) or the shift force (conserving_port); applies at_start
+      actuator_name: clutch_actuator
+      # joint_commands: the joints that have an effort command interface; the i-th effort value
+      # belongs to the i-th of them in the message's name order. Not set: the actuator joint alone
+      # (a driveline's: every clutch); applies at_start
+      effort_command_joints: [clutch_actuator]
+      # joint_states also carries the actuator joint (a driveline's: one per clutch, named after
+      # it): position = linkage position (m), velocity = linkage speed (m/s), effort = applied
+      # normal force (N); applies at_start
+      publish_actuator: false
     record:
       # Record the run to a rosbag2 bag (MCAP); applies at_start
       enabled: false

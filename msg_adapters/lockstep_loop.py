@@ -1,5 +1,6 @@
-"""The lockstep loop: the plant stands still and the node ticks only in answer to ~/step
-(its service callback); in between, the loop serves the executor and writes the bag."""
+"""The lockstep loop: the plant stands still and the node ticks only in answer to ~/step, or
+in the triggered mode to a message on its trigger topic (in their callbacks); in between,
+the loop serves the executor and writes the bag."""
 
 SPIN_TIMEOUT_S = 0.1  # how soon a stop request is noticed while nothing arrives
 

@@ -5,27 +5,21 @@ builds the messages, realtime_loop and lockstep_loop tick it; this module wires
 subscriptions, publishers, services and parameters, and main() picks the loop.
 """
 
-import itertools
 import json
-import os
-import signal
 import sys
 from datetime import datetime
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMessage
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.bag import BagError
 from clutch_sim.config.driveline import is_driveline_name
 from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
@@ -33,6 +27,7 @@ from clutch_sim.config.schema import PARAMETERS_BY_NAME
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.commands import command_refusal
 from clutch_sim.run.headless import settle_heap
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, joint_inputs, read_joint_commands
 from clutch_sim.run.loop_health import LoopHealth
 from clutch_sim.run.recording_names import EVENTS_TOPIC
 from clutch_sim.run.session import Event, Session
@@ -48,6 +43,7 @@ from msg_adapters.ros_parameters import (
     declare_driveline,
     plain_value,
 )
+from msg_adapters.ros_program import EXIT_BAD_START, create_node, shut_down, start_ros
 from msg_adapters.scheduling import keep_heap_resident, set_fifo_priority, set_timer_slack
 
 NODE_NAME = "clutch_sim"
@@ -58,8 +54,8 @@ class ClutchSimNode(Node):
 
     def __init__(self, **node_options):
         super().__init__(NODE_NAME, **node_options)
-        declare_all(self)
         overrides = {name: p.value for name, p in self._parameter_overrides.items()}
+        declare_all(self, overrides)
         self._driveline_names = declare_driveline(self, overrides)
         self.params = validate(current_values(self, self._driveline_names, set(overrides)))
         self.mode = self.params["sim.mode"]
@@ -69,17 +65,40 @@ class ClutchSimNode(Node):
         self.session = Session(self.params)
         self.loop_health = LoopHealth(to_ns(self.session.period_s))
         self._recording_error = ""
+        # Realtime without /clock, the node stamps with its own ROS clock: its time at start
+        # plus the simulated time, so the run lines up with the rest of the system. With
+        # /clock, and in lockstep, stamps are the simulated time (README: Time).
+        self.time_offset_ns = (self.get_clock().now().nanoseconds
+                               if self.mode == "realtime" and not self.params["sim.publish_clock"]
+                               else 0)
         self._state_encoder = StateEncoder(self.params, self.get_name(),
-                                           with_clock=self.params["sim.publish_clock"])
+                                           with_clock=self.params["sim.publish_clock"],
+                                           stamp_offset_ns=self.time_offset_ns)
+        self._trigger_topic = self._checked_trigger_topic()
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for name in self.session.commands.names:
             self.create_subscription(Float64, name, self._command_callback(name), reliable)
+        self.create_subscription(JointState, JOINT_COMMANDS_TOPIC, self._on_joint_commands,
+                                 reliable)
+        self._warned_joints: set[str] = set()  # unknown names and layouts warned about once
+        # The last states stay available to a subscriber that joins later with
+        # transient_local durability (volatile subscribers match too): so a controller started
+        # after a triggered node still receives the state at t = 0 it must answer. Triggered,
+        # only the last one, the state awaiting an answer.
+        state_qos = QoSProfile(depth=1 if self.mode == "triggered" else 10,
+                               reliability=ReliabilityPolicy.RELIABLE,
+                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._state_publishers = {
-            topic: self.create_publisher(kind, topic, reliable)
+            topic: self.create_publisher(kind, topic, state_qos)
             for topic, kind in state_types(self.params).items()}
         if self.params["sim.publish_clock"]:
             self._state_publishers["clock"] = self.create_publisher(ClockMessage, "/clock",
-                                                                    reliable)
+                                                                    state_qos)
+        # joint_states (then /clock) last: a controller answers joint_states, and by then
+        # the other topics of the period have been published.
+        self._publish_order = sorted(self._state_publishers,
+                                     key=lambda role: ("joint_states", "clock").index(role) + 1
+                                     if role in ("joint_states", "clock") else 0)
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                             reliable)
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -96,8 +115,9 @@ class ClutchSimNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.recorder = self._start_recorder() if self.params["record.enabled"] else None
         # The state at t = 0. A lockstep node publishes only in answer to ~/step, so every
-        # message a controller receives belongs to a call it made.
-        self.tick(publish=self.mode == "realtime")
+        # message a controller receives belongs to a call it made; a triggered one publishes
+        # it for the controller's first command.
+        self.tick(publish=self.mode != "lockstep")
 
     def _refuse_unknown_overrides(self) -> None:
         """A parameters file or -p naming no parameter is refused as the validator refuses
@@ -105,6 +125,15 @@ class ClutchSimNode(Node):
         for name, parameter in self._parameter_overrides.items():
             if not (self.has_parameter(name) or name.startswith("qos_overrides.")):
                 raise unknown_parameter(name, parameter.value)
+
+    def _checked_trigger_topic(self) -> str:
+        """sim.trigger_topic, which must be a command topic of this plant."""
+        topic = self.params["sim.trigger_topic"]
+        topics = (*self.session.commands.names, JOINT_COMMANDS_TOPIC)
+        if self.mode == "triggered" and topic not in topics:
+            raise ParameterError("sim.trigger_topic", topic,
+                                 "must be a command topic of this plant: " + ", ".join(topics))
+        return topic if self.mode == "triggered" else ""
 
     @property
     def clutch_names(self) -> list[str]:
@@ -119,36 +148,70 @@ class ClutchSimNode(Node):
 
     # Inputs -------------------------------------------------------------------------------
     def _command_callback(self, name: str):
+        triggers = name == self._trigger_topic
+
         def on_command(message: Float64) -> None:
             self.session.receive(name, message.data)  # judged again when the tick applies it
-            refusal = command_refusal(name, message.data, self.session.commands.limits)
-            if refusal:
-                self.get_logger().warning(
-                    f"rejected {name} command {message.data:g} ({refusal}); keeping the last "
-                    "good value", throttle_duration_sec=1.0)
+            self._warn_if_rejected(name, message.data)
+            if triggers:
+                self.tick(commands_first=True)
         return on_command
 
+    def _warn_if_rejected(self, name: str, value: float) -> None:
+        refusal = command_refusal(name, value, self.session.commands.limits)
+        if refusal:
+            self.get_logger().warning(
+                f"rejected {name} command {value:g} ({refusal}); keeping the last good value",
+                throttle_duration_sec=1.0)
+
+    def _on_joint_commands(self, message: JointState) -> None:
+        """ros2_control's commands (clutch_sim.run.joint_commands): unknown joints and a
+        refused layout are warned about once each, bad values like a Float64 command's."""
+        commands = read_joint_commands(self.params, message.name, message.position,
+                                       message.velocity, message.effort)
+        for name in commands.unknown:
+            self._warn_once(name, f"joint_commands: ignoring '{name}', no joint of this plant")
+        if commands.refusal:
+            self._warn_once("", f"joint_commands: message refused: {commands.refusal}")
+        for name, value in joint_inputs(self.params, self.session.plant, commands.efforts):
+            self._warn_if_rejected(name, value)
+        self.session.receive_joint_commands(commands)
+        if self._trigger_topic == JOINT_COMMANDS_TOPIC:
+            self.tick(commands_first=True)
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned_joints:
+            self._warned_joints.add(key)
+            self.get_logger().warning(text)
+
     # Stepping -----------------------------------------------------------------------------
-    def tick(self, periods: int = 1, publish: bool = True) -> None:
-        """Advance `periods` publish periods, apply what arrived, record, publish once. A
-        stopped plant keeps publishing its last finite state, stamped with the time."""
-        tick = self.session.tick(periods)
+    def tick(self, periods: int = 1, publish: bool = True, commands_first: bool = False) -> None:
+        """Advance `periods` publish periods, apply what arrived (before the advance with
+        `commands_first`), record, publish once. A stopped plant keeps publishing its last
+        finite state, stamped with the time."""
+        tick = self.session.tick(periods, commands_first)
         if tick.stop:
             self.get_logger().error(f"{tick.stop}; ~/reset restarts it")
-        states = self._state_encoder.encode(tick.sample)
+        states = self._state_encoder.encode(tick.sample, tick.actuator_speeds_m_s)
         if self.recorder is not None:
             self.recorder.record_tick(tick, states)
         if publish:
-            for role, data in states.items():
-                self._state_publishers[role].publish(data)  # bytes: published as they are
+            for role in self._publish_order:
+                self._state_publishers[role].publish(states[role])  # bytes, as they are
 
     # Services: requests take effect at the next tick, like commands ----------------------
     def _on_step(self, request, response):
         if self.mode != "lockstep":
             response.success = False
-            response.message = "sim.mode is realtime: ~/step only advances a lockstep node"
+            response.message = (f"sim.mode is {self.mode}: ~/step only advances a lockstep "
+                                "node")
             return response
-        self.tick()
+        periods = self.params["sim.periods_per_step"]
+        if self.params["sim.publish_every_period"]:
+            for _ in range(periods):
+                self.tick()
+        else:
+            self.tick(periods)  # one tick: the plant holds the inputs over all the periods
         response.success = not self.stopped_reason
         response.message = self.stopped_reason or repr(self.session.time_s)
         return response
@@ -199,8 +262,7 @@ class ClutchSimNode(Node):
                                       recording_error)
         self._diagnostics_publisher.publish(message)
         if self.recorder is not None:
-            self.recorder.record_message("diagnostics", message,
-                                         to_ns(self.session.time_s))
+            self.recorder.record_message("diagnostics", message, self.session.time_s)
 
     # Recording ----------------------------------------------------------------------------
     def _start_recorder(self):
@@ -208,7 +270,8 @@ class ClutchSimNode(Node):
         report it in the log and in diagnostics (ERROR)."""
         path = self.params["record.path"] or datetime.now().strftime(
             "clutch_sim_%Y_%m_%d-%H_%M_%S")
-        topics = {name: self.resolve_topic_name(name) for name in self.session.commands.names}
+        topics = {name: self.resolve_topic_name(name)
+                  for name in (*self.session.commands.names, JOINT_COMMANDS_TOPIC)}
         topics.update({role: publisher.topic_name
                        for role, publisher in self._state_publishers.items()})
         topics[EVENTS_TOPIC] = f"{self.get_fully_qualified_name()}/{EVENTS_TOPIC}"
@@ -217,6 +280,7 @@ class ClutchSimNode(Node):
         try:
             recorder = Recorder(path, overwrite=self.params["record.overwrite"],
                                 topic_names=topics, extra_types=extra_types, params=self.params,
+                                time_offset_ns=self.time_offset_ns,
                                 run_info={"source": "node", "mode": self.mode,
                                           "command_timeout": "applies",
                                           "namespace": self.get_namespace(),
@@ -242,38 +306,15 @@ class ClutchSimNode(Node):
             self.get_logger().info(f"bag closed: {self.recorder.bag_dir}")
 
 
-def missing_params_file(argv: list[str]) -> str:
-    """What is wrong with the first --params-file that cannot be read ('' if none)."""
-    for option, path in itertools.pairwise(argv):
-        if option == "--params-file" and not os.access(path, os.R_OK):
-            reason = "does not exist" if not os.path.exists(path) else "cannot be read"
-            return f"parameters file '{path}' {reason}"
-    return ""
-
-
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     set_timer_slack(1)  # before rclpy.init, so the middleware's threads inherit it
     keep_heap_resident()  # before rclpy.init, so the middleware's buffers follow it too
-    problem = missing_params_file(argv)
-    if problem:
-        print(f"clutch_sim_node: {problem}", file=sys.stderr)
-        return 2
-    try:
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except _rclpy.RCLError as error:  # e.g. a parameters file that is not valid YAML
-        print(f"clutch_sim_node: cannot start: {str(error).split(', at ')[0]}",
-              file=sys.stderr)
-        return 2
-    stop = []
-    signal.signal(signal.SIGINT, lambda *_: stop.append("SIGINT"))
-    signal.signal(signal.SIGTERM, lambda *_: stop.append("SIGTERM"))
-    try:
-        node = ClutchSimNode()
-    except (ParameterError, PlantStop) as error:
-        print(f"clutch_sim_node: invalid parameters: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
+    stop = start_ros("clutch_sim_node", argv)
+    node = stop is not None and create_node("clutch_sim_node", ClutchSimNode,
+                                            (ParameterError, PlantStop))
+    if not node:
+        return EXIT_BAD_START
     executor = EventsExecutor()
     executor.add_node(node)
     scheduling = ""
@@ -289,8 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     node.get_logger().info(
         f"running in {node.mode} mode: step {node.params['sim.step_rate']:g} Hz, publish "
         f"{node.params['sim.publish_rate']:g} Hz{scheduling}")
-    loop = RealtimeLoop(node, executor) if node.mode == "realtime" else LockstepLoop(node,
-                                                                                      executor)
+    loop = (RealtimeLoop if node.mode == "realtime" else LockstepLoop)(node, executor)
     try:
         loop.run(lambda: not stop)
     finally:
@@ -298,9 +338,7 @@ def main(argv: list[str] | None = None) -> int:
             node.get_logger().info(
                 f"loop statistics {json.dumps(node.loop_health.statistics())}")
         node.close_recording()
-        executor.shutdown(timeout_sec=0.5)
-        node.destroy_node()
-        rclpy.try_shutdown()
+        shut_down(executor, node)
     return 0
 
 

@@ -13,12 +13,14 @@ from pathlib import Path
 
 import yaml
 from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
 
 from clutch_sim import __version__
 from clutch_sim.bag import BagError, BagWriter, qos_profile
 from clutch_sim.config.parameters import Params
 from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.recording_names import (
     COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
@@ -28,9 +30,10 @@ from clutch_sim.run.recording_names import (
     METADATA_SCENARIO,
     METADATA_STATISTICS,
     PLANT_STOPPED_ACTION,
+    RUN_TIME_OFFSET_NS,
 )
 from clutch_sim.run.session import Tick, TickObserver
-from clutch_sim.sim_time import to_ns
+from clutch_sim.sim_time import split_ns, to_ns
 from msg_adapters.messages import cdr
 from msg_adapters.messages.definitions import message_definition, type_description_hash
 from msg_adapters.messages.state_messages import StateEncoder, state_types
@@ -47,10 +50,13 @@ class Recorder:
 
     def __init__(self, bag_dir: str | Path, *, overwrite: bool, topic_names: dict[str, str],
                  extra_types: dict | None = None, params: Params, run_info: dict[str, str],
-                 scenario_document: dict | None = None, frame_id: str = "clutch_sim"):
+                 scenario_document: dict | None = None, frame_id: str = "clutch_sim",
+                 time_offset_ns: int = 0):
         """`frame_id` is the Temperature frame of headless runs' states (see
-        headless_observer)."""
+        headless_observer). Messages are logged at the simulated time plus `time_offset_ns`
+        (a realtime node's ROS time at start), which the run's metadata keeps."""
         self._params, self._frame_id = params, frame_id
+        self.time_offset_ns = time_offset_ns
         self.writer = BagWriter(bag_dir, overwrite=overwrite)
         self.error = ""
         self._pending: list[tuple[int, bytes, int, int]] = []  # BagWriter.write_batch's
@@ -63,7 +69,8 @@ class Recorder:
 
     def _start(self, topic_names, extra_types, params, run_info, scenario_document) -> None:
         types = {**{name: Float64 for name in command_defaults(params)},
-                 **state_types(params), EVENTS_TOPIC: String, **extra_types}
+                 JOINT_COMMANDS_TOPIC: JointState, **state_types(params),
+                 EVENTS_TOPIC: String, **extra_types}
         self._channels = {}
         for role, topic in topic_names.items():
             kind = type_name(types[role])
@@ -81,7 +88,7 @@ class Recorder:
                                      {"yaml": yaml.safe_dump(scenario_document, sort_keys=False)})
         self.writer.add_metadata(METADATA_RUN, {
             "version": __version__, "started_at": datetime.now(UTC).isoformat(),
-            **run_info})
+            RUN_TIME_OFFSET_NS: str(self.time_offset_ns), **run_info})
 
     @property
     def bag_dir(self) -> Path:
@@ -92,7 +99,7 @@ class Recorder:
         StateEncoder.encode gives them."""
         if self.error:
             return
-        time_ns = to_ns(tick.time_s)
+        time_ns = self.time_offset_ns + to_ns(tick.time_s)
         queue, channels = self._pending, self._channels
         for event in tick.events:
             payload = {"action": event.action,
@@ -100,31 +107,43 @@ class Recorder:
                        **({"clutch": event.clutch} if event.clutch else {})}
             queue.append((channels[EVENTS_TOPIC], cdr.encode_string(json.dumps(payload)),
                           time_ns, time_ns))
-        notes = [{"action": COMMAND_REJECTED_ACTION, "command": name, "value": repr(value),
-                  "reason": reason} for name, value, reason in tick.rejected]
+        notes = [{"action": COMMAND_REJECTED_ACTION, "command": name,
+                  **({} if value is None else {"value": repr(value)}), "reason": reason}
+                 for name, value, reason in tick.rejected]
         if tick.stop:
             notes.append({"action": PLANT_STOPPED_ACTION, "reason": tick.stop})
         for payload in notes:
             queue.append((channels[EVENTS_TOPIC], cdr.encode_string(json.dumps(payload)),
                           time_ns, time_ns))
-        for name, value in tick.commands:
-            queue.append((channels[name], cdr.encode_float64(value), time_ns, time_ns))
+        for message in tick.messages:
+            if message.topic == JOINT_COMMANDS_TOPIC:
+                # As applied: the accepted joints with their efforts (so a non-finite one
+                # never reaches the bag), read back by the same rule as the arrived message.
+                names, efforts = zip(*message.efforts, strict=True)
+                data = cdr.encode_joint_state(*split_ns(time_ns), "", names, efforts=efforts)
+            else:
+                (_, value), = message.commands
+                data = cdr.encode_float64(value)
+            queue.append((channels[message.topic], data, time_ns, time_ns))
         for role, data in states.items():
             queue.append((channels[role], data, time_ns, time_ns))
 
     def headless_observer(self) -> TickObserver:
         """A tick observer for runs without a node: record each tick and write it at once."""
         encoder = StateEncoder(self._params, self._frame_id,
-                               with_clock="clock" in self._channels)
+                               with_clock="clock" in self._channels,
+                               stamp_offset_ns=self.time_offset_ns)
 
         def record(tick: Tick) -> None:
-            self.record_tick(tick, encoder.encode(tick.sample))
+            self.record_tick(tick, encoder.encode(tick.sample, tick.actuator_speeds_m_s))
             self.write_pending()
         return record
 
-    def record_message(self, role: str, message, time_ns: int) -> None:
-        """Queue another message (e.g. diagnostics), serialised by rclpy."""
+    def record_message(self, role: str, message, time_s: float) -> None:
+        """Queue another message (e.g. diagnostics), serialised by rclpy, logged at the
+        simulated time `time_s`."""
         if not self.error:
+            time_ns = self.time_offset_ns + to_ns(time_s)
             self._pending.append((self._channels[role], serialize_message(message), time_ns,
                                   time_ns))
 

@@ -11,6 +11,7 @@ from clutch_sim.config.driveline import (
     is_graph_name,
     is_replaced_name,
 )
+from clutch_sim.config.joints import EFFORT_COMMAND_JOINTS, implied_effort_command_joints
 from clutch_sim.config.schema import (
     AT_START,
     BOOL,
@@ -21,13 +22,15 @@ from clutch_sim.config.schema import (
     PARAMETERS,
     PATH,
     STRING,
+    STRING_LIST,
     ParamSpec,
 )
 
 _TYPES = {FLOAT: ParameterType.PARAMETER_DOUBLE, INT: ParameterType.PARAMETER_INTEGER,
           FLOAT_LIST: ParameterType.PARAMETER_DOUBLE_ARRAY, BOOL: ParameterType.PARAMETER_BOOL,
           ENUM: ParameterType.PARAMETER_STRING, STRING: ParameterType.PARAMETER_STRING,
-          PATH: ParameterType.PARAMETER_STRING}
+          PATH: ParameterType.PARAMETER_STRING,
+          STRING_LIST: ParameterType.PARAMETER_STRING_ARRAY}
 _APPLIES = {"live": "takes effect at the next step",
             "on_reset": "takes effect at the next ~/reset",
             "at_start": "read-only while running"}
@@ -48,10 +51,13 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
         dynamic_typing=True)
 
 
-def declare_all(node) -> None:
-    """Declare every parameter with its default; params-file overrides apply here."""
+def declare_all(node, overrides: dict[str, object]) -> None:
+    """Declare every parameter with its default (`joints.effort_command_joints`: the one
+    the `overrides` imply); params-file overrides apply here."""
     for spec in PARAMETERS:
-        default = list(spec.default) if spec.kind == FLOAT_LIST else spec.default
+        default = list(spec.default) if spec.kind in (FLOAT_LIST, STRING_LIST) else spec.default
+        if spec.name == EFFORT_COMMAND_JOINTS:
+            default = implied_effort_command_joints(overrides)
         node.declare_parameter(spec.name, default, descriptor(spec))
 
 

@@ -1,9 +1,16 @@
 """Fixtures shared by every test: the CLI as a process, and lockstep nodes with a
 controller-like client. Paths and process helpers live in support.py."""
 
+import os
+
 import pytest
 
-from support import NodeProcess, run_cli, unique_domain_id
+from support import ROOT, NodeProcess, run_cli, unique_domain_id
+
+# Prompt acknowledgements for the commands this process publishes and waits for (before any
+# participant exists); node processes get their own environment without it (support.py).
+os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
+                      str(ROOT / "msg_adapters" / "fastdds_prompt_acks.xml"))
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from rcl_interfaces.msg import Parameter, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 from std_srvs.srv import Trigger
@@ -46,11 +46,15 @@ class Controller:
         self.ns = namespace.rstrip("/")
         self.service_prefix = f"{self.ns}/{node_name}"
         reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        # transient_local: also the last state of a triggered node, published before we
+        # joined (the node's state publishers offer it in every mode).
+        latched = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.state_topics = dict(state_topics)
         self.received: dict[str, list] = {topic: [] for topic in state_topics}
         for topic, kind in state_topics.items():
             self.node.create_subscription(kind, f"{self.ns}/{topic}",
-                                          self.received[topic].append, reliable)
+                                          self.received[topic].append, latched)
         self.diagnostics: list[DiagnosticArray] = []
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append,
                                       reliable)
@@ -89,17 +93,30 @@ class Controller:
                         "the node's side of the services")
 
     def publish(self, name: str, value: float, topic: str | None = None) -> None:
-        """Publish a command and wait until the node has acknowledged it (reliable QoS), so
-        a following ~/step surely sees it."""
-        topic = topic or f"{self.ns}/{name}"
+        """Publish a Float64 command and wait until the node has acknowledged it."""
+        self.publish_message(topic or f"{self.ns}/{name}", Float64(data=value))
+
+    def publish_joint_commands(self, names, efforts, positions=(), velocities=()) -> None:
+        """A JointState on joint_commands, stamped, as ros2_control's topic system writes
+        it; acknowledged by the node before this returns."""
+        message = JointState(name=list(names), effort=[float(v) for v in efforts],
+                             position=[float(v) for v in positions],
+                             velocity=[float(v) for v in velocities])
+        message.header.stamp = self.node.get_clock().now().to_msg()
+        self.publish_message(f"{self.ns}/joint_commands", message)
+
+    def publish_message(self, topic: str, message) -> None:
+        """Publish and wait until the node has acknowledged it (reliable QoS), so a
+        following ~/step surely sees it."""
         if topic not in self.publishers:
             publisher = self.node.create_publisher(
-                Float64, topic, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+                type(message), topic,
+                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
             self.publishers[topic] = publisher
             self.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0,
                             f"a subscriber on {topic}")
         publisher = self.publishers[topic]
-        publisher.publish(Float64(data=value))
+        publisher.publish(message)
         if not publisher.wait_for_all_acked(rclpy.duration.Duration(seconds=10)):
             raise TimeoutError(f"{topic} was not acknowledged")
 

@@ -24,6 +24,7 @@ def child_env(domain_id: int | None = None, **extra: str) -> dict[str, str]:
     """The environment of a child process: this one's, the repository importable, and the
     ROS domain id when given."""
     env = {**os.environ, "PYTHONPATH": str(ROOT), **extra}
+    env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)  # the test process's own (conftest.py)
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     return env

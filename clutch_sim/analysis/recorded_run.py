@@ -13,6 +13,7 @@ from clutch_sim.config.parameters import ParameterError, Params, validate
 from clutch_sim.model.driveline import ClutchSample, DrivelineSample, ShaftSample
 from clutch_sim.model.plant import Sample
 from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.recording_names import (
     COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
@@ -21,6 +22,7 @@ from clutch_sim.run.recording_names import (
     METADATA_SCENARIO,
     METADATA_STATISTICS,
     PLANT_STOPPED_ACTION,
+    RUN_TIME_OFFSET_NS,
     run_topic_names,
     state_roles,
 )
@@ -40,7 +42,9 @@ class RecordedTick:
     instant (a recording cut short by a kill)."""
 
     time_ns: int
-    commands: list[tuple[str, float]] = field(default_factory=list)
+    # In arrival order: (name, value) of a Float64 command, (JOINT_COMMANDS_TOPIC, the
+    # (joint, effort) pairs) of a joint_commands message.
+    commands: list[tuple[str, object]] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
     signals: dict[str, float] = field(default_factory=dict)
     rejected: list[str] = field(default_factory=list)  # names of the commands rejected
@@ -55,6 +59,11 @@ class RecordedRun:
     statistics: dict[str, str]
     topic_names: dict[str, str]
     ticks: list[RecordedTick]
+
+    @property
+    def time_offset_ns(self) -> int:
+        """What the run added to the simulated time to log and stamp its messages."""
+        return int(self.info.get(RUN_TIME_OFFSET_NS, "0"))
 
     def samples(self) -> list[Sample]:
         """The recorded states of a single-clutch run as Samples (heat: see _HeatTrack)."""
@@ -144,36 +153,47 @@ def load_run(bag_dir: str | Path) -> RecordedRun:
         raise BagError(f"bag {bag_dir}: its recorded parameters are unusable ({error})") from None
     info = bag.metadata[METADATA_RUN]
     scenario_text = bag.metadata.get(METADATA_SCENARIO, {}).get("yaml")
-    names = run_topic_names(info.get("namespace", "/clutch"), info.get("node", "clutch_sim"),
-                            params)
-    return RecordedRun(bag, params, info, yaml.safe_load(scenario_text) if scenario_text else None,
-                       bag.metadata.get(METADATA_STATISTICS, {}), names,
-                       _ticks(bag, names, params))
+    namespace = info.get("namespace", "/clutch")
+    names = run_topic_names(namespace, info.get("node", "clutch_sim"), params)
+    joint_commands = f"{namespace.rstrip('/')}/{JOINT_COMMANDS_TOPIC}"
+    if bag.messages(joint_commands):  # a node run that took ros2_control commands
+        names[JOINT_COMMANDS_TOPIC] = joint_commands
+    run = RecordedRun(bag, params, info, yaml.safe_load(scenario_text) if scenario_text else None,
+                      bag.metadata.get(METADATA_STATISTICS, {}), names, [])
+    run.ticks = _ticks(bag, names, params, run.time_offset_ns)
+    return run
 
 
-def _ticks(bag: RecordedBag, names: dict[str, str], params: Params) -> list[RecordedTick]:
-    """One RecordedTick per recorded joint_states message (every tick publishes one)."""
-    ticks = {m.log_time_ns: RecordedTick(m.log_time_ns)
+def _ticks(bag: RecordedBag, names: dict[str, str], params: Params,
+           offset_ns: int) -> list[RecordedTick]:
+    """One RecordedTick per recorded joint_states message (every tick publishes one), at
+    its simulated time: the log time less the run's offset, in integers."""
+    ticks = {m.log_time_ns - offset_ns: RecordedTick(m.log_time_ns - offset_ns)
              for m in bag.messages(names["joint_states"])}
-    for name in command_defaults(params):
-        for recorded in bag.messages(names[name]):
-            _tick_at(ticks, recorded.log_time_ns).commands.append((name, recorded.message.data))
+    arrivals = [(recorded, name, recorded.message.data) for name in command_defaults(params)
+                for recorded in bag.messages(names[name])]
+    arrivals += [(recorded, JOINT_COMMANDS_TOPIC,
+                  tuple(zip(recorded.message.name, recorded.message.effort, strict=True)))
+                 for recorded in bag.messages(names.get(JOINT_COMMANDS_TOPIC, ""))]
+    for recorded, topic, payload in sorted(arrivals, key=lambda arrival: arrival[0].index):
+        _tick_at(ticks, recorded.log_time_ns - offset_ns).commands.append((topic, payload))
     for recorded in bag.messages(names[EVENTS_TOPIC]):
         payload = json.loads(recorded.message.data)
         if payload["action"] == PLANT_STOPPED_ACTION:
             continue  # what the plant did, not a request: re-simulation stops by itself
         if payload["action"] == COMMAND_REJECTED_ACTION:
-            _tick_at(ticks, recorded.log_time_ns).rejected.append(payload["command"])
+            _tick_at(ticks, recorded.log_time_ns - offset_ns).rejected.append(
+                payload["command"])
             continue  # a rejected command changed nothing
-        _tick_at(ticks, recorded.log_time_ns).events.append(
+        _tick_at(ticks, recorded.log_time_ns - offset_ns).events.append(
             Event(payload["action"], payload.get("changes", {}), payload.get("clutch", "")))
     roles = state_roles(params)
-    states = {role: {m.log_time_ns: m.message for m in bag.messages(names[role])}
+    states = {role: {m.log_time_ns - offset_ns: m.message for m in bag.messages(names[role])}
               for role in roles}
     for time_ns, tick in ticks.items():
         messages = {role: states[role].get(time_ns) for role in roles}
         if all(message is not None for message in messages.values()):
-            tick.signals = (_signals(messages) if params.driveline is None
+            tick.signals = (_signals(messages, params) if params.driveline is None
                             else _driveline_signals(messages, params))
     return [ticks[t] for t in sorted(ticks)]
 
@@ -209,8 +229,11 @@ def _clutch_signals(messages: dict, prefix: str = "") -> dict[str, float]:
     return values
 
 
-def _signals(messages: dict) -> dict[str, float]:
+def _signals(messages: dict, params: Params) -> dict[str, float]:
+    """The single clutch's signals; joints read by name."""
     joints = messages["joint_states"]
-    return {"base_angle": joints.position[0], "follower_angle": joints.position[1],
-            "base_speed": joints.velocity[0], "follower_speed": joints.velocity[1],
+    by_name = {name: i for i, name in enumerate(joints.name)}
+    base, follower = by_name[params["joints.base_name"]], by_name[params["joints.follower_name"]]
+    return {"base_angle": joints.position[base], "follower_angle": joints.position[follower],
+            "base_speed": joints.velocity[base], "follower_speed": joints.velocity[follower],
             **_clutch_signals(messages)}

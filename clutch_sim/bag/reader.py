@@ -19,6 +19,7 @@ from clutch_sim.bag.layout import find_mcap_file
 class RecordedMessage:
     log_time_ns: int
     message: object  # decoded: attributes as in the ROS message
+    index: int = 0  # its position among all messages read, in file order
 
 
 @dataclass
@@ -44,11 +45,12 @@ def read_bag(bag_dir: str | Path, topics: set[str] | None = None,
             reader = make_reader(stream, decoder_factories=[DecoderFactory()])
             for record in reader.iter_metadata():
                 bag.metadata[record.name] = dict(record.metadata)
-            for schema, channel, message, decoded in reader.iter_decoded_messages(
-                    topics=sorted(topics) if topics else None, log_time_order=False):
+            for index, (schema, channel, message, decoded) in enumerate(
+                    reader.iter_decoded_messages(topics=sorted(topics) if topics else None,
+                                                 log_time_order=False)):
                 bag.types[channel.topic] = schema.name
                 bag.topics.setdefault(channel.topic, []).append(
-                    RecordedMessage(message.log_time, decoded))
+                    RecordedMessage(message.log_time, decoded, index))
                 if keep_raw:
                     bag.raw.setdefault(channel.topic, []).append((message.log_time, message.data))
     except (McapError, struct.error, EOFError, ValueError) as error:  # a damaged file

@@ -9,7 +9,15 @@ schema.
 
 import textwrap
 
-from clutch_sim.config.schema import BOOL, ENUM, FLOAT_LIST, PARAMETERS, PATH, ParamSpec
+from clutch_sim.config.schema import (
+    BOOL,
+    ENUM,
+    FLOAT_LIST,
+    PARAMETERS,
+    PATH,
+    STRING_LIST,
+    ParamSpec,
+)
 
 HEADER = """\
 # clutch_sim parameters: every parameter with its default, unit, range and meaning.
@@ -31,6 +39,8 @@ def _value_text(spec: ParamSpec) -> str:
         return "true" if value else "false"
     if spec.kind == FLOAT_LIST:
         return "[" + ", ".join(repr(v) for v in value) + "]"
+    if spec.kind == STRING_LIST:
+        return "[" + ", ".join(value) + "]"
     if spec.kind == PATH and not value:
         return '""'
     return str(value) if spec.kind == ENUM or isinstance(value, str) else repr(value)

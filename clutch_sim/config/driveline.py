@@ -16,9 +16,12 @@ from clutch_sim.config.values import ParameterError, check_range, coerce
 
 DRIVELINE_SECTIONS = ("driveline", "shafts", "clutches", "gears")
 _LISTS = {"shafts": "shaft", "clutches": "clutch", "gears": "gear"}
-# The single-clutch plant's parameters that the driveline sections replace.
-REPLACED_SECTIONS = ("plant", "joints")
-REPLACED_PARAMETERS = ("initial.base_speed", "initial.follower_speed")
+# The single-clutch plant's parameters that the driveline sections replace (a driveline's
+# joints are its shafts and clutches, by name; joints.effort_command_joints and
+# joints.publish_actuator still apply).
+REPLACED_SECTIONS = ("plant",)
+REPLACED_PARAMETERS = ("initial.base_speed", "initial.follower_speed", "joints.base_name",
+                       "joints.follower_name", "joints.actuator_name")
 # What each clutch takes from the top level unless it sets its own value.
 CLUTCH_SECTIONS = ("geometry", "friction", "thermal", "shift_linkage", "faults")
 CLUTCH_PARAMETERS = tuple(spec.name for spec in PARAMETERS

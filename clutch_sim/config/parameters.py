@@ -15,6 +15,11 @@ from clutch_sim.config.driveline import (
     is_replaced_name,
     resolve_driveline,
 )
+from clutch_sim.config.joints import (
+    EFFORT_COMMAND_JOINTS,
+    check_joints,
+    resolved_effort_command_joints,
+)
 from clutch_sim.config.schema import PARAMETERS, PARAMETERS_BY_NAME, defaults
 from clutch_sim.config.values import ParameterError, check_range, coerce
 
@@ -40,6 +45,11 @@ class Params(Mapping):
 
     def __len__(self) -> int:
         return len(self._values)
+
+    @property
+    def given(self) -> Mapping[str, object]:
+        """The values the parameter set was given (the rest are defaults)."""
+        return self._given
 
     def replace(self, changes: Mapping[str, object]) -> "Params":
         """A validated copy with `changes` applied on top of the values given so far
@@ -72,7 +82,7 @@ def validate(values: Mapping[str, object]) -> Params:
     driveline_values = {name: value for name, value in values.items()
                         if is_driveline_name(name)}
     if not driveline_values:
-        return Params(_validate_single(top), values)
+        return _with_joints(Params(_validate_single(top), values))
     for name, value in top.items():
         if is_replaced_name(name):
             raise ParameterError(name, value, "not used with a driveline: the driveline.*, "
@@ -81,7 +91,15 @@ def validate(values: Mapping[str, object]) -> Params:
     merged = _validate_single(top)
     driveline = resolve_driveline(driveline_values, merged, top,
                                   lambda clutch: Params(_validate_single(clutch), clutch))
-    return Params({**merged, **driveline_values}, values, driveline)
+    return _with_joints(Params({**merged, **driveline_values}, values, driveline))
+
+
+def _with_joints(params: Params) -> Params:
+    """`params` holding the effort command joints that apply, checked."""
+    resolved = Params({**params, EFFORT_COMMAND_JOINTS: resolved_effort_command_joints(
+        params, params.given)}, params.given, params.driveline)
+    check_joints(resolved)
+    return resolved
 
 
 def _validate_single(values: Mapping[str, object]) -> dict[str, object]:

@@ -12,6 +12,7 @@ BOOL = "bool"
 STRING = "string"
 ENUM = "enum"
 FLOAT_LIST = "float_list"
+STRING_LIST = "string_list"
 PATH = "path"  # a string that may be empty
 
 # When a changed value takes effect in a running node.
@@ -211,9 +212,20 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     _positive("sim.publish_rate", 1000.0, "Hz", "Output (publish / CSV row) rate", 1e5,
               applies=AT_START),
     # Node only: ignored by the headless model.
-    _enum("sim.mode", ("realtime", "lockstep"),
-          "realtime: advance with the wall clock; lockstep: advance one publish period per "
-          "~/step call", applies=AT_START),
+    _enum("sim.mode", ("realtime", "lockstep", "triggered"),
+          "realtime: advance with the wall clock; lockstep: advance sim.periods_per_step "
+          "publish periods per ~/step call; triggered: advance one publish period per message "
+          "on sim.trigger_topic (README: Triggered lockstep)", applies=AT_START),
+    ParamSpec("sim.trigger_topic", STRING, "normal_force", "",
+              "triggered mode: the command topic whose every message applies the commands "
+              "of the coming period and advances the plant one publish period (a command "
+              "topic of the plant, or joint_commands)", applies=AT_START),
+    ParamSpec("sim.periods_per_step", INT, 1, "",
+              "lockstep mode: publish periods one ~/step call advances", minimum=1,
+              maximum=1_000_000),
+    _flag("sim.publish_every_period", False,
+          "lockstep mode: a ~/step call publishes the state of every period it advances, "
+          "not only the last"),
     _non_negative("sim.command_timeout", 0.0, "s",
                   "Age after which a command falls back to its default (force 0, torques to "
                   "plant.*_torque); 0 disables", 1e6),
@@ -232,6 +244,18 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               "JointState name of the base shaft", applies=AT_START),
     ParamSpec("joints.follower_name", STRING, "follower_shaft", "",
               "JointState name of the follower shaft", applies=AT_START),
+    ParamSpec("joints.actuator_name", STRING, "clutch_actuator", "",
+              "JointState name of the clutch actuator: its joint_commands effort is the "
+              "normal force (physical_signal) or the shift force (conserving_port)",
+              applies=AT_START),
+    ParamSpec("joints.effort_command_joints", STRING_LIST, ("clutch_actuator",), "",
+              "joint_commands: the joints that have an effort command interface; the i-th "
+              "effort value belongs to the i-th of them in the message's name order. Not "
+              "set: the actuator joint alone (a driveline's: every clutch)", applies=AT_START),
+    _flag("joints.publish_actuator", False,
+          "joint_states also carries the actuator joint (a driveline's: one per clutch, named "
+          "after it): position = linkage position (m), velocity = linkage speed (m/s), effort "
+          "= applied normal force (N)", applies=AT_START),
     # Recording (node only; the headless runner records with --record).
     _flag("record.enabled", False, "Record the run to a rosbag2 bag (MCAP)", applies=AT_START),
     ParamSpec("record.path", PATH, "", "",

@@ -2,7 +2,17 @@
 
 import math
 
-from clutch_sim.config.schema import BOOL, ENUM, FLOAT, FLOAT_LIST, INT, PATH, STRING, ParamSpec
+from clutch_sim.config.schema import (
+    BOOL,
+    ENUM,
+    FLOAT,
+    FLOAT_LIST,
+    INT,
+    PATH,
+    STRING,
+    STRING_LIST,
+    ParamSpec,
+)
 
 
 class ParameterError(ValueError):
@@ -47,6 +57,13 @@ def coerce(spec: ParamSpec, value: object) -> object:
         if not isinstance(value, str) or not value.strip():
             raise ParameterError(spec.name, value, "must be a non-empty string")
         return value
+    if spec.kind == STRING_LIST:
+        if not (isinstance(value, (list, tuple)) and value
+                and all(isinstance(v, str) and v.strip() for v in value)):
+            raise ParameterError(spec.name, value, "must be a list of non-empty strings")
+        if len(set(value)) != len(value):
+            raise ParameterError(spec.name, value, "must not name one entry twice")
+        return tuple(value)
     if spec.kind == PATH:
         if not isinstance(value, str):
             raise ParameterError(spec.name, value, "must be a string")

@@ -42,6 +42,12 @@ class ConeClutch:
         self._configure_clutch(params)
         self._command_force_n = 0.0
 
+    @property
+    def actuator_kind(self) -> str:
+        """The command the clutch's actuator takes: the normal force (physical_signal) or the
+        force on the shift linkage body (conserving_port)."""
+        return "shift_force" if self.conserving_port else "normal_force"
+
     def _configure_clutch(self, params: Params) -> None:
         """Derived constants of the parameters that take effect live."""
         self._radius_m = effective_radius_m(params["geometry.outer_diameter"],

@@ -177,6 +177,15 @@ class DrivelinePlant:
                  for listed, k in enumerate(self._listed_clutches)]
         return [(name, c) for name, c in named if not clutch or name == clutch]
 
+    def actuator_command(self, clutch: str) -> str:
+        """The input the actuator of `clutch` commands: its normal force or shift force."""
+        ((_, named),) = self._named_clutches(clutch)
+        return f"{clutch}/{named.actuator_kind}"
+
+    def actuator_speeds_m_s(self) -> tuple[float, ...]:
+        """Each clutch's shift linkage speed, as listed."""
+        return tuple(named.linkage.speed_m_s for _, named in self._named_clutches(""))
+
     def fault_refusal(self, clutch: str = "") -> str:
         """Why an external fault trigger of `clutch` ('' for every clutch whose fault is
         enabled) would be refused now ('' if one would fire)."""
@@ -697,6 +706,12 @@ class TwoShaftDriveline:
 
     def advance(self, steps: int) -> None:
         self._plant.advance(steps)
+
+    def actuator_command(self, clutch: str) -> str:
+        return f"{clutch}/{self._plant.actuator_command()}"
+
+    def actuator_speeds_m_s(self) -> tuple[float, ...]:
+        return self._plant.actuator_speeds_m_s()
 
     def fault_refusal(self, clutch: str = "") -> str:
         if clutch not in ("", *self.clutch_names):

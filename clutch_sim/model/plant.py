@@ -239,6 +239,14 @@ class ClutchPlant(ConeClutch):
         self.follower_angle_rad += dt * wf_new
         return max(0.0, friction_on_base_nm * 0.5 * (slip + slip_new) * dt)
 
+    def actuator_command(self, clutch: str = "") -> str:
+        """The input the actuator of the clutch commands (`clutch`: none but the one)."""
+        return self.actuator_kind
+
+    def actuator_speeds_m_s(self) -> tuple[float, ...]:
+        """The shift linkage's speed (0 unless it is a body: conserving_port)."""
+        return (self.linkage.speed_m_s,)
+
     def sample(self) -> Sample:
         """The outputs at the current instant, for the current inputs."""
         decision = self._decide()

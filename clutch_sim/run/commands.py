@@ -117,6 +117,11 @@ class CommandInputs:
         self._unchanged = None
         return ""
 
+    def refuse(self, topic: str, reason: str) -> None:
+        """Count a message refused whole (a joint_commands message of the wrong layout)."""
+        self.health.rejected[topic] = self.health.rejected.get(topic, 0) + 1
+        self.health.last_rejection = f"{topic} message ({reason})"
+
     def inputs(self, now_s: float) -> tuple:
         """The inputs to hold from `now_s` on (the same object while nothing changed)."""
         if self._unchanged is not None and self.timeout_s == 0.0:

@@ -9,6 +9,10 @@ METADATA_SCENARIO = "clutch_sim.scenario"
 METADATA_RUN = "clutch_sim.run"
 METADATA_STATISTICS = "clutch_sim.statistics"
 METADATA_CLUTCHES = "clutch_sim.clutches"  # a driveline's resolved values per clutch
+# In the run record: what was added to the simulated time to log and stamp the messages
+# (integer ns: a realtime node's ROS time at start, else 0). Readers subtract it in integers
+# before any float conversion: at 1.7e9 s a double resolves only about 0.24 us.
+RUN_TIME_OFFSET_NS = "time_offset_ns"
 EVENTS_TOPIC = "events"
 # On the events topic beside the applied requests, what the node did with its inputs (no
 # inputs themselves): the plant stopped; a command was rejected (its value as text, since a

@@ -14,6 +14,7 @@ simulated time runs on, and a reset brings it back. Nothing non-finite is ever s
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample, make_plant
@@ -25,6 +26,7 @@ from clutch_sim.run.commands import (
     command_limits,
     inputs_factory,
 )
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, JointCommands, joint_inputs
 from clutch_sim.sim_time import time_at_step_s
 
 
@@ -39,17 +41,33 @@ class Event:
     clutch: str = ""
 
 
+class AppliedMessage(NamedTuple):
+    """One arrived command message as a tick applied it: the accepted (input, value) pairs,
+    and for a joint_commands message the accepted (joint, effort) pairs they came from."""
+
+    topic: str  # a Float64 command's own name, or JOINT_COMMANDS_TOPIC
+    commands: tuple[tuple[str, float], ...]
+    efforts: tuple[tuple[str, float], ...] = ()
+
+
 @dataclass
 class Tick:
     """What one tick applied and produced."""
 
     time_s: float
     periods: int  # publish periods advanced to reach time_s (0 for the first tick)
-    commands: list[tuple[str, float]]  # the accepted ones, in arrival order
+    messages: list[AppliedMessage]  # in arrival order, each with something accepted
     events: list[Event]
     sample: Sample
+    actuator_speeds_m_s: tuple[float, ...]  # each clutch's shift linkage speed
     stop: str = ""  # why the plant stopped at this tick ('' if it did not stop here)
-    rejected: list[tuple[str, float, str]] = field(default_factory=list)  # name, value, why
+    # Rejected commands (name, value, why); a refused joint_commands message has value None.
+    rejected: list[tuple[str, float | None, str]] = field(default_factory=list)
+
+    @property
+    def commands(self) -> list[tuple[str, float]]:
+        """The accepted commands, in arrival order."""
+        return [command for message in self.messages for command in message.commands]
 
 
 TickObserver = Callable[[Tick], None]
@@ -67,12 +85,14 @@ class Session:
         self.period_s = 1.0 / params["sim.publish_rate"]
         self.observers: list[TickObserver] = []
         self.ticks = 0
-        self._pending_commands: list[tuple[str, float]] = []
+        # (topic, value) of a Float64 command, (JOINT_COMMANDS_TOPIC, JointCommands).
+        self._pending_messages: list[tuple[str, float | JointCommands]] = []
         self._pending_events: list[Event] = []
         self.stopped_reason = ""  # why the plant stands still until a reset ('' if running)
         self._held_steps = 0  # steps of simulated time passed since the plant stopped
         # An initial state the plant cannot sample (a table out of range) is refused here.
         self.last_sample = _checked(self.plant.sample(), self.plant)
+        self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
 
     def _new_commands(self) -> CommandInputs:
         timeout_s = self._timeout_override
@@ -95,7 +115,12 @@ class Session:
     def receive(self, name: str, value: float) -> None:
         """A command value, applied at the next tick (a non-finite value, or one beyond its
         limit, is rejected then)."""
-        self._pending_commands.append((name, value))
+        self._pending_messages.append((name, value))
+
+    def receive_joint_commands(self, commands: JointCommands) -> None:
+        """A joint_commands message as read, applied at the next tick like the commands it
+        holds (a refused one is counted then)."""
+        self._pending_messages.append((JOINT_COMMANDS_TOPIC, commands))
 
     def request(self, event: Event) -> None:
         """An event, applied at the next tick before the commands."""
@@ -106,40 +131,71 @@ class Session:
         it would fire)."""
         return self.plant.fault_refusal(clutch) if clutch else self.plant.fault_refusal()
 
-    def tick(self, periods: int = 1) -> Tick:
+    def tick(self, periods: int = 1, commands_first: bool = False) -> Tick:
         """Advance `periods` publish periods (none on the very first tick), apply what is
-        pending, and sample; a stopped session only lets the time run on."""
+        pending, and sample; a stopped session only lets the time run on. With
+        `commands_first`, what is pending is applied before the advance instead, so the
+        plant holds it over these periods (the triggered lockstep mode)."""
         periods = periods if self.ticks else 0
         was_stopped = bool(self.stopped_reason)
+        applied = self._apply_pending() if commands_first else None
         self._advance(periods * self.steps_per_period)
         self.ticks += 1
-        events, self._pending_events = self._pending_events, []
-        commands, self._pending_commands = self._pending_commands, []
-        for event in events:
-            self._apply(event)
-        time_s = self.time_s
-        accepted, rejected = [], []
-        for name, value in commands:
-            refusal = self.commands.receive(name, value, time_s)
-            if refusal:
-                rejected.append((name, value, refusal))
-            else:
-                accepted.append((name, value))
-        inputs = self.commands.inputs(time_s)
+        events, messages, rejected = applied or self._apply_pending()
         if not self.stopped_reason:
             try:
-                self.plant.set_inputs(inputs)
+                self.plant.set_inputs(self.commands.inputs(self.time_s))
                 self.last_sample = _checked(self.plant.sample(), self.plant)
+                self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
             except PlantStop as error:
                 self._stop(error)
+        time_s = self.time_s
         sample = self.last_sample
         if self.stopped_reason:
             sample = sample._replace(time_s=time_s)  # the last finite state, stamped now
         stop = self.stopped_reason if self.stopped_reason and not was_stopped else ""
-        tick = Tick(time_s, periods, accepted, events, sample, stop, rejected)
+        tick = Tick(time_s, periods, messages, events, sample, self.last_actuator_speeds_m_s,
+                    stop, rejected)
         for observer in self.observers:
             observer(tick)
         return tick
+
+    def _apply_pending(self) -> tuple[list[Event], list[AppliedMessage], list[tuple]]:
+        """Apply the pending events, then the commands in arrival order, at the current
+        time (the plant holds the inputs from now on); returns what was applied and the
+        rejected commands."""
+        events, self._pending_events = self._pending_events, []
+        arrived, self._pending_messages = self._pending_messages, []
+        for event in events:
+            self._apply(event)
+        time_s = self.time_s
+        messages, rejected = [], []
+        for topic, payload in arrived:
+            if topic != JOINT_COMMANDS_TOPIC:
+                pairs, efforts = [(topic, payload)], [()]
+            elif payload.refusal:
+                self.commands.refuse(topic, payload.refusal)
+                rejected.append((topic, None, payload.refusal))
+                continue
+            else:
+                pairs = joint_inputs(self.params, self.plant, payload.efforts)
+                efforts = payload.efforts
+            accepted, accepted_efforts = [], []
+            for (name, value), effort in zip(pairs, efforts, strict=True):
+                refusal = self.commands.receive(name, value, time_s)
+                if refusal:
+                    rejected.append((name, value, refusal))
+                else:
+                    accepted.append((name, value))
+                    accepted_efforts += [effort] if effort else []
+            if accepted:
+                messages.append(AppliedMessage(topic, tuple(accepted), tuple(accepted_efforts)))
+        if not self.stopped_reason:
+            try:
+                self.plant.set_inputs(self.commands.inputs(time_s))
+            except PlantStop as error:
+                self._stop(error)
+        return events, messages, rejected
 
     def _advance(self, steps: int) -> None:
         if self.stopped_reason:
@@ -175,6 +231,14 @@ class Session:
             self.commands.limits = command_limits(self.params)
         else:
             raise ValueError(f"unknown event action {event.action!r}")
+
+
+def _checked_speeds(plant) -> tuple[float, ...]:
+    speeds = plant.actuator_speeds_m_s()
+    if all(map(math.isfinite, speeds)):
+        return speeds
+    bad = next(speed for speed in speeds if not math.isfinite(speed))
+    raise StateLimitError(f"output shift linkage speed is {bad}")
 
 
 def _checked(sample: Sample | DrivelineSample, plant) -> Sample | DrivelineSample:

@@ -1,6 +1,7 @@
 """`clutch-sim demo`: the whole loop end to end. A realtime node with the default
-configuration, recording; a stand-in controller driving it from the default scenario in a
-separate process; then the review summary and its figure."""
+configuration, recording; a controller in the loop in a separate process: the example
+engagement controller (`clutch-sim-controller`) closing the loop on the measured slip, or the
+scenario player driving the inputs open loop; then the review summary and its figure."""
 
 import argparse
 import signal
@@ -18,6 +19,8 @@ from msg_adapters.package_files import config_file
 from msg_adapters.ros_parameters import override_argument
 
 NAMESPACE = "/clutch"
+LOCKED_FOR_S = 0.5  # the controller in the loop: how long the demo runs on after the lock
+CONTROLLER_TIMEOUT_S = 60.0
 # The shipped drivelines and the scenario each is demonstrated with.
 DRIVELINE_SCENARIOS = {"launch": "launch.yaml", "dct": "dct_upshift.yaml",
                        "chain": "chain_sequence.yaml"}
@@ -34,7 +37,73 @@ def _stop(node: subprocess.Popen) -> None:
         node.wait()
 
 
-HELP = "node + stand-in controller + recording + review, end to end"
+def _play_scenario(scenario_path: Path, duration_s: float) -> str:
+    """The scenario player in its own process; what went wrong ('' if nothing)."""
+    print(f"[demo] driving it from {scenario_path} ({duration_s:g} s)")
+    try:
+        driver = subprocess.run(
+            [sys.executable, "-m", "msg_adapters.cli", "drive", "--scenario",
+             str(scenario_path), "--namespace", NAMESPACE], timeout=duration_s + 60,
+            check=False)
+    except subprocess.TimeoutExpired:
+        return "the driver did not finish in time"
+    return "the driver failed; see above" if driver.returncode else ""
+
+
+def _run_controller(scenario_path: Path) -> str:
+    """The example engagement controller in its own process, closing the loop from the
+    scenario's initial state, until the clutch has been locked LOCKED_FOR_S; what went
+    wrong ('' if nothing)."""
+    print(f"[demo] engaging it with clutch-sim-controller from the initial state of "
+          f"{scenario_path}")
+    controller = subprocess.Popen([sys.executable, "-m", "msg_adapters.engagement_controller",
+                                   "--ros-args", "-r", f"__ns:={NAMESPACE}"])
+    try:
+        return _wait_for_lock()
+    finally:
+        _stop(controller)
+
+
+def _wait_for_lock() -> str:
+    """Until the node has reported the clutch locked for LOCKED_FOR_S of wall time."""
+    import time
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
+    from std_msgs.msg import Bool
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("clutch_sim_demo", context=context)
+    locked_since: list[float] = []
+
+    def on_locked(message: Bool) -> None:
+        if not message.data:
+            locked_since.clear()
+        elif not locked_since:
+            locked_since.append(time.monotonic())
+
+    node.create_subscription(Bool, f"{NAMESPACE}/locked", on_locked,
+                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    deadline = time.monotonic() + CONTROLLER_TIMEOUT_S
+    try:
+        while not locked_since or time.monotonic() - locked_since[0] < LOCKED_FOR_S:
+            if time.monotonic() > deadline:
+                return f"the clutch did not lock within {CONTROLLER_TIMEOUT_S:g} s"
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown(timeout_sec=0.5)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    print(f"[demo] locked; stopping {LOCKED_FOR_S:g} s later")
+    return ""
+
+
+HELP = "node + controller in the loop + recording + review, end to end"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -43,6 +112,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--driveline", choices=sorted(DRIVELINE_SCENARIOS),
                         help="a shipped driveline (config/drivelines/) with its scenario, in "
                              "place of --params and the default scenario")
+    parser.add_argument("--player", choices=("controller", "scenario"),
+                        help="what drives the node: the example engagement controller (the "
+                             "default for the single clutch) or the scenario player (the "
+                             "default with --scenario or --driveline)")
     parser.add_argument("--output", metavar="DIR",
                         help="bag directory (default: clutch_sim_demo_<date>-<time>)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing DIR")
@@ -55,6 +128,10 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigFileError("demo: --driveline and --params exclude each other")
         args.params = str(config_file(f"drivelines/{args.driveline}.yaml"))
         default_scenario = f"drivelines/scenarios/{DRIVELINE_SCENARIOS[args.driveline]}"
+    player = args.player or ("scenario" if args.scenario or args.driveline else "controller")
+    if player == "controller" and args.driveline:
+        raise ConfigFileError("demo: the example controller engages a single clutch: use "
+                              "--player scenario with --driveline")
     scenario_path = Path(args.scenario or config_file(default_scenario))
     scenario = load_scenario(scenario_path)
     # A scenario the node would refuse (an initial state or inputs beyond the limits of its
@@ -73,19 +150,15 @@ def run(args: argparse.Namespace) -> int:
     print(f"[demo] starting the clutch_sim node in {NAMESPACE} (realtime, recording to {bag})")
     node = subprocess.Popen(node_args)
     try:
-        print(f"[demo] driving it from {scenario_path} ({scenario.duration_s:g} s)")
-        driver = subprocess.run(
-            [sys.executable, "-m", "msg_adapters.cli", "drive", "--scenario",
-             str(scenario_path), "--namespace", NAMESPACE], timeout=scenario.duration_s + 60,
-            check=False)
-        if driver.returncode != 0:
-            print("[demo] the driver failed; see above", file=sys.stderr)
-            return 1
-    except subprocess.TimeoutExpired:
-        print("[demo] the driver did not finish in time", file=sys.stderr)
-        return 1
+        if player == "controller":
+            problem = _run_controller(scenario_path)
+        else:
+            problem = _play_scenario(scenario_path, scenario.duration_s)
     finally:
         _stop(node)
+    if problem:
+        print(f"[demo] {problem}", file=sys.stderr)
+        return 1
     from clutch_sim.analysis.review_plot import write_run_plot  # matplotlib: 0.6 s
 
     recorded = load_run(bag)

@@ -48,9 +48,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _start_recorder(args, recorded, params):
+    from clutch_sim.run.recording_names import RUN_TIME_OFFSET_NS
     from msg_adapters.recorder import Recorder
 
     info = {**recorded.info, "source": "resimulate", "resimulated_from": str(recorded.bag.path)}
-    info.pop("started_at", None)
+    for written_by_the_recorder in ("started_at", RUN_TIME_OFFSET_NS):
+        info.pop(written_by_the_recorder, None)
+    # On the recorded timeline, so the two bags line up.
     return Recorder(args.record, overwrite=args.overwrite, topic_names=recorded.topic_names,
-                    params=params, run_info=info, scenario_document=recorded.scenario_document)
+                    params=params, run_info=info, scenario_document=recorded.scenario_document,
+                    time_offset_ns=recorded.time_offset_ns)

@@ -9,6 +9,7 @@ for both.
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
+from clutch_sim.config.joints import actuator_joints, shaft_joints
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
@@ -32,40 +33,54 @@ def state_types(params: Params) -> dict[str, type]:
 class StateEncoder:
     """The state messages of one publish period as CDR bytes, keyed by role (as
     `state_types` names them), and 'clock' (rosgraph_msgs/Clock) if `with_clock`. All carry
-    the sample's simulated stamp."""
+    the sample's stamp."""
 
-    def __init__(self, params: Params, frame_id: str, with_clock: bool = False):
+    def __init__(self, params: Params, frame_id: str, with_clock: bool = False,
+                 stamp_offset_ns: int = 0):
         """Joint names from `params` (a driveline's: its shaft names); `frame_id` is the
         Temperature header's frame (a driveline clutch's: `<frame_id>/<clutch>`; JointState's
-        stays empty)."""
+        stays empty). Stamps are the simulated time plus `stamp_offset_ns` (README: Time)."""
+        self._stamp_offset_ns = stamp_offset_ns
         driveline = params.driveline
         if driveline is None:
-            joint_names = (params["joints.base_name"], params["joints.follower_name"])
             self._clutches = None
             self._temperature_encoder = cdr.TemperatureEncoder(frame_id)
         else:
-            joint_names = tuple(shaft.name for shaft in driveline.shafts)
             self._clutches = [(clutch.name, cdr.TemperatureEncoder(f"{frame_id}/{clutch.name}"))
                               for clutch in driveline.clutches]
+        self._with_actuators = params["joints.publish_actuator"]
+        joint_names = shaft_joints(params) + (
+            actuator_joints(params) if self._with_actuators else ())
         self._joint_encoder = cdr.JointStateEncoder(joint_names)
         self._with_clock = with_clock
 
-    def encode(self, sample: Sample | DrivelineSample) -> dict[str, bytes]:
+    def encode(self, sample: Sample | DrivelineSample,
+               actuator_speeds_m_s: tuple[float, ...] = ()) -> dict[str, bytes]:
         """Effort is the net clutch (and gear) torque on each shaft (the single clutch's:
         -tau_c on the base), the temperature in degrees Celsius; the stamp is the sample's
-        time, whole nanoseconds."""
-        sec, nanosec = split_ns(to_ns(sample.time_s))
+        time, whole nanoseconds. With joints.publish_actuator, each clutch's actuator joint
+        follows the shafts: linkage position (m), `actuator_speeds_m_s`, applied normal
+        force (N)."""
+        sec, nanosec = split_ns(self._stamp_offset_ns + to_ns(sample.time_s))
         if self._clutches is None:
-            states = {"joint_states": self._joint_encoder.encode(
-                sec, nanosec, (sample.base_angle_rad, sample.follower_angle_rad),
-                (sample.base_speed_rad_s, sample.follower_speed_rad_s),
-                (-sample.clutch_torque_nm, sample.clutch_torque_nm))}
+            clutches = (sample,)
+            positions = [sample.base_angle_rad, sample.follower_angle_rad]
+            velocities = [sample.base_speed_rad_s, sample.follower_speed_rad_s]
+            efforts = [-sample.clutch_torque_nm, sample.clutch_torque_nm]
+        else:
+            clutches, shafts = sample.clutches, sample.shafts
+            positions = [s.angle_rad for s in shafts]
+            velocities = [s.speed_rad_s for s in shafts]
+            efforts = [s.effort_nm for s in shafts]
+        if self._with_actuators:
+            positions += [clutch.shift_position_m for clutch in clutches]
+            velocities += actuator_speeds_m_s
+            efforts += [clutch.normal_force_n for clutch in clutches]
+        states = {"joint_states": self._joint_encoder.encode(sec, nanosec, positions,
+                                                             velocities, efforts)}
+        if self._clutches is None:
             self._encode_clutch(states, "", sample, self._temperature_encoder, sec, nanosec)
         else:
-            shafts = sample.shafts
-            states = {"joint_states": self._joint_encoder.encode(
-                sec, nanosec, tuple(s.angle_rad for s in shafts),
-                tuple(s.speed_rad_s for s in shafts), tuple(s.effort_nm for s in shafts))}
             for (name, encoder), clutch in zip(self._clutches, sample.clutches, strict=True):
                 self._encode_clutch(states, f"{name}/", clutch, encoder, sec, nanosec)
         if self._with_clock:

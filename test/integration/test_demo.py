@@ -15,12 +15,15 @@ def test_demo_engages_locks_heats_up_and_leaves_bag_and_plot(tmp_path):
     result = run_cli("demo", "--output", str(bag), timeout_s=120.0, cwd=tmp_path, env=env)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "engagement 1" in result.stdout and "locked after" in result.stdout
+    assert "engaging it with clutch-sim-controller" in result.stdout  # closed loop
     plot = tmp_path / "demo.png"
     assert plot.read_bytes()[:4] == b"\x89PNG"
     review = json.loads(run_cli("review", str(bag), "--json", env=env).stdout)
     [engagement] = review["engagements"]
     assert engagement["lock_s"] is not None
-    # Realtime: the driver's timing varies, the physics does not.
+    # The controller's 0.3 s profile, stretched by whatever the loaded VM stalls it.
+    assert 0.1 < engagement["time_to_lock_s"] < 3.0
+    # Realtime: the controller's timing varies, the physics does not.
     assert review["final_base_speed_rad_s"] == review["final_follower_speed_rad_s"]
     assert abs(review["final_base_speed_rad_s"] - 200.0 / 3.0) < 1e-9
     assert abs(engagement["slip_energy_j"] - 0.5 * (0.1 * 0.2 / 0.3) * 200.0**2) < 1e-6

@@ -25,7 +25,7 @@ def test_colcon_build_installs_the_ros_package(tmp_path):
                             check=False)
     assert result.returncode == 0, result.stdout + result.stderr
     prefix = workspace / "install" / "clutch_sim"
-    for script in ("clutch_sim_node", "clutch-sim"):
+    for script in ("clutch_sim_node", "clutch-sim", "clutch-sim-controller"):
         assert (prefix / "lib" / "clutch_sim" / script).exists(), script  # for ros2 run
     share = prefix / "share" / "clutch_sim"
     assert (share / "package.xml").exists()
@@ -34,6 +34,9 @@ def test_colcon_build_installs_the_ros_package(tmp_path):
     assert (share / "config" / "scenarios" / "engagement.yaml").exists()
     assert (share / "config" / "drivelines" / "dct.yaml").exists()
     assert (share / "config" / "drivelines" / "scenarios" / "dct_upshift.yaml").exists()
+    assert (share / "config" / "ros2_control" / "clutch_sim_ros2_control.launch.py").exists()
+    assert (share / "config" / "ros2_control" / "clutch_sim.ros2_control.xacro").exists()
+    assert list(prefix.rglob("msg_adapters/fastdds_prompt_acks.xml"))
     index = prefix / "share" / "ament_index" / "resource_index" / "packages" / "clutch_sim"
     assert index.exists()
 

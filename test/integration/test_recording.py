@@ -1,5 +1,6 @@
 """Recordings read back by independent readers, re-simulated and reviewed."""
 
+import itertools
 import json
 import math
 import signal
@@ -13,6 +14,8 @@ from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 
+from clutch_sim.analysis.recorded_run import load_run
+from clutch_sim.analysis.resimulate import resimulate
 from clutch_sim.model.geometry import effective_radius_m
 from msg_adapters.messages.state_messages import STATE_TYPES
 from support import CONFIG, run_cli
@@ -315,3 +318,40 @@ def test_resimulate_refuses_a_changed_publish_rate(engagement_bag, tmp_path):
     result = run_cli("resimulate", str(engagement_bag), "--params", str(params))
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert "sim.publish_rate' = 500.0: must stay at the recorded 1000 Hz" in result.stderr
+
+
+@pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
+@pytest.mark.parametrize("publish_clock", [False, True])
+def test_a_realtime_node_stamps_with_its_ros_clock_unless_it_publishes_clock(
+        lockstep_node, tmp_path, publish_clock):
+    """Without /clock, stamps and log times are the node's ROS time at start plus the
+    simulated time, so the bag lines up with a controller's own recording; the offset is
+    kept in integer ns and re-simulation stays bit-identical. With /clock, simulated time."""
+    bag = tmp_path / "bag"
+    started_ns = time.time_ns()
+    controller, process = lockstep_node(
+        "-p", "record.enabled:=true", "-p", f"record.path:={bag}", "-p",
+        "initial.base_speed:=50.0", "-p", f"sim.publish_clock:={str(publish_clock).lower()}",
+        mode="realtime")
+    controller.publish("normal_force", 300.0)
+    seen = controller.received["joint_states"]
+    controller.spin_until(lambda: len(seen) > 200, 20.0, "200 states")
+    controller.close()
+    process.stop()
+    stamps = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in seen]
+    # One stamp per period (a loop that fell behind catches up by whole periods).
+    assert all(b > a and (b - a) % 1_000_000 == 0 for a, b in itertools.pairwise(stamps))
+    run = load_run(bag)
+    if publish_clock:
+        assert run.time_offset_ns == 0 and stamps[0] < 10**10
+    else:
+        # The ROS time at start, within the seconds it took to start the node.
+        assert 0 < run.time_offset_ns - started_ns < 30 * 10**9
+        assert stamps[0] - run.time_offset_ns < 10**10
+    # The bag's own timeline: its start is the node's start (not 1970 without /clock).
+    metadata = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert metadata["starting_time"]["nanoseconds_since_epoch"] == run.time_offset_ns
+    assert run.ticks[0].time_ns == 0
+    assert all(tick.time_ns % 1_000_000 == 0 for tick in run.ticks)  # simulated time
+    comparison = resimulate(run)
+    assert comparison.ticks == len(run.ticks) and comparison.largest == 0.0

@@ -1,0 +1,60 @@
+"""The plant's JointState joints: the shafts, and one actuator per clutch.
+
+The single clutch's are named by `joints.*`; a driveline's are its shafts and clutches, by
+name. `joints.effort_command_joints` says which of them have an effort command interface in
+a ros2_control system (clutch_sim.run.joint_commands reads its messages).
+"""
+
+from collections.abc import Mapping
+
+from clutch_sim.config.schema import PARAMETERS_BY_NAME
+from clutch_sim.config.values import ParameterError
+
+EFFORT_COMMAND_JOINTS = "joints.effort_command_joints"
+
+
+def shaft_joints(params: Mapping[str, object]) -> tuple[str, ...]:
+    driveline = getattr(params, "driveline", None)
+    if driveline is None:
+        return params["joints.base_name"], params["joints.follower_name"]
+    return tuple(shaft.name for shaft in driveline.shafts)
+
+
+def actuator_joints(params: Mapping[str, object]) -> tuple[str, ...]:
+    """One per clutch, named after it in a driveline."""
+    driveline = getattr(params, "driveline", None)
+    if driveline is None:
+        return (params["joints.actuator_name"],)
+    return tuple(clutch.name for clutch in driveline.clutches)
+
+
+def resolved_effort_command_joints(values: Mapping[str, object],
+                                   given: Mapping[str, object]) -> tuple[str, ...]:
+    """The listed joints, or, not given, the actuator joints alone (the value a validated
+    parameter set holds)."""
+    if EFFORT_COMMAND_JOINTS in given:
+        return values[EFFORT_COMMAND_JOINTS]
+    return actuator_joints(values)
+
+
+def implied_effort_command_joints(values: Mapping[str, object]) -> list[str]:
+    """What `joints.effort_command_joints` means when not given, from raw dotted values (a
+    node declares it with this value, so `ros2 param get` shows what applies)."""
+    clutches = values.get("driveline.clutches")
+    if isinstance(clutches, list) and clutches:
+        return [str(name) for name in clutches]
+    return [str(values.get("joints.actuator_name",
+                           PARAMETERS_BY_NAME["joints.actuator_name"].default))]
+
+
+def check_joints(params) -> None:
+    """Joint names are distinct, and the effort command joints are joints of the plant."""
+    joints = (*shaft_joints(params), *actuator_joints(params))
+    if params.driveline is None and len(set(joints)) < len(joints):
+        raise ParameterError("joints.actuator_name", params["joints.actuator_name"],
+                             "must differ from joints.base_name and joints.follower_name")
+    for name in params[EFFORT_COMMAND_JOINTS]:
+        if name not in joints:
+            raise ParameterError(EFFORT_COMMAND_JOINTS, params[EFFORT_COMMAND_JOINTS],
+                                 f"'{name}' is no joint of this plant (its joints: "
+                                 f"{', '.join(joints)})")

@@ -1,0 +1,70 @@
+"""The engagement controller node (`clutch-sim-controller`) closing the loop with a realtime
+plant node, each its own process, through real topics. The plant records the run: its bag
+holds every command it applied and every state, where a Python subscriber at 1 kHz could miss
+some."""
+
+import signal
+import sys
+
+import pytest
+from std_msgs.msg import Float64
+
+from clutch_sim.analysis.recorded_run import load_run
+from clutch_sim.control.engagement import EngagementSettings
+from node_harness import Controller
+from support import ChildProcess, NodeProcess, unique_domain_id
+
+pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
+
+SETTINGS = EngagementSettings()
+# Realtime on a loaded machine: a late state or command holds the force a little longer, so
+# the lock may come later than the profile's end; four engagement times is generous.
+LOCK_WITHIN_S = 4 * SETTINGS.engagement_time_s
+COMMON_SPEED_RAD_S = 0.1 * 200.0 / (0.1 + 0.2)  # J_B w0 / (J_B + J_F): momentum conserved
+
+
+def controller_command(*ros_args: str) -> list[str]:
+    return [sys.executable, "-m", "msg_adapters.engagement_controller", "--ros-args",
+            *ros_args]
+
+
+def test_the_controller_locks_a_realtime_plant_from_the_demo_start(tmp_path):
+    domain_id, bag = unique_domain_id(), tmp_path / "run"
+    plant = NodeProcess(domain_id, ["-r", "__ns:=/clutch", "-p", "initial.base_speed:=200.0",
+                                    "-p", "initial.follower_speed:=0.0", "-p",
+                                    "record.enabled:=true", "-p", f"record.path:={bag}"])
+    observer = controller = None
+    try:
+        observer = Controller(domain_id, state_topics={"applied_normal_force": Float64})
+        observer.wait_ready(plant)
+        controller = ChildProcess(controller_command("-r", "__ns:=/clutch"), domain_id)
+        applied = observer.received["applied_normal_force"]
+
+        def holding() -> bool:  # the controller has seen the lock and ramped to hold it
+            if controller.process.poll() is not None:
+                raise RuntimeError("controller exited: " + controller.output()[1])
+            return bool(applied) and applied[-1].data == SETTINGS.holding_force_n
+
+        observer.spin_until(holding, 60.0, "the holding force")
+        code, _ = controller.stop(signal.SIGINT)
+        _, stderr = controller.output()
+        assert code == 0 and "Traceback" not in stderr, stderr
+        assert "holding from " in stderr  # the lock, as the controller saw it
+        assert plant.stop()[0] == 0
+    finally:
+        if controller is not None:
+            controller.stop(timeout_s=5.0)
+        if observer is not None:
+            observer.close()
+        plant.stop(timeout_s=5.0)
+    run = load_run(bag)
+    forces_n = [value for tick in run.ticks for name, value in tick.commands
+                if name == "normal_force"]
+    assert forces_n and all(0.0 <= f <= SETTINGS.max_normal_force_n for f in forces_n)
+    samples = run.samples()
+    # The plant stood at 200 rad/s of slip until the controller's first command took hold.
+    started = next(s for s in samples if abs(s.slip_rad_s) < 200.0)
+    lock = next(i for i, s in enumerate(samples) if s.locked)
+    assert samples[lock].time_s - started.time_s <= LOCK_WITHIN_S
+    assert all(s.locked for s in samples[lock:])
+    assert samples[-1].base_speed_rad_s == pytest.approx(COMMON_SPEED_RAD_S, rel=1e-9)
