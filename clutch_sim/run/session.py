@@ -92,7 +92,9 @@ class Session:
         self._held_steps = 0  # steps of simulated time passed since the plant stopped
         # An initial state the plant cannot sample (a table out of range) is refused here.
         self.last_sample = _checked(self.plant.sample(), self.plant)
-        self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
+        # Only for joint_states with the actuator joints (joints.publish_actuator).
+        self._with_actuators = params["joints.publish_actuator"]
+        self.last_actuator_speeds_m_s = _checked_speeds(self.plant) if self._with_actuators else ()
 
     def _new_commands(self) -> CommandInputs:
         timeout_s = self._timeout_override
@@ -139,6 +141,11 @@ class Session:
         periods = periods if self.ticks else 0
         was_stopped = bool(self.stopped_reason)
         applied = self._apply_pending() if commands_first else None
+        if applied and not self.stopped_reason:
+            try:  # held over the advance
+                self.plant.set_inputs(self.commands.inputs(self.time_s))
+            except PlantStop as error:
+                self._stop(error)
         self._advance(periods * self.steps_per_period)
         self.ticks += 1
         events, messages, rejected = applied or self._apply_pending()
@@ -146,7 +153,8 @@ class Session:
             try:
                 self.plant.set_inputs(self.commands.inputs(self.time_s))
                 self.last_sample = _checked(self.plant.sample(), self.plant)
-                self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
+                if self._with_actuators:
+                    self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
             except PlantStop as error:
                 self._stop(error)
         time_s = self.time_s
@@ -162,8 +170,7 @@ class Session:
 
     def _apply_pending(self) -> tuple[list[Event], list[AppliedMessage], list[tuple]]:
         """Apply the pending events, then the commands in arrival order, at the current
-        time (the plant holds the inputs from now on); returns what was applied and the
-        rejected commands."""
+        time; returns what was applied and the rejected commands."""
         events, self._pending_events = self._pending_events, []
         arrived, self._pending_messages = self._pending_messages, []
         for event in events:
@@ -190,11 +197,6 @@ class Session:
                     accepted_efforts += [effort] if effort else []
             if accepted:
                 messages.append(AppliedMessage(topic, tuple(accepted), tuple(accepted_efforts)))
-        if not self.stopped_reason:
-            try:
-                self.plant.set_inputs(self.commands.inputs(time_s))
-            except PlantStop as error:
-                self._stop(error)
         return events, messages, rejected
 
     def _advance(self, steps: int) -> None:
