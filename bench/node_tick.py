@@ -33,7 +33,9 @@ def make_node(rate_hz: float, bag: Path | None) -> ClutchSimNode:
     if bag is not None:
         overrides += [Parameter("record.enabled", value=True),
                       Parameter("record.path", value=str(bag))]
-    return ClutchSimNode(parameter_overrides=overrides)
+    node = ClutchSimNode(parameter_overrides=overrides)
+    node.start()
+    return node
 
 
 def time_ticks_us(node: ClutchSimNode, ticks: int, times_us: list[float]) -> None:

@@ -173,7 +173,7 @@
       # joint_commands: the joints that have an effort command interface; the i-th effort value
       # belongs to the i-th of them in the message's name order. Not set: the actuator joint alone
       # (a driveline's: every clutch); applies at_start
-      effort_command_joints: [clutch_actuator]
+      # effort_command_joints: [clutch_actuator]
       # joint_states also carries the actuator joint (a driveline's: one per clutch, named after
       # it): position = linkage position (m), velocity = linkage speed (m/s), effort = applied
       # normal force (N); applies at_start

@@ -29,6 +29,7 @@ from msg_adapters.ros_program import EXIT_BAD_START, create_node, shut_down, sta
 NODE_NAME = "engagement_controller"
 PROGRAM = "clutch-sim-controller"
 SPIN_TIMEOUT_S = 0.1  # how soon a stop request is noticed while nothing arrives
+SUBSCRIBE_POLL_S = 0.02  # how often to look for the plant's joint_states before it appears
 JOINT_PARAMETERS = {"base_joint": "base_shaft", "follower_joint": "follower_shaft"}
 
 
@@ -48,10 +49,6 @@ class EngagementControllerNode(Node):
             item.name, item.default, read_only).value) for item in fields(EngagementSettings)}
         self.controller = EngagementController(EngagementSettings(**settings))
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        # transient_local: a triggered plant's state at t = 0, published before we joined,
-        # is the one to answer first (the plant offers it in every mode).
-        latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._unanswered: JointState | None = None  # the latest state before a subscriber
         # The controller's times count from the first state's stamp, in whole nanoseconds: a
         # stamp of wall-clock size as a float second would lose a fraction of a microsecond.
@@ -59,7 +56,20 @@ class EngagementControllerNode(Node):
         self._force = self.create_publisher(
             Float64, "normal_force", reliable,
             event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
-        self.create_subscription(JointState, "joint_states", self._on_state, latched)
+        self._states = self.resolve_topic_name("joint_states")
+        self._subscribe_timer = self.create_timer(SUBSCRIBE_POLL_S, self._subscribe)
+
+    def _subscribe(self) -> None:
+        """Subscribe to joint_states once its publishers are known, with the durability they
+        offer (best_available decides on the publishers it sees): transient_local from our
+        plant, so a triggered one's state at t = 0, published before we joined, is the first
+        to answer; volatile from a replay or any other publisher."""
+        if not self.count_publishers(self._states):
+            return
+        self._subscribe_timer.cancel()
+        self.create_subscription(JointState, self._states, self._on_state, QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.BEST_AVAILABLE))
 
     def _on_state(self, message: JointState) -> None:
         if self._force.get_subscription_count() == 0:

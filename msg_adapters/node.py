@@ -20,8 +20,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from clutch_sim.bag import BagError
+from clutch_sim.bag import BagError, qos_profile
 from clutch_sim.config.driveline import is_driveline_name
+from clutch_sim.config.joints import foreign_effort_joints
 from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
 from clutch_sim.model.stop import PlantStop
@@ -65,28 +66,26 @@ class ClutchSimNode(Node):
         self.session = Session(self.params)
         self.loop_health = LoopHealth(to_ns(self.session.period_s))
         self._recording_error = ""
-        # Realtime without /clock, the node stamps with its own ROS clock: its time at start
-        # plus the simulated time, so the run lines up with the rest of the system. With
-        # /clock, and in lockstep, stamps are the simulated time (README: Time).
-        self.time_offset_ns = (self.get_clock().now().nanoseconds
-                               if self.mode == "realtime" and not self.params["sim.publish_clock"]
-                               else 0)
-        self._state_encoder = StateEncoder(self.params, self.get_name(),
-                                           with_clock=self.params["sim.publish_clock"],
-                                           stamp_offset_ns=self.time_offset_ns)
+        self.time_offset_ns = 0  # set by start()
+        self._state_encoder: StateEncoder | None = None
+        self.recorder: Recorder | None = None
         self._trigger_topic = self._checked_trigger_topic()
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for name in self.session.commands.names:
             self.create_subscription(Float64, name, self._command_callback(name), reliable)
         self.create_subscription(JointState, JOINT_COMMANDS_TOPIC, self._on_joint_commands,
                                  reliable)
-        self._warned_joints: set[str] = set()  # unknown names and layouts warned about once
+        self._warned: set[str] = set()  # joint_commands' unknown names and layouts, once
+        for name in foreign_effort_joints(self.params):
+            self.get_logger().warning(
+                f"joints.effort_command_joints: '{name}' is no joint of this plant: its "
+                "joint_commands effort is skipped")
         # The last states stay available to a subscriber that joins later with
         # transient_local durability (volatile subscribers match too): so a controller started
         # after a triggered node still receives the state at t = 0 it must answer. Triggered,
         # only the last one, the state awaiting an answer.
-        state_qos = QoSProfile(depth=1 if self.mode == "triggered" else 10,
-                               reliability=ReliabilityPolicy.RELIABLE,
+        self._state_depth = 1 if self.mode == "triggered" else 10
+        state_qos = QoSProfile(depth=self._state_depth, reliability=ReliabilityPolicy.RELIABLE,
                                durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._state_publishers = {
             topic: self.create_publisher(kind, topic, state_qos)
@@ -94,11 +93,12 @@ class ClutchSimNode(Node):
         if self.params["sim.publish_clock"]:
             self._state_publishers["clock"] = self.create_publisher(ClockMessage, "/clock",
                                                                     state_qos)
-        # joint_states (then /clock) last: a controller answers joint_states, and by then
-        # the other topics of the period have been published.
-        self._publish_order = sorted(self._state_publishers,
-                                     key=lambda role: ("joint_states", "clock").index(role) + 1
-                                     if role in ("joint_states", "clock") else 0)
+        # /clock first and joint_states last: a controller answering joint_states has the
+        # period's other topics, and with use_sim_time the period's time.
+        others = [role for role in self._state_publishers if role not in ("clock",
+                                                                        "joint_states")]
+        self._publish_order = [*(["clock"] if "clock" in self._state_publishers else []),
+                               *others, "joint_states"]
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                             reliable)
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -113,10 +113,22 @@ class ClutchSimNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(1.0, self._publish_diagnostics,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def start(self) -> None:
+        """Just before the loop runs: the time base, the recording and the state at t = 0."""
+        # Realtime without /clock, the node stamps with its own ROS clock: its time now (the
+        # loop's first period starts right after) plus the simulated time, so the run lines
+        # up with the rest of the system. With /clock, and in lockstep, stamps are the
+        # simulated time (README: Time).
+        if self.mode == "realtime" and not self.params["sim.publish_clock"]:
+            self.time_offset_ns = self.get_clock().now().nanoseconds
+        self._state_encoder = StateEncoder(self.params, self.get_name(),
+                                           with_clock=self.params["sim.publish_clock"],
+                                           stamp_offset_ns=self.time_offset_ns)
         self.recorder = self._start_recorder() if self.params["record.enabled"] else None
-        # The state at t = 0. A lockstep node publishes only in answer to ~/step, so every
-        # message a controller receives belongs to a call it made; a triggered one publishes
-        # it for the controller's first command.
+        # A lockstep node publishes only in answer to ~/step, so every message a controller
+        # receives belongs to a call it made; a triggered one publishes it for the
+        # controller's first command.
         self.tick(publish=self.mode != "lockstep")
 
     def _refuse_unknown_overrides(self) -> None:
@@ -170,9 +182,10 @@ class ClutchSimNode(Node):
         commands = read_joint_commands(self.params, message.name, message.position,
                                        message.velocity, message.effort)
         for name in commands.unknown:
-            self._warn_once(name, f"joint_commands: ignoring '{name}', no joint of this plant")
+            self._warn_once(f"joint {name}",
+                            f"joint_commands: ignoring '{name}', no joint of this plant")
         if commands.refusal:
-            self._warn_once("", f"joint_commands: message refused: {commands.refusal}")
+            self._warn_once("refusal", f"joint_commands: message refused: {commands.refusal}")
         for name, value in joint_inputs(self.params, self.session.plant, commands.efforts):
             self._warn_if_rejected(name, value)
         self.session.receive_joint_commands(commands)
@@ -180,8 +193,8 @@ class ClutchSimNode(Node):
             self.tick(commands_first=True)
 
     def _warn_once(self, key: str, text: str) -> None:
-        if key not in self._warned_joints:
-            self._warned_joints.add(key)
+        if key not in self._warned:
+            self._warned.add(key)
             self.get_logger().warning(text)
 
     # Stepping -----------------------------------------------------------------------------
@@ -211,7 +224,11 @@ class ClutchSimNode(Node):
             for _ in range(periods):
                 self.tick()
         else:
-            self.tick(periods)  # one tick: the plant holds the inputs over all the periods
+            # What arrived applies after the first period, as in one-period steps; the rest
+            # is one tick, the inputs held throughout. Only the last state is published.
+            self.tick(publish=periods == 1)
+            if periods > 1:
+                self.tick(periods - 1)
         response.success = not self.stopped_reason
         response.message = self.stopped_reason or repr(self.session.time_s)
         return response
@@ -281,6 +298,8 @@ class ClutchSimNode(Node):
             recorder = Recorder(path, overwrite=self.params["record.overwrite"],
                                 topic_names=topics, extra_types=extra_types, params=self.params,
                                 time_offset_ns=self.time_offset_ns,
+                                state_qos=qos_profile(durability="transient_local",
+                                                      depth=self._state_depth),
                                 run_info={"source": "node", "mode": self.mode,
                                           "command_timeout": "applies",
                                           "namespace": self.get_namespace(),
@@ -331,6 +350,7 @@ def main(argv: list[str] | None = None) -> int:
         f"running in {node.mode} mode: step {node.params['sim.step_rate']:g} Hz, publish "
         f"{node.params['sim.publish_rate']:g} Hz{scheduling}")
     loop = (RealtimeLoop if node.mode == "realtime" else LockstepLoop)(node, executor)
+    node.start()
     try:
         loop.run(lambda: not stop)
     finally:

@@ -51,31 +51,37 @@ class Recorder:
     def __init__(self, bag_dir: str | Path, *, overwrite: bool, topic_names: dict[str, str],
                  extra_types: dict | None = None, params: Params, run_info: dict[str, str],
                  scenario_document: dict | None = None, frame_id: str = "clutch_sim",
-                 time_offset_ns: int = 0):
+                 time_offset_ns: int = 0, state_qos: dict | None = None):
         """`frame_id` is the Temperature frame of headless runs' states (see
         headless_observer). Messages are logged at the simulated time plus `time_offset_ns`
-        (a realtime node's ROS time at start), which the run's metadata keeps."""
+        (a realtime node's ROS time at start), which the run's metadata keeps. `state_qos`
+        (clutch_sim.bag.qos_profile) is what the state topics were offered with, recorded
+        for players (default: reliable, volatile, depth 10, as every other topic)."""
         self._params, self._frame_id = params, frame_id
         self.time_offset_ns = time_offset_ns
         self.writer = BagWriter(bag_dir, overwrite=overwrite)
         self.error = ""
         self._pending: list[tuple[int, bytes, int, int]] = []  # BagWriter.write_batch's
         try:
-            self._start(topic_names, extra_types or {}, params, run_info, scenario_document)
+            self._start(topic_names, extra_types or {}, params, run_info, scenario_document,
+                        state_qos or qos_profile(depth=10))
         except BaseException:
             self.writer.close()
             shutil.rmtree(self.writer.bag_dir, ignore_errors=True)  # ours, just created
             raise
 
-    def _start(self, topic_names, extra_types, params, run_info, scenario_document) -> None:
+    def _start(self, topic_names, extra_types, params, run_info, scenario_document,
+               state_qos) -> None:
+        states = state_types(params)
         types = {**{name: Float64 for name in command_defaults(params)},
-                 JOINT_COMMANDS_TOPIC: JointState, **state_types(params),
-                 EVENTS_TOPIC: String, **extra_types}
+                 JOINT_COMMANDS_TOPIC: JointState, **states, EVENTS_TOPIC: String,
+                 **extra_types}
         self._channels = {}
         for role, topic in topic_names.items():
             kind = type_name(types[role])
+            offered = state_qos if role in states else qos_profile(depth=10)
             self._channels[role] = self.writer.add_topic(
-                topic, kind, message_definition(kind), [qos_profile(depth=10)],
+                topic, kind, message_definition(kind), [offered],
                 type_description_hash=type_description_hash(kind))
         self.writer.add_metadata(METADATA_PARAMETERS, {
             name: json.dumps(value) for name, value in params.to_dict().items()})
@@ -118,9 +124,12 @@ class Recorder:
         for message in tick.messages:
             if message.topic == JOINT_COMMANDS_TOPIC:
                 # As applied: the accepted joints with their efforts (so a non-finite one
-                # never reaches the bag), read back by the same rule as the arrived message.
+                # never reaches the bag); a message in the plugin's layout if it were sent
+                # to a node listing those joints. Empty position and velocity arrays: not
+                # padded as published, which rosbags would refuse.
                 names, efforts = zip(*message.efforts, strict=True)
-                data = cdr.encode_joint_state(*split_ns(time_ns), "", names, efforts=efforts)
+                data = cdr.encode_joint_state(*split_ns(time_ns), "", names, efforts=efforts,
+                                              as_published=False)
             else:
                 (_, value), = message.commands
                 data = cdr.encode_float64(value)

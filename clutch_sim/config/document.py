@@ -64,7 +64,8 @@ def parameters_file_text() -> str:
             lines.append(f"    {section}:")
         lines += textwrap.wrap(_comment(spec), WIDTH, initial_indent="      # ",
                                subsequent_indent="      # ", break_on_hyphens=False)
-        lines.append(f"      {spec.name.split('.', 1)[1]}: {_value_text(spec)}")
+        unset = "# " if spec.implied else ""
+        lines.append(f"      {unset}{spec.name.split('.', 1)[1]}: {_value_text(spec)}")
     return "\n".join(lines) + "\n"
 
 

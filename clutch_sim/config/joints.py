@@ -1,8 +1,9 @@
 """The plant's JointState joints: the shafts, and one actuator per clutch.
 
 The single clutch's are named by `joints.*`; a driveline's are its shafts and clutches, by
-name. `joints.effort_command_joints` says which of them have an effort command interface in
-a ros2_control system (clutch_sim.run.joint_commands reads its messages).
+name. `joints.effort_command_joints` says which joints have an effort command interface in a
+ros2_control system, the plant's and maybe another system's (clutch_sim.run.joint_commands
+reads its messages).
 """
 
 from collections.abc import Mapping
@@ -48,13 +49,15 @@ def implied_effort_command_joints(values: Mapping[str, object]) -> list[str]:
 
 
 def check_joints(params) -> None:
-    """Joint names are distinct, and the effort command joints are joints of the plant."""
+    """The plant's joint names are distinct."""
     joints = (*shaft_joints(params), *actuator_joints(params))
     if params.driveline is None and len(set(joints)) < len(joints):
         raise ParameterError("joints.actuator_name", params["joints.actuator_name"],
                              "must differ from joints.base_name and joints.follower_name")
-    for name in params[EFFORT_COMMAND_JOINTS]:
-        if name not in joints:
-            raise ParameterError(EFFORT_COMMAND_JOINTS, params[EFFORT_COMMAND_JOINTS],
-                                 f"'{name}' is no joint of this plant (its joints: "
-                                 f"{', '.join(joints)})")
+
+
+def foreign_effort_joints(params) -> list[str]:
+    """The listed effort command joints that are none of the plant's: another system's in
+    the same ros2_control block (or a typo), their efforts skipped."""
+    joints = (*shaft_joints(params), *actuator_joints(params))
+    return [name for name in params[EFFORT_COMMAND_JOINTS] if name not in joints]

@@ -37,6 +37,9 @@ class ParamSpec:
     maximum_exclusive: bool = False
     choices: tuple[str, ...] = ()
     applies: str = LIVE
+    # The default follows other parameters (its description says how): a parameters file
+    # that sets it fixes it, so the shipped file leaves it out (commented).
+    implied: bool = False
 
     @property
     def section(self) -> str:
@@ -251,7 +254,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("joints.effort_command_joints", STRING_LIST, ("clutch_actuator",), "",
               "joint_commands: the joints that have an effort command interface; the i-th "
               "effort value belongs to the i-th of them in the message's name order. Not "
-              "set: the actuator joint alone (a driveline's: every clutch)", applies=AT_START),
+              "set: the actuator joint alone (a driveline's: every clutch)", applies=AT_START,
+              implied=True),
     _flag("joints.publish_actuator", False,
           "joint_states also carries the actuator joint (a driveline's: one per clutch, named "
           "after it): position = linkage position (m), velocity = linkage speed (m/s), effort "

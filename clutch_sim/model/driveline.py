@@ -184,7 +184,7 @@ class DrivelinePlant:
 
     def actuator_speeds_m_s(self) -> tuple[float, ...]:
         """Each clutch's shift linkage speed, as listed."""
-        return tuple(named.linkage.speed_m_s for _, named in self._named_clutches(""))
+        return tuple(named.linkage.velocity_m_s for _, named in self._named_clutches(""))
 
     def fault_refusal(self, clutch: str = "") -> str:
         """Why an external fault trigger of `clutch` ('' for every clutch whose fault is

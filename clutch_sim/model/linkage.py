@@ -30,6 +30,11 @@ class ShiftLinkage:
     def position_m(self) -> float:
         return self.engage_sign * self.travel_m
 
+    @property
+    def velocity_m_s(self) -> float:
+        """The rate of `position_m` (signed like it)."""
+        return self.engage_sign * self.speed_m_s
+
     def contact_force_n(self) -> float:
         """Force of the ring stop on the linkage, N: the clutch normal force (never a pull)."""
         penetration_m = self.travel_m - self.clearance_m

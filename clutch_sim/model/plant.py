@@ -244,8 +244,8 @@ class ClutchPlant(ConeClutch):
         return self.actuator_kind
 
     def actuator_speeds_m_s(self) -> tuple[float, ...]:
-        """The shift linkage's speed (0 unless it is a body: conserving_port)."""
-        return (self.linkage.speed_m_s,)
+        """The rate of the shift linkage's position (0 unless it is a body: conserving_port)."""
+        return (self.linkage.velocity_m_s,)
 
     def sample(self) -> Sample:
         """The outputs at the current instant, for the current inputs."""

@@ -5,7 +5,8 @@ fills `effort` with the values of only the joints that have an effort command in
 joint order. `joints.effort_command_joints` says which joints those are, so the i-th effort
 value belongs to the i-th of them in the message's name order. The plant is torque and force
 driven: a message is refused whole when its efforts do not match that count, or when it
-commands a position or velocity of one of the plant's joints.
+commands a position or velocity of one of the plant's joints (more such values than joints
+of another system it names). A joint of another system may be listed: its effort is skipped.
 
 An effort is a command like the Float64 ones (the same rules apply when a tick takes it): an
 actuator joint's is its clutch's normal force, or shift force with a conserving-port linkage;
@@ -31,14 +32,16 @@ class JointCommands:
 
 
 def read_joint_commands(params, names, positions, velocities, efforts) -> JointCommands:
-    """A JointState message's fields, laid out as JointStateTopicSystem writes them."""
+    """A JointState message's fields, laid out as JointStateTopicSystem writes them. Joints
+    of another system in the message are skipped, their efforts too when listed."""
     plant_joints = (*shaft_joints(params), *actuator_joints(params))
     unknown = tuple(name for name in names if name not in plant_joints)
     if len(set(names)) < len(names):
         return JointCommands(refusal="names a joint twice", unknown=unknown)
-    if (len(positions) or len(velocities)) and len(unknown) < len(names):
-        return JointCommands(refusal="commands a position or velocity: the plant takes "
-                                     "effort commands only", unknown=unknown)
+    # More position or velocity values than other joints named: some are for the plant's.
+    if max(len(positions), len(velocities)) > len(unknown):
+        return JointCommands(refusal="commands a position or velocity of the plant's joints: "
+                                     "it takes effort commands only", unknown=unknown)
     listed = set(params["joints.effort_command_joints"])
     commanded = [name for name in names if name in listed]
     if len(efforts) != len(commanded):
@@ -46,8 +49,9 @@ def read_joint_commands(params, names, positions, velocities, efforts) -> JointC
             refusal=f"has {len(efforts)} effort values for the {len(commanded)} joints of "
                     "joints.effort_command_joints it names "
                     f"({', '.join(commanded) or 'none'})", unknown=unknown)
-    return JointCommands(tuple(zip(commanded, map(float, efforts), strict=True)),
-                         unknown=unknown)
+    return JointCommands(tuple((name, float(effort)) for name, effort
+                               in zip(commanded, efforts, strict=True)
+                               if name in plant_joints), unknown=unknown)
 
 
 def joint_inputs(params, plant, efforts) -> list[tuple[str, float]]:

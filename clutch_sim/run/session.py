@@ -141,22 +141,12 @@ class Session:
         periods = periods if self.ticks else 0
         was_stopped = bool(self.stopped_reason)
         applied = self._apply_pending() if commands_first else None
-        if applied and not self.stopped_reason:
-            try:  # held over the advance
-                self.plant.set_inputs(self.commands.inputs(self.time_s))
-            except PlantStop as error:
-                self._stop(error)
+        if commands_first:
+            self._hold_inputs()  # over the advance
         self._advance(periods * self.steps_per_period)
         self.ticks += 1
         events, messages, rejected = applied or self._apply_pending()
-        if not self.stopped_reason:
-            try:
-                self.plant.set_inputs(self.commands.inputs(self.time_s))
-                self.last_sample = _checked(self.plant.sample(), self.plant)
-                if self._with_actuators:
-                    self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
-            except PlantStop as error:
-                self._stop(error)
+        self._hold_inputs(sample=True)
         time_s = self.time_s
         sample = self.last_sample
         if self.stopped_reason:
@@ -167,6 +157,20 @@ class Session:
         for observer in self.observers:
             observer(tick)
         return tick
+
+    def _hold_inputs(self, sample: bool = False) -> None:
+        """The inputs of the commands now held by the plant from now on, and with `sample`
+        its outputs sampled (unless the plant stands still, or stops on it)."""
+        if self.stopped_reason:
+            return
+        try:
+            self.plant.set_inputs(self.commands.inputs(self.time_s))
+            if sample:
+                self.last_sample = _checked(self.plant.sample(), self.plant)
+                if self._with_actuators:
+                    self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
+        except PlantStop as error:
+            self._stop(error)
 
     def _apply_pending(self) -> tuple[list[Event], list[AppliedMessage], list[tuple]]:
         """Apply the pending events, then the commands in arrival order, at the current
@@ -179,25 +183,27 @@ class Session:
         messages, rejected = [], []
         for topic, payload in arrived:
             if topic != JOINT_COMMANDS_TOPIC:
-                pairs, efforts = [(topic, payload)], [()]
+                if self._accepted(topic, payload, time_s, rejected):
+                    messages.append(AppliedMessage(topic, ((topic, payload),)))
             elif payload.refusal:
                 self.commands.refuse(topic, payload.refusal)
                 rejected.append((topic, None, payload.refusal))
-                continue
             else:
-                pairs = joint_inputs(self.params, self.plant, payload.efforts)
-                efforts = payload.efforts
-            accepted, accepted_efforts = [], []
-            for (name, value), effort in zip(pairs, efforts, strict=True):
-                refusal = self.commands.receive(name, value, time_s)
-                if refusal:
-                    rejected.append((name, value, refusal))
-                else:
-                    accepted.append((name, value))
-                    accepted_efforts += [effort] if effort else []
-            if accepted:
-                messages.append(AppliedMessage(topic, tuple(accepted), tuple(accepted_efforts)))
+                pairs = zip(joint_inputs(self.params, self.plant, payload.efforts),
+                            payload.efforts, strict=True)
+                accepted = [(command, effort) for command, effort in pairs
+                            if self._accepted(*command, time_s, rejected)]
+                if accepted:
+                    commands, efforts = zip(*accepted, strict=True)
+                    messages.append(AppliedMessage(topic, commands, efforts))
         return events, messages, rejected
+
+    def _accepted(self, name: str, value: float, time_s: float, rejected: list) -> bool:
+        """Whether the command is taken (else its refusal joins `rejected`)."""
+        refusal = self.commands.receive(name, value, time_s)
+        if refusal:
+            rejected.append((name, value, refusal))
+        return not refusal
 
     def _advance(self, steps: int) -> None:
         if self.stopped_reason:

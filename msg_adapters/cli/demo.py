@@ -7,6 +7,7 @@ import argparse
 import signal
 import subprocess
 import sys
+import time
 from datetime import datetime
 from pathlib import Path
 
@@ -50,7 +51,7 @@ def _play_scenario(scenario_path: Path, duration_s: float) -> str:
     return "the driver failed; see above" if driver.returncode else ""
 
 
-def _run_controller(scenario_path: Path) -> str:
+def _run_controller(scenario_path: Path, node: subprocess.Popen) -> str:
     """The example engagement controller in its own process, closing the loop from the
     scenario's initial state, until the clutch has been locked LOCKED_FOR_S; what went
     wrong ('' if nothing)."""
@@ -59,15 +60,14 @@ def _run_controller(scenario_path: Path) -> str:
     controller = subprocess.Popen([sys.executable, "-m", "msg_adapters.engagement_controller",
                                    "--ros-args", "-r", f"__ns:={NAMESPACE}"])
     try:
-        return _wait_for_lock()
+        return _wait_for_lock({"the node": node, "the controller": controller})
     finally:
         _stop(controller)
 
 
-def _wait_for_lock() -> str:
-    """Until the node has reported the clutch locked for LOCKED_FOR_S of wall time."""
-    import time
-
+def _wait_for_lock(processes: dict[str, subprocess.Popen]) -> str:
+    """Until the node has reported the clutch locked for LOCKED_FOR_S of wall time, or
+    one of `processes` ended."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -94,6 +94,9 @@ def _wait_for_lock() -> str:
         while not locked_since or time.monotonic() - locked_since[0] < LOCKED_FOR_S:
             if time.monotonic() > deadline:
                 return f"the clutch did not lock within {CONTROLLER_TIMEOUT_S:g} s"
+            ended = [name for name, process in processes.items() if process.poll() is not None]
+            if ended:
+                return f"{ended[0]} exited before the clutch locked; see above"
             executor.spin_once(timeout_sec=0.05)
     finally:
         executor.shutdown(timeout_sec=0.5)
@@ -151,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
     node = subprocess.Popen(node_args)
     try:
         if player == "controller":
-            problem = _run_controller(scenario_path)
+            problem = _run_controller(scenario_path, node)
         else:
             problem = _play_scenario(scenario_path, scenario.duration_s)
     finally:

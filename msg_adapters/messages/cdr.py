@@ -108,11 +108,16 @@ class JointStateEncoder:
     compiled into one struct.Struct per combination of their lengths and cached.
     """
 
-    __slots__ = ("_block", "_offset", "_structs", "frame_id", "names")
+    __slots__ = ("_block", "_offset", "_structs", "as_published", "frame_id", "names")
 
-    def __init__(self, names: Sequence[str] = (), frame_id: str = ""):
+    def __init__(self, names: Sequence[str] = (), frame_id: str = "",
+                 as_published: bool = True):
+        """`as_published`: the bytes rclpy publishes, padded to rmw_fastrtps's size
+        estimate; else without that trailing padding, which rosbags refuses after an empty
+        array (for a message that is only recorded)."""
         self.names = tuple(names)
         self.frame_id = frame_id
+        self.as_published = as_published
         block, offset = _string_field(frame_id, 8)
         pieces = [block, bytes(_pad(offset, 4)), _UINT32.pack(len(self.names))]
         offset += len(pieces[1]) + 4
@@ -140,7 +145,8 @@ class JointStateEncoder:
                 written += pad + 8 * count
             estimated += 4
             estimated += _pad(estimated, 8) + 8 * count
-        fmt.append(f"{estimated - written}x")
+        if self.as_published:
+            fmt.append(f"{estimated - written}x")
         struct = Struct("".join(fmt))
         self._structs[counts] = struct
         return struct
@@ -155,21 +161,22 @@ class JointStateEncoder:
                            counts[1], *velocities, counts[2], *efforts)
 
 
-_joint_state_encoders: dict[tuple[str, tuple[str, ...]], JointStateEncoder] = {}
+_joint_state_encoders: dict[tuple[str, tuple[str, ...], bool], JointStateEncoder] = {}
 _temperature_encoders: dict[str, TemperatureEncoder] = {}
 
 
 def encode_joint_state(sec: int, nanosec: int, frame_id: str, names: Sequence[str],
                        positions: Sequence[float] = (), velocities: Sequence[float] = (),
-                       efforts: Sequence[float] = ()) -> bytes:
+                       efforts: Sequence[float] = (), as_published: bool = True) -> bytes:
     """sensor_msgs/msg/JointState stamped sec (s) + nanosec (ns); see JointStateEncoder
-    (cached per frame_id and names; use one directly in a loop)."""
-    key = (frame_id, tuple(names))
+    (cached per frame_id, names and padding; use one directly in a loop)."""
+    key = (frame_id, tuple(names), as_published)
     encoder = _joint_state_encoders.get(key)
     if encoder is None:
         if len(_joint_state_encoders) >= _CACHE_LIMIT:
             _joint_state_encoders.clear()
-        encoder = _joint_state_encoders[key] = JointStateEncoder(key[1], frame_id)
+        encoder = _joint_state_encoders[key] = JointStateEncoder(key[1], frame_id,
+                                                                 as_published)
     return encoder.encode(sec, nanosec, positions, velocities, efforts)
 
 

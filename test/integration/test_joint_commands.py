@@ -87,13 +87,14 @@ def test_the_latest_command_wins_across_joint_commands_and_float64(lockstep_node
     controller.publish("normal_force", 900.0)
     controller.publish_joint_commands(JOINTS, (500.0,))
     assert controller.step()["applied_normal_force"].data == 500.0
-    # A joint without an effort command interface keeps its Float64 command: the plugin
-    # sends nothing for it.
+    # A joint without an effort command interface keeps its Float64 command (the plugin
+    # sends nothing for it): with the clutch open the base gains 40 N m x 1 ms / 0.1 kg m^2
+    # per period, not the 5 N m default's share.
     controller.publish("drive_torque", 40.0)
-    controller.publish_joint_commands(JOINTS, (500.0,))
-    state = controller.step()
-    controller.publish("drive_torque", 0.0)
-    assert controller.step()["joint_states"].velocity[0] != state["joint_states"].velocity[0]
+    controller.publish_joint_commands(JOINTS, (0.0,))
+    before = controller.step()["joint_states"].velocity[0]
+    after = controller.step()["joint_states"].velocity[0]
+    assert after - before == pytest.approx(40.0 * 1e-3 / 0.1, rel=1e-9)
 
 
 def test_a_message_of_the_wrong_layout_is_refused_whole_counted_and_warned_once(
@@ -104,14 +105,16 @@ def test_a_message_of_the_wrong_layout_is_refused_whole_counted_and_warned_once(
     controller.publish_joint_commands(JOINTS, (DRIVE_TORQUE_NM, 900.0))  # 2 for 3 joints
     controller.publish_joint_commands(JOINTS, (DRIVE_TORQUE_NM, -LOAD_TORQUE_NM, 800.0),
                                       positions=(0.0, 0.0, 0.0))  # a position command
+    controller.publish_joint_commands(JOINTS, (DRIVE_TORQUE_NM, -LOAD_TORQUE_NM, 800.0),
+                                      velocities=(0.0, 0.0, 0.0))  # a velocity command
     controller.publish_joint_commands(JOINTS, ())
     state = controller.step()
-    assert state["applied_normal_force"].data == 600.0  # nothing of the three applied
+    assert state["applied_normal_force"].data == 600.0  # nothing of the four applied
 
     def counted():
         status = _inputs_status(controller)
-        return status.get("rejected.joint_commands") == "3" and status["level"] == b"\x01"
-    controller.spin_until(counted, 10.0, "a WARN counting 3 refused joint_commands messages")
+        return status.get("rejected.joint_commands") == "4" and status["level"] == b"\x01"
+    controller.spin_until(counted, 10.0, "a WARN counting 4 refused joint_commands messages")
     assert "joint_commands" in _inputs_status(controller)["last_rejected"]
     controller.close()
     process.stop()
@@ -172,26 +175,40 @@ def test_a_mixed_stream_re_simulates_bit_for_bit(lockstep_node, tmp_path):
     comparison = resimulate(run)
     assert comparison.ticks == 31
     assert comparison.largest == 0.0, comparison.format()
+    # rosbags, an independent reader, decodes the recorded commands too.
+    from rosbags.highlevel import AnyReader
+    with AnyReader([bag]) as reader:
+        connections = [c for c in reader.connections if c.topic == "/clutch/joint_commands"]
+        efforts = [list(reader.deserialize(raw, c.msgtype).effort)
+                   for c, _, raw in reader.messages(connections)]
+    assert len(efforts) == 20 and efforts[0] == [10.0, 4.0, 0.0]  # the refused: not recorded
     # Reordering the commands of a period changes the result: the order was kept.
     applied = [tick.commands for tick in run.ticks if tick.commands]
     assert applied[0][-1] == ("normal_force", 7.0)
     assert applied[1][-1][0] == "joint_commands"
 
 
-def test_the_actuator_joint_is_published_when_enabled(lockstep_node):
+@pytest.mark.parametrize("disengage", ["negative", "positive"])
+def test_the_actuator_joint_is_published_when_enabled(lockstep_node, disengage):
     controller, _ = lockstep_node(*START, "-p", "joints.publish_actuator:=true", "-p",
-                                  "geometry.shift_linkage_control:=conserving_port")
-    controller.publish("shift_force", 500.0)
-    states = [controller.step()["joint_states"] for _ in range(30)]
-    joints = states[-1]
-    assert list(joints.name) == list(JOINTS)
-    positions = [s.position[2] for s in states]
-    # The linkage body moves: its speed is the rate of its position, within the step's
-    # first order (10 steps per period).
-    speed = (positions[-1] - positions[-2]) / 1e-3
-    assert joints.velocity[2] == pytest.approx(speed, rel=0.2)
-    assert positions[-1] != positions[0]
-    assert len(joints.effort) == 3 and math.isfinite(joints.effort[2])
+                                  "geometry.shift_linkage_control:=conserving_port", "-p",
+                                  f"shift_linkage.disengage_direction:={disengage}")
+    sign = 1.0 if disengage == "negative" else -1.0  # the engaging direction
+    controller.publish("shift_force", sign * 500.0)
+    states = [controller.step() for _ in range(30)]
+    joints = [state["joint_states"] for state in states]
+    assert list(joints[-1].name) == list(JOINTS)
+    positions = [j.position[2] for j in joints]
+    assert positions == [state["shift_position"].data for state in states]
+    assert sign * positions[-1] > 0.002  # past the clearance, towards the ring
+    # The velocity is the rate of that position, signed like it: moving towards the ring
+    # in the first period under the force (applied at the first step's end; 500 N on
+    # 0.5 kg: 2 mm of clearance in about 2 ms), and the settled body's rate at the end.
+    assert sign * joints[1].velocity[2] > 0.0 and sign * positions[1] > 0.0
+    assert joints[-1].velocity[2] == pytest.approx((positions[-1] - positions[-2]) / 1e-3,
+                                                   abs=1e-4)
+    assert [j.effort[2] for j in joints] == [s["applied_normal_force"].data for s in states]
+    assert joints[-1].effort[2] > 0.0
 
 
 def test_the_actuator_effort_commands_the_shift_force_of_a_conserving_port(lockstep_node):

@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.resimulate import resimulate
@@ -335,10 +336,16 @@ def test_a_realtime_node_stamps_with_its_ros_clock_unless_it_publishes_clock(
         mode="realtime")
     controller.publish("normal_force", 300.0)
     seen = controller.received["joint_states"]
-    controller.spin_until(lambda: len(seen) > 200, 20.0, "200 states")
+    arrivals_ns = []  # (arrival, stamp) in ROS time
+    controller.node.create_subscription(
+        JointState, "/clutch/joint_states", lambda m: arrivals_ns.append(
+            (time.time_ns(), m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)), 100)
+    controller.spin_until(lambda: len(arrivals_ns) > 200, 20.0, "200 states")
     controller.close()
     process.stop()
     stamps = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in seen]
+    if not publish_clock:  # a state is as old as its delivery, not the node's start-up
+        assert min(arrival - stamp for arrival, stamp in arrivals_ns) < 50_000_000
     # One stamp per period (a loop that fell behind catches up by whole periods).
     assert all(b > a and (b - a) % 1_000_000 == 0 for a, b in itertools.pairwise(stamps))
     run = load_run(bag)

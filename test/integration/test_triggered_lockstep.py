@@ -66,10 +66,31 @@ def test_a_closed_loop_is_bit_identical_to_the_same_loop_in_process(lockstep_nod
     assert rows[-1][1] == rows[-1][2]  # the loop locked the clutch
 
 
-def test_closed_loops_repeat_bit_for_bit_and_states_reach_a_late_subscriber(lockstep_node):
+def test_closed_loops_repeat_bit_for_bit(lockstep_node):
     first, _ = _triggered_node(lockstep_node)
     second, _ = _triggered_node(lockstep_node)
     assert _closed_loop(first, 40) == _closed_loop(second, 40)
+
+
+def test_a_subscriber_that_joins_late_gets_the_state_awaiting_an_answer(lockstep_node):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    controller, _ = _triggered_node(lockstep_node)
+    states = controller.received["joint_states"]
+    controller.spin_until(lambda: states, 20.0, "the state at t = 0")
+    late = []
+    controller.node.create_subscription(JointState, "/clutch/joint_states", late.append,
+                                        QoSProfile(depth=10,
+                                                   reliability=ReliabilityPolicy.RELIABLE,
+                                                   durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    controller.spin_until(lambda: late, 20.0, "the last state, for the late subscriber")
+    settle_until = time.monotonic() + 0.5
+    controller.spin_until(lambda: time.monotonic() > settle_until, 2.0, "half a second")
+    assert [_stamp_ns(j) for j in late] == [0]  # that one only: depth 1
+    controller.publish("normal_force", 100.0)
+    controller.spin_until(lambda: len(late) == 2, 20.0, "the next state")
+    assert _stamp_ns(late[-1]) == 1_000_000
 
 
 def test_other_commands_wait_for_the_trigger_and_act_from_its_period(lockstep_node):

@@ -25,6 +25,7 @@ def test_efforts_belong_to_the_listed_joints_in_the_messages_name_order():
     (JOINTS, (), (1.0, 2.0), "has 2 effort values for the 3 joints"),
     (JOINTS, (), (1.0, 2.0, 3.0, 4.0), "has 4 effort values for the 3 joints"),
     (JOINTS, (0.0, 0.0, 0.0), (1.0, 2.0, 3.0), "position or velocity"),
+    (("arm", *JOINTS), (0.0, 0.0), (1.0, 2.0, 3.0), "position or velocity"),  # 2 for 1 other
     (("base_shaft", "base_shaft", "clutch_actuator"), (), (1.0, 2.0, 3.0), "twice"),
 ])
 def test_a_message_of_another_layout_is_refused_whole(names, positions, efforts, why):
@@ -32,12 +33,24 @@ def test_a_message_of_another_layout_is_refused_whole(names, positions, efforts,
     assert why in read.refusal and read.efforts == ()
 
 
+def test_a_velocity_command_of_the_plants_joints_is_refused():
+    read = read_joint_commands(validate(EVERY), JOINTS, (), (0.0,), (1.0, 2.0, 3.0))
+    assert "position or velocity" in read.refusal and read.efforts == ()
+
+
 def test_unknown_joints_are_reported_and_skipped_and_may_carry_positions():
     params = validate({})
     read = read_joint_commands(params, ("arm", "clutch_actuator"), (), (), (5.0,))
     assert read == JointCommands((("clutch_actuator", 5.0),), unknown=("arm",))
-    # Another system's positions alone do not concern the plant.
-    assert not read_joint_commands(params, ("arm",), (1.0,), (), ()).refusal
+    # Another system's positions and velocities do not concern the plant.
+    assert read_joint_commands(params, ("arm", "clutch_actuator"), (1.0,), (2.0,),
+                               (5.0,)).efforts == (("clutch_actuator", 5.0),)
+
+
+def test_another_systems_listed_joint_counts_in_the_layout_and_its_effort_is_skipped():
+    params = validate({"joints.effort_command_joints": ["gripper", "clutch_actuator"]})
+    read = read_joint_commands(params, ("clutch_actuator", "gripper"), (), (), (600.0, 9.0))
+    assert read == JointCommands((("clutch_actuator", 600.0),), unknown=("gripper",))
 
 
 def test_efforts_map_to_inputs_with_the_follower_torque_negated():
@@ -65,12 +78,11 @@ def test_a_driveline_has_an_actuator_joint_per_clutch_and_shaft_joints():
 
 
 @pytest.mark.parametrize(("values", "culprit"), [
-    ({"joints.effort_command_joints": ["crank"]}, "'crank' is no joint of this plant"),
     ({"joints.actuator_name": "base_shaft"}, "must differ"),
     ({"joints.effort_command_joints": ["base_shaft", "base_shaft"]}, "twice"),
     ({"joints.effort_command_joints": []}, "non-empty strings"),
 ])
-def test_joint_parameters_that_name_no_joint_are_refused(values, culprit):
+def test_joint_parameters_that_break_a_rule_are_refused(values, culprit):
     with pytest.raises(ParameterError, match=culprit):
         validate(values)
 

@@ -129,8 +129,13 @@ def test_shipped_config_lists_every_parameter_with_its_default():
     from clutch_sim.config.params_file import flatten
 
     values = flatten(document["/**"]["ros__parameters"])
-    assert set(values) == {spec.name for spec in PARAMETERS}
+    # An implied default follows other parameters: the file shows it commented out.
+    assert set(values) == {spec.name for spec in PARAMETERS if not spec.implied}
+    assert all(f"# {spec.name.split('.', 1)[1]}: " in (CONFIG / "cone_clutch.yaml").read_text()
+               for spec in PARAMETERS if spec.implied)
     for spec in PARAMETERS:
+        if spec.implied:
+            continue
         shipped = tuple(values[spec.name]) if isinstance(values[spec.name], list) else \
             values[spec.name]
         assert shipped == spec.default, spec.name
