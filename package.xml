@@ -24,12 +24,13 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- The test kit's pytest plugin (msg_adapters.pytest_plugin) ships with the package. -->
+  <exec_depend>python3-pytest</exec_depend>
   <!-- A pip key: brings mcap (bag reading), which brings zstandard and lz4 (chunk
        compression). Those three have no rosdep keys of their own; the README's install
        steps pip-install them explicitly as well. -->
   <exec_depend>mcap-ros2-support</exec_depend>
 
-  <test_depend>python3-pytest</test_depend>
   <test_depend>python3-scipy</test_depend>
   <!-- rosbags (an independent bag reader the tests check against) has no rosdep key: pip. -->
 

@@ -34,7 +34,8 @@ setup(
     ],
     python_requires=">=3.11",
     install_requires=["setuptools", "pyyaml", "mcap>=1.6", "mcap-ros2-support>=0.5",
-                      "zstandard", "lz4", "matplotlib", "numpy"],
+                      "zstandard", "lz4", "matplotlib", "numpy",
+                      "pytest"],  # the test kit's plugin (msg_adapters.pytest_plugin)
     extras_require={
         "ros": ROS_WHEELS,
         "test": ["pytest", "pytest-timeout", "pytest-xdist", "scipy", "rosbags", "ruff",
@@ -51,5 +52,6 @@ setup(
             "clutch-sim = msg_adapters.cli.main:main",
             "clutch-sim-controller = msg_adapters.engagement_controller:main",
         ],
+        "pytest11": ["clutch_sim = msg_adapters.pytest_plugin"],
     },
 )

@@ -6,11 +6,13 @@ some."""
 import signal
 import sys
 
+import numpy as np
 import pytest
 from std_msgs.msg import Float64
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.control.engagement import EngagementSettings
+from clutch_sim.model.geometry import effective_radius_m
 from node_harness import Controller
 from support import ChildProcess, NodeProcess, unique_domain_id
 
@@ -68,3 +70,39 @@ def test_the_controller_locks_a_realtime_plant_from_the_demo_start(tmp_path):
     assert samples[lock].time_s - started.time_s <= LOCK_WITHIN_S
     assert all(s.locked for s in samples[lock:])
     assert samples[-1].base_speed_rad_s == pytest.approx(COMMON_SPEED_RAD_S, rel=1e-9)
+
+
+TRIGGERED_PERIODS = 600  # 0.6 s: the 0.3 s engagement and its hold
+
+
+def _triggered_engagement(clutch_plant) -> list:
+    """The controller in the loop of a triggered plant, as a controller team would run it:
+    the fixture starts both, the controller's commands drive time. Every period as the
+    plant recorded it (a subscriber beside a loop this fast may miss some on a loaded
+    machine; the bag has them all)."""
+    plant = clutch_plant(overrides={"initial.base_speed": 200.0}, mode="triggered",
+                         controller=controller_command(
+                             "-r", "__ns:=/clutch", "-p", "feedforward_lead_s:=0.0005"))
+    plant.wait_for(lambda state: state.time_s >= TRIGGERED_PERIODS * 1e-3, timeout_s=60.0)
+    plant.stop()
+    return load_run(plant.bag).samples()[:TRIGGERED_PERIODS + 1]
+
+
+def test_the_controller_engages_smoothly_and_repeats_bit_for_bit_triggered(clutch_plant):
+    first, second = _triggered_engagement(clutch_plant), _triggered_engagement(clutch_plant)
+    assert first == second  # every output of every period, float for float
+    assert [round(s.time_s * 1e3) for s in first] == list(range(TRIGGERED_PERIODS + 1))
+    locked = [s.locked for s in first]
+    lock = locked.index(True)
+    assert all(locked[lock:])  # locks once and stays locked
+    # Within the profile's 0.3 s, give or take its last hundredth (the quintic's slip is
+    # 1e-5 of the start 10 ms before its end): the loop tracks it closely when nothing stalls.
+    assert abs(first[lock].time_s - SETTINGS.engagement_time_s) <= 0.01
+    # Jerk: while slipping the torque is c F (c = kK r_eff), and the command moves at most
+    # R dt per period; one threshold force more where the friction sets in. The lock-up
+    # step is bounded the same way: the profile's torque has gone to zero there.
+    c_nm_n = 0.3 * effective_radius_m(0.150, 0.100, 12.0)
+    bound_nm = c_nm_n * (SETTINGS.force_rate_limit_n_s * 1e-3 + 1.0) * 1.001
+    torque = np.array([s.clutch_torque_nm for s in first])
+    assert np.abs(np.diff(torque[:lock + 1])).max() <= bound_nm
+    assert first[lock].base_speed_rad_s == pytest.approx(COMMON_SPEED_RAD_S, rel=1e-9)

@@ -11,7 +11,7 @@ from support import ROOT
 # Import name -> the package.xml dependency that brings it. mcap, zstandard and lz4 have no
 # rosdep keys: the pip key mcap-ros2-support brings mcap, which brings the other two.
 PACKAGE_XML_KEY = {"yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
-                   "numpy": "python3-numpy",
+                   "numpy": "python3-numpy", "pytest": "python3-pytest",
                    "mcap": "mcap-ros2-support", "mcap_ros2": "mcap-ros2-support",
                    "zstandard": "mcap-ros2-support", "lz4": "mcap-ros2-support"}
 # Import name -> its name on PyPI, for setup.py.

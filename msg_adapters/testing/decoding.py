@@ -1,0 +1,204 @@
+"""The node's state messages, as CDR bytes, decoded into PlantState and History.
+
+Each topic's layout (where each value sits) is read once from its first message and then
+applies to every message of the topic: the node's encoders (msg_adapters/messages/cdr.py)
+write fixed joint names and frame ids, so nothing moves. One period decodes with struct, a
+history with numpy over all rows at once.
+"""
+
+import dataclasses
+import struct
+
+import numpy as np
+
+from clutch_sim.run.signals import KELVIN_AT_ZERO_CELSIUS
+from clutch_sim.sim_time import NS_PER_S, to_s
+from msg_adapters.testing.records import TopicRecords
+from msg_adapters.testing.state import (
+    ClutchHistory,
+    ClutchState,
+    History,
+    PlantState,
+    ShaftHistory,
+    ShaftState,
+)
+
+SINGLE_CLUTCH = "clutch"  # the key of a single clutch's values in `clutches`
+# A clutch's state topic (as the node names it) -> its ClutchState field.
+CLUTCH_FIELDS = {"slip": "slip_rad_s", "clutch_torque": "torque_nm",
+                 "applied_normal_force": "applied_normal_force_n", "power": "power_w",
+                 "temperature": "temperature_k", "shift_position": "shift_position_m",
+                 "locked": "locked", "engaged": "engaged", "faulted": "faulted"}
+_BOOLS = ("locked", "engaged", "faulted")
+_CLUTCH_FIELD_ORDER = [field.name for field in dataclasses.fields(ClutchState)]
+_HEADER_BYTES = 4  # CDR encapsulation; alignment counts from the byte after it
+_STAMP_OFFSET = _HEADER_BYTES  # int32 sec, uint32 nanosec: the first field of a Header
+_UINT32 = struct.Struct("<I")
+
+
+class _Field:
+    """`count` values of `code` ('d' float64, 'I' uint32, 'B' uint8) at byte `offset`."""
+
+    __slots__ = ("_dtype", "_struct", "offset")
+
+    def __init__(self, offset: int, count: int, code: str):
+        self.offset = offset
+        self._struct = struct.Struct(f"<{count}{code}")
+        self._dtype = np.dtype("<" + {"d": "f8", "I": "u4", "B": "u1"}[code])
+
+    def read(self, buffer, start: int = 0) -> tuple:
+        """From the message starting at byte `start` of `buffer`."""
+        return self._struct.unpack_from(buffer, start + self.offset)
+
+    def column(self, matrix: np.ndarray) -> np.ndarray:
+        """This field of every row of `matrix` (rows of message bytes): (rows, count)."""
+        end = self.offset + self._struct.size
+        return np.ascontiguousarray(matrix[:, self.offset:end]).view(self._dtype)
+
+
+_STAMP = _Field(_STAMP_OFFSET, 2, "I")  # sec (>= 0 here), nanosec
+
+
+class _Cursor:
+    """Reads a CDR message's layout field by field."""
+
+    def __init__(self, raw: bytes, offset: int):
+        self.raw, self.offset = raw, offset
+
+    def align(self, size: int) -> None:
+        self.offset += -(self.offset - _HEADER_BYTES) % size
+
+    def uint32(self) -> int:
+        self.align(4)
+        (value,) = _UINT32.unpack_from(self.raw, self.offset)
+        self.offset += 4
+        return value
+
+    def string(self) -> str:
+        size = self.uint32()  # with the NUL
+        text = self.raw[self.offset:self.offset + size - 1].decode()
+        self.offset += size
+        return text
+
+    def doubles(self) -> _Field:
+        count = self.uint32()
+        if count:
+            self.align(8)
+        field = _Field(self.offset, count, "d")
+        self.offset += 8 * count
+        return field
+
+
+def _joint_state_layout(raw: bytes) -> tuple[tuple[str, ...], _Field, _Field, _Field]:
+    """(joint names, position, velocity and effort fields) of a JointState."""
+    cursor = _Cursor(raw, _STAMP_OFFSET + 8)
+    cursor.string()  # frame_id
+    names = tuple(cursor.string() for _ in range(cursor.uint32()))
+    return names, cursor.doubles(), cursor.doubles(), cursor.doubles()
+
+
+def _temperature_field(raw: bytes) -> _Field:
+    cursor = _Cursor(raw, _STAMP_OFFSET + 8)
+    cursor.string()  # frame_id
+    cursor.align(8)
+    return _Field(cursor.offset, 1, "d")
+
+
+def _kelvin(celsius: float) -> float:
+    return celsius + KELVIN_AT_ZERO_CELSIUS
+
+
+def clutch_of(role: str) -> tuple[str, str]:
+    """(clutch name, topic) of a clutch's state role: 'c1/locked' or the single 'locked'."""
+    clutch, _, topic = role.rpartition("/")
+    return clutch or SINGLE_CLUTCH, topic
+
+
+class StateDecoder:
+    """Decodes the periods of one plant, whose state roles are `roles` (as state_types
+    names them) and whose shafts are `shaft_names` (joint_states may list actuators after
+    them)."""
+
+    def __init__(self, roles, shaft_names: tuple[str, ...]):
+        self.shaft_names = tuple(shaft_names)
+        self.clutch_roles: dict[str, dict[str, str]] = {}  # clutch -> field -> role
+        for role in roles:
+            if role != "joint_states":
+                clutch, topic = clutch_of(role)
+                self.clutch_roles.setdefault(clutch, {})[CLUTCH_FIELDS[topic]] = role
+        self._fields: dict[str, _Field] = {}
+        self._joints: tuple[_Field, _Field, _Field] | None = None
+        self._shaft_index: list[int] = []
+
+    def _layout(self, records: dict[str, TopicRecords]) -> None:
+        """Read every topic's layout from its first message."""
+        names, *self._joints = _joint_state_layout(records["joint_states"].record(0))
+        missing = [name for name in self.shaft_names if name not in names]
+        if missing:
+            raise ValueError(f"joint_states lists {', '.join(names)}: no {', '.join(missing)}")
+        self._shaft_index = [names.index(name) for name in self.shaft_names]
+        for fields in self.clutch_roles.values():
+            for field, role in fields.items():
+                self._fields[role] = (_temperature_field(records[role].record(0))
+                                      if field == "temperature_k"
+                                      else _Field(_HEADER_BYTES, 1, "B" if field in _BOOLS
+                                                  else "d"))
+        # Per clutch, its topics in ClutchState's field order, and how each value converts:
+        # one positional pass per period.
+        self._plans = [(clutch, [(roles[field], records[roles[field]], self._fields[roles[field]],
+                                  bool if field in _BOOLS else
+                                  _kelvin if field == "temperature_k" else None)
+                                 for field in _CLUTCH_FIELD_ORDER])
+                       for clutch, roles in self.clutch_roles.items()]
+
+    def state(self, records: dict[str, TopicRecords], indexes: dict[str, int]) -> PlantState:
+        """The period whose record in each topic is at `indexes` (read in place: a test
+        that steps period by period decodes every period)."""
+        if self._joints is None:
+            self._layout(records)
+        joints = records["joint_states"]
+        data, start = joints.data, indexes["joint_states"] * joints.record_size
+        sec, nanosec = _STAMP.read(data, start)
+        positions, speeds, efforts = (field.read(data, start) for field in self._joints)
+        shafts = {name: ShaftState(positions[i], speeds[i], efforts[i])
+                  for name, i in zip(self.shaft_names, self._shaft_index, strict=True)}
+        clutches = {}
+        for clutch, plan in self._plans:
+            values = []
+            for role, topic, field, convert in plan:
+                (value,) = field.read(topic.data, indexes[role] * topic.record_size)
+                values.append(value if convert is None else convert(value))
+            clutches[clutch] = ClutchState(*values)
+        return PlantState(to_s(sec * NS_PER_S + nanosec), shafts, clutches)
+
+    def history(self, records: dict[str, TopicRecords], rows: dict[str, np.ndarray]) -> History:
+        """The periods whose records in each topic are at `rows` (one array per topic)."""
+        if not len(rows["joint_states"]):
+            return self._empty_history()
+        if self._joints is None:
+            self._layout(records)
+        joints = records["joint_states"].matrix(rows["joint_states"])
+        stamps = _STAMP.column(joints).astype(np.int64)
+        time_s = to_s(stamps[:, 0] * NS_PER_S + stamps[:, 1])
+        positions, speeds, efforts = (field.column(joints) for field in self._joints)
+        shafts = {name: ShaftHistory(positions[:, i].copy(), speeds[:, i].copy(),
+                                     efforts[:, i].copy())
+                  for name, i in zip(self.shaft_names, self._shaft_index, strict=True)}
+        clutches = {}
+        for clutch, fields in self.clutch_roles.items():
+            values = {}
+            for field, role in fields.items():
+                column = self._fields[role].column(records[role].matrix(rows[role]))[:, 0]
+                values[field] = (column.astype(bool) if field in _BOOLS else
+                                 column + KELVIN_AT_ZERO_CELSIUS if field == "temperature_k"
+                                 else column)
+            clutches[clutch] = ClutchHistory(**values)
+        return History(time_s, shafts, clutches)
+
+    def _empty_history(self) -> History:
+        empty = np.empty(0)
+        return History(empty, {name: ShaftHistory(empty, empty, empty)
+                               for name in self.shaft_names},
+                       {clutch: ClutchHistory(**{field: empty.astype(bool) if field in _BOOLS
+                                                 else empty for field in CLUTCH_FIELDS.values()})
+                        for clutch in self.clutch_roles})

@@ -1,0 +1,113 @@
+"""The plant's state as a test reads it: plain typed values in SI units, temperature in
+kelvin, time the simulated time (s). `PlantState` is one published period, `History` every
+period received, as numpy arrays with one row per period."""
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ShaftState:
+    angle_rad: float
+    speed_rad_s: float
+    effort_nm: float  # the net clutch (and gear) torque on the shaft
+
+
+@dataclass(frozen=True)
+class ClutchState:
+    slip_rad_s: float  # follower speed - base speed
+    torque_nm: float  # on the follower
+    applied_normal_force_n: float  # after the threshold
+    power_w: float  # friction power
+    temperature_k: float
+    shift_position_m: float
+    locked: bool
+    engaged: bool
+    faulted: bool
+
+
+@dataclass(frozen=True)
+class ShaftHistory:
+    angle_rad: np.ndarray
+    speed_rad_s: np.ndarray
+    effort_nm: np.ndarray
+
+
+@dataclass(frozen=True)
+class ClutchHistory:
+    slip_rad_s: np.ndarray
+    torque_nm: np.ndarray
+    applied_normal_force_n: np.ndarray
+    power_w: np.ndarray
+    temperature_k: np.ndarray
+    shift_position_m: np.ndarray
+    locked: np.ndarray  # bool
+    engaged: np.ndarray
+    faulted: np.ndarray
+
+
+class SingleClutchView:
+    """Shortcuts for a plant of one clutch between two shafts (base, then follower, as
+    joint_states lists them); a driveline's values are in `shafts` and `clutches`."""
+
+    shafts: Mapping[str, ShaftState | ShaftHistory]
+    clutches: Mapping[str, ClutchState | ClutchHistory]
+
+    @property
+    def clutch(self) -> ClutchState | ClutchHistory:
+        if len(self.clutches) != 1:
+            raise AttributeError(f"this plant has the clutches {', '.join(self.clutches)}: "
+                                 "use clutches[name]")
+        return next(iter(self.clutches.values()))
+
+    @property
+    def base(self) -> ShaftState | ShaftHistory:
+        return self._shaft(0)
+
+    @property
+    def follower(self) -> ShaftState | ShaftHistory:
+        return self._shaft(1)
+
+    def _shaft(self, index: int):
+        if len(self.shafts) != 2 or len(self.clutches) != 1:
+            raise AttributeError(f"this plant has the shafts {', '.join(self.shafts)}: use "
+                                 "shafts[name]")
+        return list(self.shafts.values())[index]
+
+    base_angle_rad = property(lambda self: self.base.angle_rad)
+    base_speed_rad_s = property(lambda self: self.base.speed_rad_s)
+    follower_angle_rad = property(lambda self: self.follower.angle_rad)
+    follower_speed_rad_s = property(lambda self: self.follower.speed_rad_s)
+    slip_rad_s = property(lambda self: self.clutch.slip_rad_s)
+    clutch_torque_nm = property(lambda self: self.clutch.torque_nm)
+    applied_normal_force_n = property(lambda self: self.clutch.applied_normal_force_n)
+    power_w = property(lambda self: self.clutch.power_w)
+    temperature_k = property(lambda self: self.clutch.temperature_k)
+    shift_position_m = property(lambda self: self.clutch.shift_position_m)
+    locked = property(lambda self: self.clutch.locked)
+    engaged = property(lambda self: self.clutch.engaged)
+    faulted = property(lambda self: self.clutch.faulted)
+
+
+@dataclass(frozen=True, eq=True)
+class PlantState(SingleClutchView):
+    """One published period. `shafts` by joint name, `clutches` by name (a single clutch's
+    is 'clutch')."""
+
+    time_s: float
+    shafts: Mapping[str, ShaftState]
+    clutches: Mapping[str, ClutchState]
+
+
+@dataclass(frozen=True, eq=False)
+class History(SingleClutchView):
+    """Every period received, in order: `time_s[i]` is the time of row i of every array."""
+
+    time_s: np.ndarray
+    shafts: Mapping[str, ShaftHistory]
+    clutches: Mapping[str, ClutchHistory]
+
+    def __len__(self) -> int:
+        return len(self.time_s)
