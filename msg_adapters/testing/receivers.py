@@ -27,7 +27,7 @@ class Receiver:
         text, or a function that says what is still missing). `services`: those whose
         answers `done` needs."""
         deadline = time.monotonic() + timeout_s
-        idle = True  # whether the last wait brought nothing: then check the processes
+        idle = False  # whether the last wait brought nothing: then check the processes
         while not done():
             if idle:
                 self.check_processes(what)
