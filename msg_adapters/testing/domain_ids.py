@@ -9,6 +9,7 @@ outlives its holder.
 import fcntl
 import os
 import tempfile
+import weakref
 from pathlib import Path
 
 # Ids 102-214 put a participant's ports (7400 + 250 id + ...) into Linux' ephemeral port range
@@ -28,12 +29,11 @@ class DomainLease:
 
     def __init__(self, domain_id: int, lock_fd: int):
         self.domain_id = domain_id
-        self._lock_fd = lock_fd
+        # Closing the file drops the flock: at release(), or when the lease is collected.
+        self._release = weakref.finalize(self, os.close, lock_fd)
 
     def release(self) -> None:
-        if self._lock_fd >= 0:
-            os.close(self._lock_fd)  # closing drops the flock
-            self._lock_fd = -1
+        self._release()  # once only
 
     def __repr__(self) -> str:
         return f"DomainLease({self.domain_id})"

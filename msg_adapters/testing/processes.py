@@ -1,6 +1,8 @@
 """Child processes that never outlive the test: stopped with a signal, then killed after a
 timeout; killed by the kernel when the process that started them dies (Linux
-PR_SET_PDEATHSIG), and by a finalizer when it exits without stopping them."""
+PR_SET_PDEATHSIG: strictly, when the thread that started them ends, so start them from one
+that outlives them, as pytest's main thread does), and by a finalizer when it exits without
+stopping them."""
 
 import ctypes
 import os
