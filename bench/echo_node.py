@@ -4,6 +4,12 @@
 The value is republished from inside the subscription callback, i.e. immediately; the node
 does nothing else.  ``latency_probe.py --mode rtt`` measures ping -> pong with it.
 
+With ``--states`` it answers every ``normal_force`` (Float64) instead with the messages a
+triggered clutch_sim node publishes for a period: the same topics, types, sizes, QoS and
+order (joint_states last), the bytes of the plant's state at t = 0 encoded once. That is the
+triggered protocol's own traffic with no plant behind it: the floor of the triggered loop
+(``fixture_steps.py``).
+
 Example, from the repository root::
 
     ROS_DOMAIN_ID=62 python bench/echo_node.py --executor events --duration 60
@@ -19,6 +25,7 @@ import time
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64
 
@@ -26,7 +33,37 @@ from std_msgs.msg import Float64
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bare_node import StopFlag
 
+from clutch_sim.config.parameters import validate
+from clutch_sim.run.session import Session
+from msg_adapters.messages.state_messages import StateEncoder, publish_order, state_types
+from msg_adapters.ros_program import shut_down
 from msg_adapters.scheduling import set_timer_slack
+
+# A triggered node's state publishers (msg_adapters/node.py): the state awaiting an answer.
+TRIGGERED_STATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def state_echo(node) -> tuple[list[int], object]:
+    """Answer every normal_force with a triggered node's state messages of one period;
+    returns a counter of the answers (a list holding one int) and the subscription."""
+    params = validate({"sim.mode": "triggered"})
+    states = StateEncoder(params, "clutch_sim").encode(Session(params).last_sample)
+    publishers = {role: node.create_publisher(kind, role, TRIGGERED_STATE_QOS)
+                  for role, kind in state_types(params).items()}
+    order = [(publishers[role], states[role]) for role in publish_order(publishers)]
+    answered = [0]
+
+    def on_trigger(_raw: bytes) -> None:
+        for publisher, data in order:
+            publisher.publish(data)
+        answered[0] += 1
+
+    reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    for publisher, data in order:  # the state the loop starts from, as the node's t = 0
+        publisher.publish(data)
+    return answered, node.create_subscription(Float64, "normal_force", on_trigger, reliable,
+                                              raw=True)
 
 
 def main(argv=None) -> int:
@@ -38,6 +75,8 @@ def main(argv=None) -> int:
     p.add_argument("--timerslack-ns", type=int, default=1,
                    help="prctl(PR_SET_TIMERSLACK) [ns]; 0 = kernel default (50 µs)")
     p.add_argument("--qos-depth", type=int, default=10)
+    p.add_argument("--states", action="store_true",
+                   help="answer normal_force with a triggered node's state messages")
     args = p.parse_args(argv)
 
     set_timer_slack(args.timerslack_ns)
@@ -45,15 +84,17 @@ def main(argv=None) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop.install()
     node = rclpy.create_node("bench_echo", namespace=args.namespace)
-    pong_pub = node.create_publisher(Float64, "pong", args.qos_depth)
-    echoed = 0
+    echoed = [0]
+    if args.states:
+        echoed, _ = state_echo(node)
+    else:
+        pong_pub = node.create_publisher(Float64, "pong", args.qos_depth)
 
-    def on_ping(msg: Float64) -> None:
-        nonlocal echoed
-        pong_pub.publish(msg)
-        echoed += 1
+        def on_ping(msg: Float64) -> None:
+            pong_pub.publish(msg)
+            echoed[0] += 1
 
-    node.create_subscription(Float64, "ping", on_ping, args.qos_depth)
+        node.create_subscription(Float64, "ping", on_ping, args.qos_depth)
     executor = EventsExecutor() if args.executor == "events" else SingleThreadedExecutor()
     executor.add_node(node)
     end = time.monotonic() + args.duration if args.duration > 0 else float("inf")
@@ -61,10 +102,8 @@ def main(argv=None) -> int:
         while not stop.requested and time.monotonic() < end:
             executor.spin_once(timeout_sec=0.1)  # bounded, so signals are seen promptly
     finally:
-        sys.stderr.write(f"echo_node: echoed {echoed} messages\n")
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        sys.stderr.write(f"echo_node: echoed {echoed[0]} messages\n")
+        shut_down(executor, node)
     return 0
 
 

@@ -16,12 +16,17 @@ Cases, every one measured by the same timing code, alternating in each round:
   session ticking n periods in-process), which bounds the first two;
 * (d) the triggered mode's closed loop with a Python controller process
   (``triggered_controller.py``, one normal_force per joint_states), through the fixture and
-  with nobody observing, against the floor of two Python processes passing one message back
-  and forth (``triggered_controller.py --round-trip`` and ``echo_node.py``).
+  with nobody observing, against its floor: the same controller answered by
+  ``echo_node.py --states``, which sends back a triggered node's state messages of a period
+  (same topics, sizes, QoS and order) with no plant behind them, with an observer on every
+  state topic (the fixture's own receiver, in this process) and with nobody observing.
+  Beside it, two Python processes passing one Float64 back and forth
+  (``triggered_controller.py --round-trip`` and ``echo_node.py``).
 
 Prints a table of medians over the rounds and each target with PASS or MISS::
 
     python bench/fixture_steps.py --rounds 5
+    python bench/fixture_steps.py --rounds 5 --loop-only  # (d) alone
 """
 
 from __future__ import annotations
@@ -48,7 +53,9 @@ from clutch_sim.config.params_file import load_params
 from clutch_sim.run.session import Session
 from msg_adapters.messages.state_messages import STATE_TYPES
 from msg_adapters.testing import SimulatedPlant, lease_domain_id
+from msg_adapters.testing.link import PlantLink
 from msg_adapters.testing.processes import ManagedProcess, ros_child_env
+from msg_adapters.testing.receivers import BackgroundReceiver
 
 BENCH = Path(__file__).resolve().parent
 NAMESPACE = "/clutch"
@@ -234,6 +241,32 @@ def round_trip_rate(log_dir: Path, args) -> float:
         lease.release()
 
 
+def state_echo_rate(log_dir: Path, args, observed: bool) -> float:
+    """The triggered loop's floor: the controller against a period's state messages echoed,
+    with the fixture's receiver observing every state topic or nobody."""
+    lease = lease_domain_id()
+    env = ros_child_env(lease.domain_id)
+    echo = ManagedProcess("state_echo", [sys.executable, str(BENCH / "echo_node.py"),
+                                         "--namespace", NAMESPACE, "--states"], env, log_dir)
+    link = receiver = None
+    try:
+        if observed:  # as SimulatedPlant(mode="triggered") observes a node
+            link = PlantLink(lease.domain_id, NAMESPACE, "bench_echo", STATE_TYPES, (), (),
+                             transient_local=True)
+            receiver = BackgroundReceiver(link, [echo])
+            receiver.wait_until(lambda: all(map(len, link.records.values())), TIMEOUT_S,
+                                "the echo's first state on every topic")
+        controller = ManagedProcess("controller", controller_command(False, args.warmup),
+                                    env, log_dir)
+        return counted(controller, args.window, args.warmup, echo.stop, echo)
+    finally:
+        echo.stop()
+        if receiver is not None:
+            receiver.close()
+            link.close()
+        lease.release()
+
+
 def triggered_rate(log_dir: Path, args, observed: bool) -> float:
     """The closed loop, with the fixture observing every state topic or nobody."""
     command = controller_command(False, args.warmup)
@@ -267,9 +300,18 @@ def main(argv=None) -> int:
                         help="periods per step(n, every_period=True)")
     parser.add_argument("--window", type=float, default=3.0, help="closed-loop window [s]")
     parser.add_argument("--warmup", type=float, default=1.0, help="closed-loop warm-up [s]")
+    parser.add_argument("--loop-only", action="store_true",
+                        help="only the triggered loop's cases, (d)")
     args = parser.parse_args(argv)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # rcl reads it at init
     log_dir = Path(tempfile.mkdtemp(prefix="fixture_steps_"))
+    if args.loop_only:
+        cases: dict[str, list[float]] = {}
+        for _ in range(args.rounds):
+            for name, value in loop_rates(log_dir, args).items():
+                cases.setdefault(name, []).append(value)
+        report(cases, args)
+        return 0
     plain = {name: PlainNode(log_dir, name) for name in ("newcomer", "joint_states", "all")}
     plant = SimulatedPlant()
     plant_1khz = SimulatedPlant(overrides={"sim.step_rate": 1000.0})
@@ -300,9 +342,8 @@ def main(argv=None) -> int:
                                   args.every))
             measure("alone", plant_alone(10_000.0, args.many, args.many_calls))
             measure("alone_1khz", plant_alone(1_000.0, args.many, args.many_calls))
-            measure("round_trip", round_trip_rate(log_dir, args))
-            measure("triggered", triggered_rate(log_dir, args, observed=True))
-            measure("triggered_alone", triggered_rate(log_dir, args, observed=False))
+            for name, value in loop_rates(log_dir, args).items():
+                measure(name, value)
     finally:
         for floor in floors.values():
             floor.close()
@@ -310,6 +351,15 @@ def main(argv=None) -> int:
             process.stop()
     report(cases, args)
     return 0
+
+
+def loop_rates(log_dir: Path, args) -> dict[str, float]:
+    """One round of (d): each floor just before the loop it bounds."""
+    return {"round_trip": round_trip_rate(log_dir, args),
+            "echo_observed": state_echo_rate(log_dir, args, observed=True),
+            "triggered": triggered_rate(log_dir, args, observed=True),
+            "echo_alone": state_echo_rate(log_dir, args, observed=False),
+            "triggered_alone": triggered_rate(log_dir, args, observed=False)}
 
 
 def report(cases: dict[str, list[float]], args) -> None:
@@ -333,12 +383,17 @@ def report(cases: dict[str, list[float]], args) -> None:
         (f"(c) fixture step({args.every}, every_period=True)", "every", "many"),
         (f"(c) plant alone: Session.tick({args.many}), step 10 kHz", "alone", "alone"),
         (f"(c) plant alone: Session.tick({args.many}), step 1 kHz", "alone_1khz", "alone_1khz"),
-        ("(d) floor: message round trip, 2 processes", "round_trip", "round_trip"),
+        ("(d) one Float64 back and forth, 2 processes", "round_trip", "round_trip"),
+        ("(d) floor: a period's state messages echoed, observer on every topic",
+         "echo_observed", "echo_observed"),
         ("(d) triggered loop, Python controller, fixture observing", "triggered",
-         "round_trip"),
+         "echo_observed"),
+        ("(d) floor: a period's state messages echoed, nobody observing", "echo_alone",
+         "echo_alone"),
         ("(d) triggered loop, Python controller, nobody observing", "triggered_alone",
-         "round_trip"),
+         "echo_alone"),
     ]
+    rows = [row for row in rows if row[1] in cases]  # --loop-only: (d) alone
     print(f"{args.rounds} round(s); periods (round trips) per second; ratio: to the case "
           "named, within each round, median")
     print(f"{'case':<70} {'median':>9} {'min':>9} {'max':>9} {'ratio':>6}  to")
@@ -346,6 +401,18 @@ def report(cases: dict[str, list[float]], args) -> None:
         values = cases[name]
         print(f"{label:<70} {median[name]:>9,.0f} {min(values):>9,.0f} {max(values):>9,.0f} "
               f"{ratio(name, reference):6.2f}  {reference}")
+    if "fixture_1" in cases:
+        stepping_verdicts(cases, median, ratio, args)
+    for name, floor, who in (("triggered", "echo_observed", "through the fixture"),
+                             ("triggered_alone", "echo_alone", "nobody observing")):
+        loop = ratio(name, floor)
+        print(f"(d) triggered loop, {who}, vs its floor: {loop:.2f} (target >= "
+              f"{STEP_TARGET:.2f}): {verdict(loop >= STEP_TARGET)}; vs one Float64 back and "
+              f"forth: {ratio(name, 'round_trip'):.2f}")
+
+
+def stepping_verdicts(cases, median, ratio, args) -> None:
+    """(b) and (c)."""
     one = ratio("fixture_1", "floor_all")
     print(f"(b) fixture step() vs the floor of every state topic: {one:.2f} (target >= "
           f"{STEP_TARGET:.2f}): {verdict(one >= STEP_TARGET)}; vs joint_states only: "
@@ -357,10 +424,6 @@ def report(cases: dict[str, list[float]], args) -> None:
               f"alone does {median[bound]:,.0f}: {ratio(name, bound):.2f} of it")
     print(f"(c) every state published: {median['every']:,.0f} periods/s, "
           f"{1 / ratio('every', 'many'):.1f} x slower than the last state only")
-    loop = ratio("triggered", "round_trip")
-    print(f"(d) triggered loop through the fixture vs the message round trip: {loop:.2f} "
-          f"(target >= {STEP_TARGET:.2f}): {verdict(loop >= STEP_TARGET)}; nobody observing: "
-          f"{ratio('triggered_alone', 'round_trip'):.2f}")
 
 
 def verdict(met: bool) -> str:

@@ -35,6 +35,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bare_node import StopFlag
 
 from msg_adapters.messages.cdr import encode_float64
+from msg_adapters.ros_program import shut_down
 
 
 def main(argv=None) -> int:
@@ -92,9 +93,7 @@ def main(argv=None) -> int:
     finally:
         span_s = (last_s - first_s) if answers > 1 else 0.0
         print(json.dumps({"answers": answers, "span_s": span_s}), flush=True)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        shut_down(executor, node)
     return 0
 
 

@@ -35,7 +35,7 @@ from clutch_sim.run.session import Event, Session
 from clutch_sim.sim_time import to_ns
 from msg_adapters.diagnostics import diagnostics_message
 from msg_adapters.lockstep_loop import LockstepLoop
-from msg_adapters.messages.state_messages import StateEncoder, state_types
+from msg_adapters.messages.state_messages import StateEncoder, publish_order, state_types
 from msg_adapters.realtime_loop import RealtimeLoop
 from msg_adapters.recorder import Recorder
 from msg_adapters.ros_parameters import (
@@ -93,12 +93,8 @@ class ClutchSimNode(Node):
         if self.params["sim.publish_clock"]:
             self._state_publishers["clock"] = self.create_publisher(ClockMessage, "/clock",
                                                                     state_qos)
-        # /clock first and joint_states last: a controller answering joint_states has the
-        # period's other topics, and with use_sim_time the period's time.
-        others = [role for role in self._state_publishers if role not in ("clock",
-                                                                        "joint_states")]
-        self._publish_order = [*(["clock"] if "clock" in self._state_publishers else []),
-                               *others, "joint_states"]
+        self._publish_order = [(role, self._state_publishers[role])
+                               for role in publish_order(self._state_publishers)]
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                             reliable)
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -206,11 +202,11 @@ class ClutchSimNode(Node):
         if tick.stop:
             self.get_logger().error(f"{tick.stop}; ~/reset restarts it")
         states = self._state_encoder.encode(tick.sample, tick.actuator_speeds_m_s)
+        if publish:  # first: a triggered controller waits for them (recording waits not)
+            for role, publisher in self._publish_order:
+                publisher.publish(states[role])  # bytes, as they are
         if self.recorder is not None:
             self.recorder.record_tick(tick, states)
-        if publish:
-            for role in self._publish_order:
-                self._state_publishers[role].publish(states[role])  # bytes, as they are
 
     # Services: requests take effect at the next tick, like commands ----------------------
     def _on_step(self, request, response):

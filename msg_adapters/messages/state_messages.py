@@ -30,6 +30,14 @@ def state_types(params: Params) -> dict[str, type]:
     return {role: STATE_TYPES[role.rsplit("/", 1)[-1]] for role in state_roles(params)}
 
 
+def publish_order(roles) -> list[str]:
+    """The order a period's state messages go out in: /clock ('clock') first, joint_states
+    last, the rest as given; a controller answering joint_states has the period's other
+    topics, and with use_sim_time the period's time."""
+    others = [role for role in roles if role not in ("clock", "joint_states")]
+    return [*(["clock"] if "clock" in roles else []), *others, "joint_states"]
+
+
 class StateEncoder:
     """The state messages of one publish period as CDR bytes, keyed by role (as
     `state_types` names them), and 'clock' (rosgraph_msgs/Clock) if `with_clock`. All carry

@@ -86,7 +86,7 @@ RUNS = [
       r"^recording (meets|MISSES) the target: [+-]?[\d.]+ periods"], 45),
     # fixture_steps.py leases its own domain ids (msg_adapters.testing); about 20 s: it
     # starts five nodes, and for each closed loop two processes (triggered_controller.py with
-    # a triggered node, or with echo_node.py).
+    # a triggered node, or with echo_node.py, plain or --states).
     (["fixture_steps.py", "--rounds", "1", "--calls", "20", "--newcomer-calls", "10", "--many",
       "1000", "--many-calls", "1", "--every", "20", "--window", "0.3", "--warmup", "0.2"],
      [r"^\(a\) floor: wait set, every state topic +[\d,]+ +[\d,]+ +[\d,]+ +1\.00  floor_all$",
@@ -96,8 +96,12 @@ RUNS = [
       r">= 20,000\): (PASS|MISS); the plant alone does [\d,]+: [\d.]+ of it$",
       r"^\(c\) every state published: [\d,]+ periods/s, [\d.]+ x slower than the last state "
       r"only$",
-      r"^\(d\) triggered loop through the fixture vs the message round trip: [\d.]+ \(target "
-      r">= 0\.80\): (PASS|MISS); nobody observing: [\d.]+$"], 90),
+      r"^\(d\) floor: a period's state messages echoed, observer on every topic +[\d,]+ +[\d,]+ "
+      r"+[\d,]+ +1\.00  echo_observed$",
+      r"^\(d\) triggered loop, through the fixture, vs its floor: [\d.]+ \(target >= 0\.80\): "
+      r"(PASS|MISS); vs one Float64 back and forth: [\d.]+$",
+      r"^\(d\) triggered loop, nobody observing, vs its floor: [\d.]+ \(target >= 0\.80\): "
+      r"(PASS|MISS); vs one Float64 back and forth: [\d.]+$"], 90),
     # soak.py takes its domain id from ROS_DOMAIN_ID; about 5 s (node, controller, bag read).
     (["soak.py", "--duration", "3", "--warmup", "1"],
      [r"^memory \(VmRSS, every 1 s\): [\d.]+ MB at the end of the warm-up \(1 s\), [\d.]+ MB at "
