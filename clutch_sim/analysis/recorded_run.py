@@ -168,30 +168,32 @@ def _ticks(bag: RecordedBag, names: dict[str, str], params: Params,
            offset_ns: int) -> list[RecordedTick]:
     """One RecordedTick per recorded joint_states message (every tick publishes one), at
     its simulated time: the log time less the run's offset, in integers."""
-    ticks = {m.log_time_ns - offset_ns: RecordedTick(m.log_time_ns - offset_ns)
-             for m in bag.messages(names["joint_states"])}
+
+    def time_ns(recorded) -> int:  # a message's simulated time
+        return recorded.log_time_ns - offset_ns
+
+    ticks = {time_ns(m): RecordedTick(time_ns(m)) for m in bag.messages(names["joint_states"])}
     arrivals = [(recorded, name, recorded.message.data) for name in command_defaults(params)
                 for recorded in bag.messages(names[name])]
     arrivals += [(recorded, JOINT_COMMANDS_TOPIC,
                   tuple(zip(recorded.message.name, recorded.message.effort, strict=True)))
                  for recorded in bag.messages(names.get(JOINT_COMMANDS_TOPIC, ""))]
     for recorded, topic, payload in sorted(arrivals, key=lambda arrival: arrival[0].index):
-        _tick_at(ticks, recorded.log_time_ns - offset_ns).commands.append((topic, payload))
+        _tick_at(ticks, time_ns(recorded)).commands.append((topic, payload))
     for recorded in bag.messages(names[EVENTS_TOPIC]):
         payload = json.loads(recorded.message.data)
         if payload["action"] == PLANT_STOPPED_ACTION:
             continue  # what the plant did, not a request: re-simulation stops by itself
         if payload["action"] == COMMAND_REJECTED_ACTION:
-            _tick_at(ticks, recorded.log_time_ns - offset_ns).rejected.append(
-                payload["command"])
+            _tick_at(ticks, time_ns(recorded)).rejected.append(payload["command"])
             continue  # a rejected command changed nothing
-        _tick_at(ticks, recorded.log_time_ns - offset_ns).events.append(
+        _tick_at(ticks, time_ns(recorded)).events.append(
             Event(payload["action"], payload.get("changes", {}), payload.get("clutch", "")))
     roles = state_roles(params)
-    states = {role: {m.log_time_ns - offset_ns: m.message for m in bag.messages(names[role])}
+    states = {role: {time_ns(m): m.message for m in bag.messages(names[role])}
               for role in roles}
-    for time_ns, tick in ticks.items():
-        messages = {role: states[role].get(time_ns) for role in roles}
+    for tick_ns, tick in ticks.items():
+        messages = {role: states[role].get(tick_ns) for role in roles}
         if all(message is not None for message in messages.values()):
             tick.signals = (_signals(messages, params) if params.driveline is None
                             else _driveline_signals(messages, params))

@@ -12,6 +12,7 @@ class Window:
 
     ticks: int
     overruns: int  # whole periods lost in it
+    overruns_after_chunk: int = 0  # of them, right after a marked tick (see mark_next_tick)
 
 
 class LoopHealth:
@@ -28,6 +29,7 @@ class LoopHealth:
         self.behind_periods = 0  # periods simulated time is behind wall time
         self._window_ticks = 0
         self._window_overruns = 0
+        self._window_marked_overruns = 0
         self._marked = False
         self.marked_late_ticks = 0  # late ticks right after a marked one (see mark_next_tick)
         self.marked_overruns = 0
@@ -47,6 +49,7 @@ class LoopHealth:
         if self._marked:
             self.marked_late_ticks += missed_periods > 0
             self.marked_overruns += missed_periods
+            self._window_marked_overruns += missed_periods
             self._marked = False
         self.worst_lateness_ns = max(self.worst_lateness_ns, lateness_ns)
         self.behind_periods = behind_periods
@@ -67,8 +70,9 @@ class LoopHealth:
     def take_window(self) -> Window:
         """Ticks and lost periods since the previous call (over a 1 s diagnostics period the
         ticks are the achieved rate)."""
-        window = Window(self._window_ticks, self._window_overruns)
-        self._window_ticks = self._window_overruns = 0
+        window = Window(self._window_ticks, self._window_overruns,
+                        self._window_marked_overruns)
+        self._window_ticks = self._window_overruns = self._window_marked_overruns = 0
         return window
 
     def period_deviation_percentile_us(self, fraction: float) -> int:

@@ -32,18 +32,27 @@ class StubNode:
         return Time()
 
 
-def loop_status(health: LoopHealth) -> DiagnosticStatus:
+def statuses(health: LoopHealth, recording_error: str = "") -> dict[str, DiagnosticStatus]:
+    """The diagnostics of one window, by the last word of their names."""
     sample = Session(validate({})).last_sample
     message = diagnostics_message(StubNode(), sample, CommandHealth(), health, "realtime", "",
-                                  "")
-    return next(s for s in message.status if s.name.endswith("loop"))
+                                  recording_error)
+    return {s.name.rsplit(" ", 1)[-1]: s for s in message.status}
 
 
-def run_window(health: LoopHealth, start_ns: int, lost_periods: int) -> int:
-    """One second of ticks at 1 kHz in which one tick lost `lost_periods` periods."""
+def loop_status(health: LoopHealth) -> DiagnosticStatus:
+    return statuses(health)["loop"]
+
+
+def run_window(health: LoopHealth, start_ns: int, lost_periods: int,
+               after_chunk: bool = False) -> int:
+    """One second of ticks at 1 kHz in which one tick lost `lost_periods` periods, with
+    `after_chunk` right after a tick that finished a bag chunk."""
     ticks = 1000 - lost_periods
     for tick in range(ticks):
         lost = lost_periods if tick == 500 else 0
+        if after_chunk and tick == 500:
+            health.mark_next_tick()  # tick 499 finished a chunk
         start_ns += (1 + lost) * PERIOD_NS
         health.record_tick(start_ns, lost * PERIOD_NS, lost)
     return start_ns
@@ -64,3 +73,34 @@ def test_the_loop_is_warn_only_while_a_window_loses_more_than_five_percent(lost,
     status = loop_status(health)
     assert status.level == DiagnosticStatus.OK
     assert {i.key: i.value for i in status.values}["overruns"] == str(lost)
+
+
+@pytest.mark.parametrize("lost, after_chunk, level", [
+    (51, False, DiagnosticStatus.OK),  # the machine, not the bag
+    (50, True, DiagnosticStatus.OK), (51, True, DiagnosticStatus.WARN)])
+def test_recording_is_warn_while_chunk_writes_hold_the_loop_up(lost, after_chunk, level):
+    health = LoopHealth(PERIOD_NS)
+    start_ns = run_window(health, 0, lost, after_chunk)
+    status = statuses(health)["recording"]
+    assert status.level == level
+    if level == DiagnosticStatus.WARN:
+        assert status.message == ("writing the bag holds the loop up (the disk may not keep "
+                                  f"up): {lost} periods lost right after chunk writes in the "
+                                  "last 1000")
+    values = {item.key: item.value for item in status.values}
+    expected = str(lost if after_chunk else 0)
+    assert values["overruns_after_chunk_last_window"] == expected
+    assert values["overruns_after_chunk"] == expected
+    # The next window's writes keep up: OK again, the run's total stays.
+    run_window(health, start_ns, 0)
+    status = statuses(health)["recording"]
+    assert status.level == DiagnosticStatus.OK
+    assert {i.key: i.value for i in status.values}["overruns_after_chunk"] == expected
+
+
+def test_a_stopped_recording_is_error_whatever_the_loop():
+    health = LoopHealth(PERIOD_NS)
+    run_window(health, 0, 60, after_chunk=True)
+    status = statuses(health, "recording to /x stopped: disk full")["recording"]
+    assert status.level == DiagnosticStatus.ERROR
+    assert status.message == "recording to /x stopped: disk full"
