@@ -7,6 +7,7 @@ import shutil
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from rcl_interfaces.srv import SetParameters
@@ -232,9 +233,11 @@ class SimulatedPlant:
             return self._latest[1]
 
     def history(self) -> History:
-        """Every period received (every state topic's message of it), as numpy arrays."""
+        """Every period received (every state topic's message of it), as numpy arrays,
+        with how many periods between its first and last row it lacks."""
         with self._receiver.reading():
-            return self._decoder.history(self._link.records, self._periods.all())
+            history = self._decoder.history(self._link.records, self._periods.all())
+            return replace(history, missed_periods=self._periods.missed())
 
     def wait_for(self, predicate, timeout_s: float = 10.0) -> PlantState:
         """The first state, from the newest one on, for which `predicate(state)` holds

@@ -89,13 +89,28 @@ class Periods:
 
     def all(self) -> dict[str, np.ndarray]:
         """Record indexes of every complete period, in order, per topic."""
-        seqs = {name: np.frombuffer(records.seqs, np.int64) if records.seqs
-                else np.empty(0, np.int64) for name, records in self.topics.items()}
-        common = None
-        for values in seqs.values():
-            common = values if common is None else np.intersect1d(common, values,
-                                                                  assume_unique=True)
+        seqs = self._seqs()
+        common = _common(seqs)
         return {name: np.searchsorted(values, common) for name, values in seqs.items()}
+
+    def missed(self) -> int:
+        """Periods between the oldest and the newest complete one that are not complete
+        (a message of theirs never arrived on some topic)."""
+        common = _common(self._seqs())
+        return int(common[-1] - common[0] + 1 - len(common)) if len(common) else 0
+
+    def _seqs(self) -> dict[str, np.ndarray]:
+        return {name: np.frombuffer(records.seqs, np.int64) if records.seqs
+                else np.empty(0, np.int64) for name, records in self.topics.items()}
+
+
+def _common(seqs: dict[str, np.ndarray]) -> np.ndarray:
+    """The sequence numbers every topic has, ascending."""
+    common = None
+    for values in seqs.values():
+        common = values if common is None else np.intersect1d(common, values,
+                                                              assume_unique=True)
+    return common
 
 
 def _index_of(seqs: array, seq: int) -> int | None:

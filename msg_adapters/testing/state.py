@@ -103,11 +103,14 @@ class PlantState(SingleClutchView):
 
 @dataclass(frozen=True, eq=False)
 class History(SingleClutchView):
-    """Every period received, in order: `time_s[i]` is the time of row i of every array."""
+    """Every period received, in order: `time_s[i]` is the time of row i of every array.
+    `missed_periods`: periods published between the first row and the last that have no row
+    (a message of theirs never arrived; README: Triggered lockstep)."""
 
     time_s: np.ndarray
     shafts: Mapping[str, ShaftHistory]
     clutches: Mapping[str, ClutchHistory]
+    missed_periods: int = 0
 
     def __len__(self) -> int:
         return len(self.time_s)

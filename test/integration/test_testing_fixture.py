@@ -94,6 +94,7 @@ def test_many_periods_in_one_call_give_the_bits_of_single_steps(clutch_plant):
     assert whole.state == single.state == every.state
     rows, every_rows = single.history(), every.history()
     assert len(rows) == len(every_rows) == 150 and len(whole.history()) == 1
+    assert rows.missed_periods == every_rows.missed_periods == 0  # lockstep: every period
     for name in ("base_shaft", "follower_shaft"):
         assert np.array_equal(rows.shafts[name].speed_rad_s,
                               every_rows.shafts[name].speed_rad_s)
