@@ -16,7 +16,8 @@ Cases, every one measured by the same timing code, alternating in each round:
   session ticking n periods in-process), which bounds the first two;
 * (d) the triggered mode's closed loop with a Python controller process
   (``triggered_controller.py``, one normal_force per joint_states), through the fixture and
-  with nobody observing, against its floor: the same controller answered by
+  with nobody observing (also at ``sim.step_rate`` 1000, one plant step a period), against
+  its floor: the same controller answered by
   ``echo_node.py --states``, which sends back a triggered node's state messages of a period
   (same topics, sizes, QoS and order) with no plant behind them, with an observer on every
   state topic (the fixture's own receiver, in this process) and with nobody observing.
@@ -267,8 +268,10 @@ def state_echo_rate(log_dir: Path, args, observed: bool) -> float:
         lease.release()
 
 
-def triggered_rate(log_dir: Path, args, observed: bool) -> float:
-    """The closed loop, with the fixture observing every state topic or nobody."""
+def triggered_rate(log_dir: Path, args, observed: bool, step_rate_hz: float = 10_000.0
+                   ) -> float:
+    """The closed loop, with the fixture observing every state topic or nobody; the plant
+    stepping at `step_rate_hz` (nobody observing)."""
     command = controller_command(False, args.warmup)
     if observed:
         plant = SimulatedPlant(mode="triggered", controller=command)
@@ -278,8 +281,8 @@ def triggered_rate(log_dir: Path, args, observed: bool) -> float:
             plant.stop()
     lease = lease_domain_id()
     env = ros_child_env(lease.domain_id)
-    node = ManagedProcess("triggered_node", node_command("-p", "sim.mode:=triggered"), env,
-                          log_dir)
+    node = ManagedProcess("triggered_node", node_command(
+        "-p", "sim.mode:=triggered", "-p", f"sim.step_rate:={step_rate_hz}"), env, log_dir)
     controller = ManagedProcess("controller", command, env, log_dir)
     try:
         return counted(controller, args.window, args.warmup, node.stop, node)
@@ -359,7 +362,10 @@ def loop_rates(log_dir: Path, args) -> dict[str, float]:
             "echo_observed": state_echo_rate(log_dir, args, observed=True),
             "triggered": triggered_rate(log_dir, args, observed=True),
             "echo_alone": state_echo_rate(log_dir, args, observed=False),
-            "triggered_alone": triggered_rate(log_dir, args, observed=False)}
+            "triggered_alone": triggered_rate(log_dir, args, observed=False),
+            # One plant step a period: what the plant's ten steps cost the loop.
+            "triggered_alone_1khz": triggered_rate(log_dir, args, observed=False,
+                                                   step_rate_hz=1000.0)}
 
 
 def report(cases: dict[str, list[float]], args) -> None:
@@ -391,6 +397,8 @@ def report(cases: dict[str, list[float]], args) -> None:
         ("(d) floor: a period's state messages echoed, nobody observing", "echo_alone",
          "echo_alone"),
         ("(d) triggered loop, Python controller, nobody observing", "triggered_alone",
+         "echo_alone"),
+        ("(d) the same, sim.step_rate 1000 (one plant step a period)", "triggered_alone_1khz",
          "echo_alone"),
     ]
     rows = [row for row in rows if row[1] in cases]  # --loop-only: (d) alone
