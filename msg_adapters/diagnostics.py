@@ -32,18 +32,17 @@ def _clutch_status(name: str, time_s: float, clutch, stopped_reason: str) -> Dia
         "slip_rad_s": clutch.slip_rad_s, "heat_j": clutch.heat_j})
 
 
-def _recording_level(recording_error: str, window) -> tuple[bytes, str]:
+def _recording_level(recording_error: str, lost_after_chunk: int, periods: int
+                     ) -> tuple[bytes, str]:
     """ERROR once the recording stopped; WARN while the periods lost right after the ticks
-    that finished a bag chunk exceed the loop's share in a window: the bag's writes (the
-    disk) hold the loop up, and the plant goes on."""
+    that finished a bag chunk exceed the loop's share of the window's `periods`: the bag's
+    writes (the disk) hold the loop up, and the plant goes on."""
     if recording_error:
         return DiagnosticStatus.ERROR, recording_error
-    periods = window.ticks + window.overruns
-    if periods and window.overruns_after_chunk > LOST_PERIODS_WARN_SHARE * periods:
+    if lost_after_chunk > LOST_PERIODS_WARN_SHARE * periods:
         return DiagnosticStatus.WARN, (
             f"writing the bag holds the loop up (the disk may not keep up): "
-            f"{window.overruns_after_chunk} periods lost right after chunk writes in the last "
-            f"{periods}")
+            f"{lost_after_chunk} periods lost right after chunk writes in the last {periods}")
     return DiagnosticStatus.OK, "ok"
 
 
@@ -85,7 +84,8 @@ def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth,
                               "late_ticks": loop.late_ticks,
                               "worst_lateness_us": loop.worst_lateness_ns / 1000.0,
                               "behind_wall_time_ms": loop.behind_ms()})
-    recording = _status(prefix + "recording", *_recording_level(recording_error, window), {
+    recording_level = _recording_level(recording_error, window.overruns_after_chunk, periods)
+    recording = _status(prefix + "recording", *recording_level, {
                             "overruns_after_chunk_last_window": window.overruns_after_chunk,
                             "overruns_after_chunk": loop.marked_overruns})
     message = DiagnosticArray(status=[*statuses, inputs, loop_status, recording])

@@ -202,7 +202,7 @@ class ClutchSimNode(Node):
         if tick.stop:
             self.get_logger().error(f"{tick.stop}; ~/reset restarts it")
         states = self._state_encoder.encode(tick.sample, tick.actuator_speeds_m_s)
-        if publish:  # first: a triggered controller waits for them (recording waits not)
+        if publish:  # first: a triggered controller waits for them, the bag can wait
             for role, publisher in self._publish_order:
                 publisher.publish(states[role])  # bytes, as they are
         if self.recorder is not None:

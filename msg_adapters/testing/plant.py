@@ -236,8 +236,9 @@ class SimulatedPlant:
         """Every period received (every state topic's message of it), as numpy arrays,
         with how many periods between its first and last row it lacks."""
         with self._receiver.reading():
-            history = self._decoder.history(self._link.records, self._periods.all())
-            return replace(history, missed_periods=self._periods.missed())
+            rows = self._periods.all()
+            history = self._decoder.history(self._link.records, rows)
+            return replace(history, missed_periods=self._periods.missed(rows))
 
     def wait_for(self, predicate, timeout_s: float = 10.0) -> PlantState:
         """The first state, from the newest one on, for which `predicate(state)` holds

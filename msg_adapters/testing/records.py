@@ -89,28 +89,22 @@ class Periods:
 
     def all(self) -> dict[str, np.ndarray]:
         """Record indexes of every complete period, in order, per topic."""
-        seqs = self._seqs()
-        common = _common(seqs)
+        seqs = {name: np.frombuffer(records.seqs, np.int64) if records.seqs
+                else np.empty(0, np.int64) for name, records in self.topics.items()}
+        common = None
+        for values in seqs.values():
+            common = values if common is None else np.intersect1d(common, values,
+                                                                  assume_unique=True)
         return {name: np.searchsorted(values, common) for name, values in seqs.items()}
 
-    def missed(self) -> int:
-        """Periods between the oldest and the newest complete one that are not complete
-        (a message of theirs never arrived on some topic)."""
-        common = _common(self._seqs())
-        return int(common[-1] - common[0] + 1 - len(common)) if len(common) else 0
-
-    def _seqs(self) -> dict[str, np.ndarray]:
-        return {name: np.frombuffer(records.seqs, np.int64) if records.seqs
-                else np.empty(0, np.int64) for name, records in self.topics.items()}
-
-
-def _common(seqs: dict[str, np.ndarray]) -> np.ndarray:
-    """The sequence numbers every topic has, ascending."""
-    common = None
-    for values in seqs.values():
-        common = values if common is None else np.intersect1d(common, values,
-                                                              assume_unique=True)
-    return common
+    def missed(self, rows: dict[str, np.ndarray]) -> int:
+        """Periods between the oldest and the newest of the complete ones `rows` holds (as
+        `all` gives them) that are not complete: a message of theirs never arrived."""
+        name, indexes = next(iter(rows.items()))
+        if not len(indexes):
+            return 0
+        seqs = self.topics[name].seqs
+        return int(seqs[indexes[-1]] - seqs[indexes[0]] + 1 - len(indexes))
 
 
 def _index_of(seqs: array, seq: int) -> int | None:

@@ -29,9 +29,9 @@ def periods_of_rows(topics: dict[str, TopicRecords], rows: dict) -> dict[str, li
 def test_a_lost_message_drops_its_period_on_every_topic():
     topics = received({"slip": {3}, "locked": {5}}, periods=6)
     periods = Periods(topics)
-    rows = periods_of_rows(topics, periods.all())
-    assert rows == dict.fromkeys(TOPICS, [1, 2, 4, 6])
-    assert periods.missed() == 2
+    rows = periods.all()
+    assert periods_of_rows(topics, rows) == dict.fromkeys(TOPICS, [1, 2, 4, 6])
+    assert periods.missed(rows) == 2
 
 
 def test_the_latest_period_is_the_newest_every_topic_has():
@@ -40,11 +40,12 @@ def test_the_latest_period_is_the_newest_every_topic_has():
     latest = periods.latest()
     assert {name: struct.unpack("<qq", topics[name].record(i))[1]
             for name, i in latest.items()} == dict.fromkeys(TOPICS, 5)
-    assert periods.missed() == 0  # not missed: not yet complete
+    assert periods.missed(periods.all()) == 0  # not missed: not yet complete
 
 
 def test_nothing_missed_and_nothing_received():
-    assert Periods(received({}, periods=4)).missed() == 0
+    complete = Periods(received({}, periods=4))
+    assert complete.missed(complete.all()) == 0
     empty = Periods({name: TopicRecords() for name in TOPICS})
-    assert empty.missed() == 0 and empty.latest() is None
+    assert empty.missed(empty.all()) == 0 and empty.latest() is None
     assert all(len(rows) == 0 for rows in empty.all().values())
