@@ -61,6 +61,11 @@ class ConeClutch:
         self._ambient_k = params["thermal.ambient_temperature"]
         self._conductance_w_k = params["thermal.ambient_conductance"]
         self._max_temperature_k = params["limits.max_temperature"]
+        # The fixed friction model under a physical-signal command: the limits change only
+        # with the command and a fault, so _contact works them out once for each.
+        self._constant_contact = (params["friction.model"] == "fixed"
+                                  and not self.conserving_port)
+        self._cached_contact = None  # (faults.blocks_power, _contact's answer)
 
     def apply_clutch_parameters(self, params: Params, normal_force_command_n: float) -> None:
         """Use new live values from the next step, keeping the state."""
@@ -73,6 +78,7 @@ class ConeClutch:
     def set_normal_force_command(self, force_n: float) -> None:
         """The physical-signal command, worked out once per input change."""
         self._command_force_n = self._after_threshold_n(max(0.0, force_n))
+        self._cached_contact = None
 
     def _after_threshold_n(self, force_n: float) -> float:
         return force_n if force_n > self._threshold_n else 0.0
@@ -82,6 +88,17 @@ class ConeClutch:
         if self.conserving_port:
             return self._after_threshold_n(self.linkage.contact_force_n())
         return self._command_force_n
+
+    def _contact(self, slip_speed_rad_s: float) -> tuple[float, float, float]:
+        """(normal force, kinetic and static torque limits) now, at this |slip|."""
+        cached = self._cached_contact
+        if cached is not None and cached[0] is self.faults.blocks_power:
+            return cached[1]
+        normal_force_n = self._applied_normal_force_n()
+        contact = (normal_force_n, *self._torque_limits_nm(normal_force_n, slip_speed_rad_s))
+        if self._constant_contact:
+            self._cached_contact = (self.faults.blocks_power, contact)
+        return contact
 
     def _torque_limits_nm(self, normal_force_n: float, slip_speed_rad_s: float
                           ) -> tuple[float, float]:

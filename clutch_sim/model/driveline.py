@@ -121,6 +121,7 @@ class DrivelinePlant:
                              + [("torque", index[name]) for name in self.shaft_names])
         self._input_names = command_names(params)
         self.inputs: tuple[float, ...] | None = None
+        self._torques_nm: list[float] = []
         self.set_inputs(tuple(0.0 if what != "torque" else shafts[i].torque_nm
                               for what, i in self._input_slots))
         for clutch in self.clutches:
@@ -131,8 +132,10 @@ class DrivelinePlant:
         self._inertias = [shaft.inertia_kg_m2 for shaft in shafts]
         self._dampings = [shaft.damping_nm_s_rad for shaft in shafts]
         self._max_speed_rad_s = params["limits.max_speed"]
+        self._automatic_faults = [clutch for clutch in self.clutches if clutch.faults.automatic]
         self._topologies: dict[frozenset[int], Topology] = {}
         self._inverses: dict[frozenset[int], list[list[float]]] = {}
+        self._input_terms_of: dict[frozenset[int], tuple] = {}  # under the current inputs
 
     def apply_live_parameters(self, params: Params) -> None:
         """New validated parameters (the same graph) from the next step, keeping the state."""
@@ -157,15 +160,18 @@ class DrivelinePlant:
             if not math.isfinite(value):
                 raise ValueError(f"input {name} must be finite, got {value}")
         self.inputs = inputs
-        self._torques_nm = [0.0] * len(self._inertias)
+        torques_nm = [0.0] * len(self._inertias)
         self._shift_forces_n = [0.0] * len(self.clutches)
         for (what, i), value in zip(self._input_slots, inputs, strict=True):
             if what == "torque":
-                self._torques_nm[i] = value
+                torques_nm[i] = value
             elif what == "shift_force":
                 self._shift_forces_n[i] = value
             else:
                 self.clutches[i].set_normal_force_command(value)
+        if torques_nm != self._torques_nm:
+            self._torques_nm = torques_nm
+            self._input_terms_of.clear()
 
     def _normal_force_command(self, k: int) -> float:
         slot = self._input_slots.index(("normal_force", k))
@@ -227,61 +233,91 @@ class DrivelinePlant:
         return topology
 
     def _set_group_speeds(self, group_speeds: list[float]) -> None:
+        """The state's group speeds; the shaft speeds and slips follow when first asked."""
         self._speeds = group_speeds
-        self._w = self._topology.shaft_speeds(group_speeds)
+        self._w: list[float] | None = None
+        self._slips: list[float] | None = None
 
     def _shaft_speeds(self) -> list[float]:
         """Shaft speeds in sorted order (do not modify)."""
+        if self._w is None:
+            self._w = self._topology.shaft_speeds(self._speeds)
         return self._w
 
+    def _current_slips(self) -> list[float]:
+        """Every clutch's slip now, indexed by clutch (do not modify)."""
+        if self._slips is None:
+            self._slips = self._topology.slips(self._speeds)
+        return self._slips
+
+    def _input_terms(self, topology: Topology) -> tuple[list[float], dict[int, float]]:
+        """Topology.input_terms of the current input torques, once per topology."""
+        terms = self._input_terms_of.get(topology.locked)
+        if terms is None:
+            terms = self._input_terms_of[topology.locked] = topology.input_terms(
+                self._torques_nm)
+        return terms
+
     def _shaft_torques(self, shaft_speeds: list[float], decision: _Decision,
-                       locked: frozenset[int]) -> list[float]:
+                       unlocked: tuple[int, ...]) -> list[float]:
         """Torque on each shaft: its input, its damping, and the friction and drag of the
-        clutches not in `locked`."""
+        `unlocked` clutches."""
         torques = [t - b * w for t, b, w in
                    zip(self._torques_nm, self._dampings, shaft_speeds, strict=True)]
-        for k, (base, follower) in enumerate(self._ends):
-            if k in locked:
-                continue
-            torque = self._unlocked_torque_nm(k, decision,
-                                              shaft_speeds[follower] - shaft_speeds[base])
-            torques[follower] += torque
-            torques[base] -= torque
+        slips = [shaft_speeds[follower] - shaft_speeds[base] for base, follower in self._ends]
+        clutch_torques = self._unlocked_torques(unlocked, slips, decision)
+        for k in unlocked:
+            base, follower = self._ends[k]
+            torques[follower] += clutch_torques[k]
+            torques[base] -= clutch_torques[k]
         return torques
 
-    def _unlocked_torque_nm(self, k: int, decision: _Decision, slip_rad_s: float) -> float:
-        """The torque unlocked clutch k puts on its follower: a tie-up's holding torque, or
-        the kinetic torque against its slip direction and the viscous drag."""
-        holding_nm = decision.holding_nm.get(k)
-        if holding_nm is not None:
-            return holding_nm
-        return (-decision.directions[k] * decision.kinetic_nm[k]
-                - self.clutches[k]._drag_nm_s * slip_rad_s)
+    def _unlocked_torques(self, unlocked: tuple[int, ...], slips: list[float],
+                          decision: _Decision) -> list[float]:
+        """The torque each `unlocked` clutch puts on its follower at these slips, indexed by
+        clutch (zero for the others): a tie-up's holding torque, or the kinetic torque
+        against its slip direction and the viscous drag."""
+        torques = [0.0] * len(self.clutches)
+        holding, directions, kinetic = (decision.holding_nm, decision.directions,
+                                        decision.kinetic_nm)
+        clutches = self.clutches
+        for k in unlocked:
+            holding_nm = holding.get(k)
+            torques[k] = (-directions[k] * kinetic[k] - clutches[k]._drag_nm_s * slips[k]
+                          if holding_nm is None else holding_nm)
+        return torques
 
-    def _constraint_torques(self, topology: Topology, shaft_speeds: list[float],
-                            decision: _Decision) -> dict[int, float]:
-        torques = self._shaft_torques(shaft_speeds, decision, topology.locked)
-        return {k: sum(c * torques[i] for i, c in coefficients)
-                for k, coefficients in topology.load_map.items()}
+    def _constraint_torques(self, topology: Topology, group_speeds: list[float],
+                            slips: list[float], decision: _Decision) -> dict[int, float]:
+        """Each locked clutch's torque on its follower at these group speeds and slips
+        (Topology.constraint_terms)."""
+        _, constraint = self._input_terms(topology)
+        constraint = dict(constraint)
+        unlocked = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
+        for k, (speed_terms, clutch_terms) in topology.constraint_terms.items():
+            torque_nm = constraint[k]
+            for group, c in speed_terms:
+                torque_nm += c * group_speeds[group]
+            for u, c in clutch_terms:
+                torque_nm += c * unlocked[u]
+            constraint[k] = torque_nm
+        return constraint
 
     # -- one step ---------------------------------------------------------------------
 
     def _decide(self) -> _Decision:
         current = self._topology
-        speeds = self._speeds
-        slips, directions, forces, kinetic, static, candidates = [], [], [], [], [], []
+        slips = self._current_slips()
+        locked = current.locked
+        directions, forces, kinetic, static, candidates = [], [], [], [], []
         at_rest = False  # an engaged, unlocked clutch at exactly zero slip
-        for k, clutch in enumerate(self.clutches):
-            is_locked = k in current.locked
-            slip = 0.0 if is_locked else current.slip(k, speeds)
-            force_n = clutch._applied_normal_force_n()
-            kinetic_nm, static_nm = clutch._torque_limits_nm(force_n, abs(slip))
-            slips.append(slip)
+        for k, (clutch, slip) in enumerate(zip(self.clutches, slips, strict=True)):
+            force_n, kinetic_nm, static_nm = clutch._contact(abs(slip))
             directions.append(1.0 if slip > 0.0 else (-1.0 if slip < 0.0 else 0.0))
             forces.append(force_n)
             kinetic.append(kinetic_nm)
             static.append(static_nm)
-            if not is_locked:
+            if k not in locked:
                 if (abs(slip) < clutch._tolerance_rad_s
                         and (kinetic_nm > 0.0 or clutch.faults.blocks_unlock)):
                     candidates.append(k)
@@ -302,8 +338,7 @@ class DrivelinePlant:
         (the group's speed exactly zero, the clutch engaged); the others let go and slip the
         way the driveline pushes (set by _direct_stuck_slips, their slip being zero)."""
         topology = self._topology_for(decision.locked)
-        speeds = (self._speeds if topology is self._topology
-                  else topology.group_speeds(self._w, self._inertias))
+        speeds = self._merged_speeds(topology)
         for k in sorted(self._holding):
             torque_nm = self._holding_torque(k, topology, speeds, decision)
             if torque_nm is None:
@@ -324,7 +359,7 @@ class DrivelinePlant:
                         or self.clutches[k].faults.blocks_unlock)):
             return None
         torques = self._shaft_torques(topology.shaft_speeds(group_speeds), decision,
-                                      topology.locked | {k})
+                                      tuple(u for u in topology.unlocked_in_order if u != k))
         generalised = sum(topology.factor[i] * torques[i] for i in topology.members[group_f])
         torque_nm = -generalised / (factor_f - factor_b)
         if not can_hold(True, torque_nm, decision.static_nm[k],
@@ -339,7 +374,7 @@ class DrivelinePlant:
         slip direction of each clutch that breaks away at zero slip."""
         current = self._topology
         if not candidates:  # the usual step: the same set, if it still holds
-            torques = self._constraint_torques(current, self._w, decision)
+            torques = self._constraint_torques(current, self._speeds, slips, decision)
             if self._most_overloaded(current, torques, decision) < 0:
                 return current.locked
         locked = set(current.locked)
@@ -348,7 +383,8 @@ class DrivelinePlant:
                 locked.add(k)
         while True:
             topology = self._topology_for(frozenset(locked))
-            torques = self._constraint_torques(topology, self._merged_speeds(topology),
+            merged = self._merged_speeds(topology)
+            torques = self._constraint_torques(topology, merged, topology.slips(merged),
                                                decision)
             worst = self._most_overloaded(topology, torques, decision)
             if worst < 0:
@@ -367,6 +403,8 @@ class DrivelinePlant:
         worst, worst_ratio = -1, 0.0
         for k in topology.locked_in_order:
             static_nm = decision.static_nm[k]
+            if abs(torques[k]) <= static_nm and decision.kinetic_nm[k] > 0.0:
+                continue  # the usual case, which can_hold would say holds
             if can_hold(decision.kinetic_nm[k] > 0.0, torques[k], static_nm,
                         self.clutches[k].faults.blocks_unlock):
                 continue
@@ -376,11 +414,11 @@ class DrivelinePlant:
         return worst
 
     def _merged_speeds(self, topology: Topology) -> list[float]:
-        """Shaft speeds after the impulse that makes the current speeds rigid in
-        `topology` (the current speeds when it is the current topology)."""
+        """Group speeds of `topology` after the impulse that makes the current speeds rigid
+        in it (the current speeds when it is the current topology)."""
         if topology is self._topology:
-            return self._w
-        return topology.shaft_speeds(topology.group_speeds(self._w, self._inertias))
+            return self._speeds
+        return topology.group_speeds(self._shaft_speeds(), self._inertias)
 
     def _direct_stuck_slips(self, decision: _Decision, slips: list[float]) -> None:
         """An engaged clutch at exactly zero slip that cannot lock (a tie-up at standstill)
@@ -393,33 +431,36 @@ class DrivelinePlant:
             return
         topology = self._topology_for(decision.locked)
         accelerations = self._group_accelerations(
-            topology, self._shaft_torques(self._merged_speeds(topology), decision,
-                                          decision.locked))
+            topology, self._shaft_torques(topology.shaft_speeds(self._merged_speeds(topology)),
+                                          decision, topology.unlocked_in_order))
         for k in pending:
             decision.directions[k] = sign(topology.slip(k, accelerations))
 
     def _step(self) -> None:
         decision = self._decide()
-        if decision.locked != self._topology.locked:
+        if decision.locked is not self._topology.locked:  # a cached topology's own set
             self._change_locks(decision.locked)
             self._redirect_slips(decision)  # the merge's impulse may turn a small slip
         work_j = [0.0] * len(self.clutches)
         self._integrate(decision, work_j)
         dt = self.dt_s
-        for k, clutch in enumerate(self.clutches):
-            clutch._step_thermal(work_j[k], dt)
+        within_limits = True
+        for clutch, clutch_work_j, shift_force_n in zip(self.clutches, work_j,
+                                                        self._shift_forces_n, strict=True):
+            clutch._step_thermal(clutch_work_j, dt)
+            within_limits = (within_limits
+                             and 0.0 <= clutch.temperature_k <= clutch._max_temperature_k)
             if clutch.conserving_port:
-                clutch.linkage.step(self._shift_forces_n[k], dt)
+                clutch.linkage.step(shift_force_n, dt)
         self.steps += 1
         max_speed = self._max_speed_rad_s
-        for speed in self._w:  # false for NaN too
-            if not abs(speed) <= max_speed:
-                raise StateLimitError(self._limit_breach())
-        for clutch in self.clutches:
-            if not clutch._temperature_within_limit():
-                raise StateLimitError(self._limit_breach())
-            if clutch.faults.automatic:
-                clutch.faults.update(self.time_s, clutch.temperature_k)
+        # |f v| of a group's fastest shaft is |f| |v| exactly: no shaft speed is needed.
+        for speed, factor in zip(self._speeds, self._topology.largest_factor, strict=True):
+            within_limits = within_limits and abs(speed) * factor <= max_speed  # NaN: false
+        if not within_limits:
+            raise StateLimitError(self._limit_breach())
+        for clutch in self._automatic_faults:
+            clutch.faults.update(self.time_s, clutch.temperature_k)
 
     def _limit_breach(self) -> str:
         speeds = self._shaft_speeds()
@@ -481,9 +522,9 @@ class DrivelinePlant:
             fraction, locking, holding, passing, crossing_speeds = split
             for k in holding:  # the group comes to rest there
                 crossing_speeds[topology.slip_terms[k][0]] = 0.0
-            crossing_slips = [topology.slip(k, crossing_speeds) for k in slipping]
+            crossing_slips = topology.slips(crossing_speeds)
             end = topology.shaft_speeds(crossing_speeds)
-            for i, (w0, w1) in enumerate(zip(self._w, end, strict=True)):
+            for i, (w0, w1) in enumerate(zip(self._shaft_speeds(), end, strict=True)):
                 self._angles[i] += fraction * h * 0.5 * (w0 + w1)
             self._add_work(decision, slipping, old_slips, crossing_slips, fraction * h,
                            work_j)
@@ -504,47 +545,38 @@ class DrivelinePlant:
 
     def _motion(self, decision: _Decision, remaining: float) -> tuple:
         """The rest of the step (`remaining` of it) as the current topology would move:
-        (topology, h, group speeds, their change, new speeds, the slipping clutches, their
-        slips before and after)."""
+        (topology, h, group speeds, their change, new speeds, the slipping clutches, the
+        slips before and after, indexed by clutch)."""
         topology = self._topology
         h = remaining * self.dt_s
-        speeds = self._speeds
-        change = self._speed_change(topology, decision, h, remaining == 1.0)
+        speeds, slips = self._speeds, self._current_slips()
+        change = self._speed_change(topology, decision, slips, h, remaining == 1.0)
         new_speeds = [v + dv for v, dv in zip(speeds, change, strict=True)]
-        slipping = topology.unlocked_in_order
-        return (topology, h, speeds, change, new_speeds, slipping,
-                [topology.slip(k, speeds) for k in slipping],
-                [topology.slip(k, new_speeds) for k in slipping])
+        return (topology, h, speeds, change, new_speeds, topology.unlocked_in_order, slips,
+                topology.slips(new_speeds))
 
     def _finish(self, decision: _Decision, motion: tuple, work_j: list[float]) -> None:
         """Take the motion to the end of the step: angles (backward Euler), friction work."""
         topology, h, _, _, new_speeds, slipping, old_slips, new_slips = motion
-        new_shaft_speeds = topology.shaft_speeds(new_speeds)
-        angles = self._angles
-        for i, speed in enumerate(new_shaft_speeds):
-            angles[i] += h * speed
+        self._angles = [angle + h * (factor * new_speeds[group]) for angle, factor, group
+                        in zip(self._angles, topology.factor, topology.group_of, strict=True)]
         self._add_work(decision, slipping, old_slips, new_slips, h, work_j)
-        self._speeds, self._w = new_speeds, new_shaft_speeds
+        self._speeds, self._w, self._slips = new_speeds, None, new_slips
 
-    def _speed_change(self, topology: Topology, decision: _Decision, h: float,
-                      whole_step: bool) -> list[float]:
-        """Backward Euler in the linear terms over h: (M + h D) dv = h (Q - D v)."""
-        speeds = self._speeds
-        generalised = [-b * v for b, v in zip(topology.damping, speeds, strict=True)]
-        group_of, factor = topology.group_of, topology.factor
-        for i, torque in enumerate(self._torques_nm):
-            generalised[group_of[i]] += factor[i] * torque
-        directions, kinetic = decision.directions, decision.kinetic_nm
+    def _speed_change(self, topology: Topology, decision: _Decision, slips: list[float],
+                      h: float, whole_step: bool) -> list[float]:
+        """Backward Euler in the linear terms over h: (M + h D) dv = h (Q - D v), from the
+        current speeds and their `slips`."""
+        input_generalised, _ = self._input_terms(topology)
+        generalised = list(input_generalised)  # then the clutches', then the damping
+        holding, slip_terms = decision.holding_nm, topology.slip_terms
+        unlocked = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
         for k in topology.unlocked_in_order:
-            group_f, factor_f, group_b, factor_b = topology.slip_terms[k]
-            if k in decision.holding_nm:
+            if k in holding:
                 continue  # its group is held at rest
-            torque = -directions[k] * kinetic[k]
-            drag = self.clutches[k]._drag_nm_s
-            if drag:
-                torque -= drag * (factor_f * speeds[group_f] - factor_b * speeds[group_b])
-            generalised[group_f] += factor_f * torque
-            generalised[group_b] -= factor_b * torque
+            group_f, factor_f, group_b, factor_b = slip_terms[k]
+            generalised[group_f] += factor_f * unlocked[k]
+            generalised[group_b] -= factor_b * unlocked[k]
         inverse = self._inverses.get(topology.locked) if whole_step else None
         if inverse is None:
             drags = [(k, self.clutches[k]._drag_nm_s) for k in topology.unlocked_in_order
@@ -553,13 +585,17 @@ class DrivelinePlant:
             if whole_step:
                 self._inverses[topology.locked] = inverse
         diagonal, full = inverse
+        damping, speeds = topology.damping, self._speeds
         if diagonal is not None:  # no drag couples the groups
-            change = [h * a * q for a, q in zip(diagonal, generalised, strict=True)]
+            change = [h * a * (q - b * v) for a, q, b, v in
+                      zip(diagonal, generalised, damping, speeds, strict=True)]
         else:
+            generalised = [q - b * v for q, b, v in zip(generalised, damping, speeds,
+                                                        strict=True)]
             change = [h * sum(a * q for a, q in zip(row, generalised, strict=True))
                       for row in full]
-        for k in decision.holding_nm:  # held at rest by a tie-up clutch's static friction
-            change[topology.slip_terms[k][0]] = 0.0
+        for k in holding:  # held at rest by a tie-up clutch's static friction
+            change[slip_terms[k][0]] = 0.0
         return change
 
     def _lock_crossing(self, decision, topology, speeds, change, old_slips, new_slips):
@@ -568,9 +604,8 @@ class DrivelinePlant:
         speeds at the crossing) of the earliest zero slip within the step, or None."""
         crossings = []
         directions = decision.directions
-        for k, slip, new_slip in zip(topology.unlocked_in_order, old_slips, new_slips,
-                                     strict=True):
-            direction = directions[k]
+        for k in topology.unlocked_in_order:
+            direction, slip, new_slip = directions[k], old_slips[k], new_slips[k]
             # A crossing from the side the friction opposes to the other, within the step.
             if (direction != 0.0 and direction * slip >= 0.0 and direction * new_slip <= 0.0
                     and new_slip != slip):
@@ -589,9 +624,9 @@ class DrivelinePlant:
                 if holding:
                     return fraction, [], holding, {}, at_crossing
                 continue
-            merged = candidate.shaft_speeds(
-                candidate.group_speeds(topology.shaft_speeds(at_crossing), self._inertias))
-            torques = self._constraint_torques(candidate, merged, decision)
+            merged = candidate.group_speeds(topology.shaft_speeds(at_crossing), self._inertias)
+            torques = self._constraint_torques(candidate, merged, candidate.slips(merged),
+                                               decision)
             if all(can_hold(decision.kinetic_nm[k] > 0.0, torques[k], decision.static_nm[k],
                             self.clutches[k].faults.blocks_unlock) for k in locking):
                 return fraction, sorted(locking), {}, {}, at_crossing
@@ -612,9 +647,9 @@ class DrivelinePlant:
     @staticmethod
     def _add_work(decision, slipping, old_slips, new_slips, h, work_j) -> None:
         """Friction work tau_K x mean slip x h: the kinetic energy the friction removes."""
-        for k, old_slip, new_slip in zip(slipping, old_slips, new_slips, strict=True):
+        for k in slipping:
             friction_on_base_nm = decision.directions[k] * decision.kinetic_nm[k]
-            work_j[k] += max(0.0, friction_on_base_nm * 0.5 * (old_slip + new_slip) * h)
+            work_j[k] += max(0.0, friction_on_base_nm * 0.5 * (old_slips[k] + new_slips[k]) * h)
 
     # -- outputs ----------------------------------------------------------------------
 
@@ -631,7 +666,7 @@ class DrivelinePlant:
         """The net torque the clutches and gears put on each shaft now:
         J_i a_i - (its input torque - its damping), with the groups accelerating as one."""
         accelerations = self._group_accelerations(
-            topology, self._shaft_torques(shaft_speeds, decision, topology.locked))
+            topology, self._shaft_torques(shaft_speeds, decision, topology.unlocked_in_order))
         return [j * f * accelerations[g] - (t - b * w) for j, f, g, t, b, w in zip(
             self._inertias, topology.factor, topology.group_of, self._torques_nm,
             self._dampings, shaft_speeds, strict=True)]
@@ -640,7 +675,9 @@ class DrivelinePlant:
         decision = self._decide()
         topology = self._topology
         shaft_speeds = self._shaft_speeds()
-        constraint = self._constraint_torques(topology, shaft_speeds, decision)
+        slips = self._current_slips()
+        constraint = self._constraint_torques(topology, self._speeds, slips, decision)
+        unlocked = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
         efforts = self._coupling_torques(topology, shaft_speeds, decision)
         shafts = tuple(ShaftSample(self._angles[i], shaft_speeds[i], efforts[i])
                        for i in self._listed_shafts)
@@ -650,8 +687,8 @@ class DrivelinePlant:
             if k in topology.locked:
                 slip, torque_nm = 0.0, constraint[k]
             else:
-                slip = 0.0 if k in decision.holding_nm else topology.slip(k, self._speeds)
-                torque_nm = self._unlocked_torque_nm(k, decision, slip)
+                slip = 0.0 if k in decision.holding_nm else slips[k]
+                torque_nm = unlocked[k]
             clutches.append(ClutchSample(
                 slip, torque_nm, decision.forces_n[k], clutch.temperature_k,
                 abs(slip * decision.kinetic_nm[k]), clutch.heat_j, k in topology.locked,

@@ -13,6 +13,7 @@ shares for parallel clutches), and a loop through a gear body passes its torque 
 rigid gears, so a locked clutch in parallel with a gear path carries nothing.
 """
 
+import math
 from dataclasses import dataclass
 
 from clutch_sim.config.driveline import close_ratios
@@ -111,10 +112,21 @@ class Topology:
         # factor_F v[group_F] - factor_B v[group_B].
         self.slip_terms = tuple((self.group_of[f], self.factor[f], self.group_of[b], self.factor[b])
                                 for b, f in clutch_ends)
+        self._unlocked_slip_terms = tuple(None if k in locked else terms
+                                          for k, terms in enumerate(self.slip_terms))
         self.members = tuple(tuple(i for i in range(shaft_count) if self.group_of[i] == g)
                              for g in range(groups))
+        self.largest_factor = tuple(max(abs(self.factor[i]) for i in members)
+                                    for members in self.members)
         self.load_map = (self._load_map(bodies, clutch_ends, inertias, body_group, body_scale)
                          if self.consistent else {})
+        # The constraint torques in the plant's own terms: lambda_k = (the share of the
+        # input torques, input_terms) + sum_g c v_g (the shaft damping) + sum_u c T_u (what
+        # unlocked clutch u puts on its follower), so a step needs no torque per shaft.
+        self.constraint_terms = {
+            k: (self._speed_terms(coefficients, dampings),
+                self._clutch_terms(dict(coefficients), clutch_ends))
+            for k, coefficients in self.load_map.items()}
 
     def _load_map(self, bodies: GearBodies, clutch_ends: list[tuple[int, int]],
                   inertias: list[float], body_group: list[int],
@@ -155,6 +167,33 @@ class Topology:
                                   if coefficients[row, i] != 0.0)
         return result
 
+    def _speed_terms(self, coefficients: tuple[tuple[int, float], ...],
+                     dampings: list[float]) -> tuple[tuple[int, float], ...]:
+        """(group, c): the damping torque -b_i f_i v of each shaft, summed per group."""
+        terms: dict[int, float] = {}
+        for i, c in coefficients:
+            if dampings[i]:
+                group = self.group_of[i]
+                terms[group] = terms.get(group, 0.0) - c * dampings[i] * self.factor[i]
+        return tuple(terms.items())
+
+    def _clutch_terms(self, coefficients: dict[int, float],
+                      clutch_ends: list[tuple[int, int]]) -> tuple[tuple[int, float], ...]:
+        """(unlocked clutch, c): its torque acts on its follower and, reversed, its base."""
+        terms = ((k, coefficients.get(clutch_ends[k][1], 0.0)
+                  - coefficients.get(clutch_ends[k][0], 0.0)) for k in self.unlocked_in_order)
+        return tuple((k, c) for k, c in terms if c != 0.0)
+
+    def input_terms(self, torques: list[float]) -> tuple[list[float], dict[int, float]]:
+        """(each group's generalised torque, sum f_i tau_i over its shafts; the share of
+        each locked clutch's constraint torque) of these input torques on the shafts."""
+        generalised = [0.0] * self.group_count
+        for group, factor, torque in zip(self.group_of, self.factor, torques, strict=True):
+            generalised[group] += factor * torque
+        shares = {k: math.fsum(c * torques[i] for i, c in coefficients)
+                  for k, coefficients in self.load_map.items()}
+        return generalised, shares
+
     def group_speeds(self, shaft_speeds: list[float], inertias: list[float]) -> list[float]:
         """Each group's speed from shaft speeds: the momentum-conserving projection
         v = sum f_i J_i w_i / sum f_i^2 J_i (exact for speeds already rigid in this set; for
@@ -183,6 +222,11 @@ class Topology:
             slip_row = self.slip_row(clutch_ends[k])
             matrix += dt_s * drag * np.outer(slip_row, slip_row)
         return None, np.linalg.inv(matrix).tolist()
+
+    def slips(self, group_speeds: list[float]) -> list[float]:
+        """Every clutch's slip, indexed by clutch; zero for the locked ones."""
+        return [0.0 if terms is None else terms[1] * group_speeds[terms[0]]
+                - terms[3] * group_speeds[terms[2]] for terms in self._unlocked_slip_terms]
 
     def slip(self, k: int, group_speeds: list[float]) -> float:
         group_f, factor_f, group_b, factor_b = self.slip_terms[k]

@@ -42,10 +42,14 @@ RUNS = [
       r"^4 shafts, 3 clutches (meets|MISSES) the 50,000 steps/s target: [\d,]+ steps/s here, "
       r"ratio [\d.]+ to the single clutch; projection \(not a measurement\): [\d,]+ steps/s"],
      15),
-    (["single_clutch_vs_commit.py", "--baseline", "HEAD", "--rounds", "1", "--seconds", "0.05"],
+    (["steps_vs_commit.py", "--baseline", "HEAD", "--rounds", "1", "--seconds", "0.05"],
      [r"^baseline +[\d,]+ +[\d,]+ +[\d,]+$", r"^this tree +[\d,]+ +[\d,]+ +[\d,]+$",
       r"^this tree (keeps|LOSES) the single clutch's speed within 10 % of HEAD: ratio of "
       r"medians [\d.]+$"], 20),
+    (["steps_vs_commit.py", "--baseline", "HEAD", "--case", "four-shafts", "--rounds", "1",
+      "--seconds", "0.05"],
+     [r"^baseline +[\d,]+ +[\d,]+ +[\d,]+$", r"^this tree +[\d,]+ +[\d,]+ +[\d,]+$",
+      r"^this tree against HEAD, four-shafts: ratio of medians [\d.]+$"], 20),
     (["simulate_record.py", "--repeats", "1"],
      [r"^simulate --record +median wall +[\d.]+ ms = +[\d.]+ x real time",
       r"^whole command with start-up: [\d.]+ s$",

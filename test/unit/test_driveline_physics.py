@@ -148,6 +148,32 @@ def test_a_dct_with_both_clutches_closed_on_different_ratios_ties_up():
     assert c1.heat_j == 0.0
 
 
+def test_a_fault_that_blocks_power_drops_a_slipping_clutchs_torque_under_a_held_command():
+    """The fixed friction model keeps its limits between command changes: a fault that
+    cannot transmit power, fired and reset while the command stays, must still take the
+    kinetic torque to zero and back (and a new command must still reach it)."""
+    plant = DrivelinePlant(validate(chain(**{
+        "shafts.a.initial_speed": 100.0, "faults.enabled": True,
+        "faults.behavior": "cannot_transmit_power", "faults.trigger": "external"})))
+    force_n = 500.0
+    plant.set_inputs((force_n, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    plant.advance(10)
+    kinetic_nm = KK * force_n * R_EFF_M
+    assert abs(plant.sample().clutches[0].clutch_torque_nm) == pytest.approx(kinetic_nm)
+    assert plant.trigger_fault("c1") == ""
+    speeds = [shaft.speed_rad_s for shaft in plant.sample().shafts]
+    plant.advance(10)
+    faulted = plant.sample()
+    assert faulted.clutches[0].clutch_torque_nm == 0.0 and not faulted.clutches[0].engaged
+    assert [shaft.speed_rad_s for shaft in faulted.shafts] == speeds  # nothing drives them
+    plant.reset_fault("c1")
+    plant.advance(1)
+    assert abs(plant.sample().clutches[0].clutch_torque_nm) == pytest.approx(kinetic_nm)
+    plant.set_inputs((2.0 * force_n, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    plant.advance(1)
+    assert abs(plant.sample().clutches[0].clutch_torque_nm) == pytest.approx(2.0 * kinetic_nm)
+
+
 def test_results_do_not_depend_on_the_order_elements_are_listed_in():
     forward = dct(**{"clutches.c1.initial.locked": False})
     backward = {**forward, "driveline.shafts": ["output", "even", "odd", "engine"],
