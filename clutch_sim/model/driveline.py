@@ -517,8 +517,7 @@ class DrivelinePlant:
             split = self._lock_crossing(decision, topology, speeds, change, old_slips,
                                         new_slips)
             if split is None:
-                self._finish(decision, motion, work_j)
-                return
+                break
             fraction, locking, holding, passing, crossing_speeds = split
             for k in holding:  # the group comes to rest there
                 crossing_speeds[topology.slip_terms[k][0]] = 0.0
@@ -540,8 +539,14 @@ class DrivelinePlant:
             self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
             self._redirect_slips(decision)
             remaining *= 1.0 - fraction
-        # More crossings than that in one step: the rest of it without another split.
-        self._finish(decision, self._motion(decision, remaining), work_j)
+        else:  # more crossings than that in one step: the rest of it without another split
+            motion = self._motion(decision, remaining)
+        # To the end of the step: angles (backward Euler), friction work.
+        topology, h, _, _, new_speeds, slipping, old_slips, new_slips = motion
+        self._angles = [angle + h * (factor * new_speeds[group]) for angle, factor, group
+                        in zip(self._angles, topology.factor, topology.group_of, strict=True)]
+        self._add_work(decision, slipping, old_slips, new_slips, h, work_j)
+        self._speeds, self._w, self._slips = new_speeds, None, new_slips
 
     def _motion(self, decision: _Decision, remaining: float) -> tuple:
         """The rest of the step (`remaining` of it) as the current topology would move:
@@ -554,14 +559,6 @@ class DrivelinePlant:
         new_speeds = [v + dv for v, dv in zip(speeds, change, strict=True)]
         return (topology, h, speeds, change, new_speeds, topology.unlocked_in_order, slips,
                 topology.slips(new_speeds))
-
-    def _finish(self, decision: _Decision, motion: tuple, work_j: list[float]) -> None:
-        """Take the motion to the end of the step: angles (backward Euler), friction work."""
-        topology, h, _, _, new_speeds, slipping, old_slips, new_slips = motion
-        self._angles = [angle + h * (factor * new_speeds[group]) for angle, factor, group
-                        in zip(self._angles, topology.factor, topology.group_of, strict=True)]
-        self._add_work(decision, slipping, old_slips, new_slips, h, work_j)
-        self._speeds, self._w, self._slips = new_speeds, None, new_slips
 
     def _speed_change(self, topology: Topology, decision: _Decision, slips: list[float],
                       h: float, whole_step: bool) -> list[float]:
