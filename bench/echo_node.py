@@ -25,7 +25,7 @@ import time
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64
 
@@ -35,13 +35,9 @@ from bare_node import StopFlag
 
 from clutch_sim.config.parameters import validate
 from clutch_sim.run.session import Session
-from msg_adapters.messages.state_messages import StateEncoder, publish_order, state_types
+from msg_adapters.messages.state_messages import StateEncoder, publish_order, state_qos, state_types
 from msg_adapters.ros_program import shut_down
 from msg_adapters.scheduling import set_timer_slack
-
-# A triggered node's state publishers (msg_adapters/node.py): the state awaiting an answer.
-TRIGGERED_STATE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def state_echo(node) -> tuple[list[int], object]:
@@ -49,7 +45,7 @@ def state_echo(node) -> tuple[list[int], object]:
     returns a counter of the answers (a list holding one int) and the subscription."""
     params = validate({"sim.mode": "triggered"})
     states = StateEncoder(params, "clutch_sim").encode(Session(params).last_sample)
-    publishers = {role: node.create_publisher(kind, role, TRIGGERED_STATE_QOS)
+    publishers = {role: node.create_publisher(kind, role, state_qos("triggered"))
                   for role, kind in state_types(params).items()}
     order = [(publishers[role], states[role]) for role in publish_order(publishers)]
     answered = [0]

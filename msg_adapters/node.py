@@ -14,7 +14,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMessage
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -35,7 +35,7 @@ from clutch_sim.run.session import Event, Session
 from clutch_sim.sim_time import to_ns
 from msg_adapters.diagnostics import diagnostics_message
 from msg_adapters.lockstep_loop import LockstepLoop
-from msg_adapters.messages.state_messages import StateEncoder, publish_order, state_types
+from msg_adapters.messages.state_messages import StateEncoder, publish_order, state_qos, state_types
 from msg_adapters.realtime_loop import RealtimeLoop
 from msg_adapters.recorder import Recorder
 from msg_adapters.ros_parameters import (
@@ -80,19 +80,15 @@ class ClutchSimNode(Node):
             self.get_logger().warning(
                 f"joints.effort_command_joints: '{name}' is no joint of this plant: its "
                 "joint_commands effort is skipped")
-        # The last states stay available to a subscriber that joins later with
-        # transient_local durability (volatile subscribers match too): so a controller started
-        # after a triggered node still receives the state at t = 0 it must answer. Triggered,
-        # only the last one, the state awaiting an answer.
-        self._state_depth = 1 if self.mode == "triggered" else 10
-        state_qos = QoSProfile(depth=self._state_depth, reliability=ReliabilityPolicy.RELIABLE,
-                               durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        # A controller started after a triggered node still receives the state at t = 0 it
+        # must answer (transient-local publishers).
+        self._state_qos = state_qos(self.mode)
         self._state_publishers = {
-            topic: self.create_publisher(kind, topic, state_qos)
+            topic: self.create_publisher(kind, topic, self._state_qos)
             for topic, kind in state_types(self.params).items()}
         if self.params["sim.publish_clock"]:
             self._state_publishers["clock"] = self.create_publisher(ClockMessage, "/clock",
-                                                                    state_qos)
+                                                                    self._state_qos)
         self._publish_order = [(role, self._state_publishers[role])
                                for role in publish_order(self._state_publishers)]
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics",
@@ -295,7 +291,7 @@ class ClutchSimNode(Node):
                                 topic_names=topics, extra_types=extra_types, params=self.params,
                                 time_offset_ns=self.time_offset_ns,
                                 state_qos=qos_profile(durability="transient_local",
-                                                      depth=self._state_depth),
+                                                      depth=self._state_qos.depth),
                                 run_info={"source": "node", "mode": self.mode,
                                           "command_timeout": "applies",
                                           "namespace": self.get_namespace(),

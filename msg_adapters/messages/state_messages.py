@@ -6,6 +6,7 @@ bench/node_tick.py), and the recorder records the same bytes: a tick encodes its
 for both.
 """
 
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
@@ -28,6 +29,15 @@ def state_types(params: Params) -> dict[str, type]:
     if params.driveline is None:
         return STATE_TYPES  # in the order the single clutch has always published them
     return {role: STATE_TYPES[role.rsplit("/", 1)[-1]] for role in state_roles(params)}
+
+
+def state_qos(mode: str) -> QoSProfile:
+    """The state publishers' QoS in `mode` (sim.mode): reliable and transient-local, so a
+    subscriber that joins later still gets the last states (volatile ones match too), 10
+    deep; triggered, only the state awaiting an answer."""
+    return QoSProfile(depth=1 if mode == "triggered" else 10,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def publish_order(roles) -> list[str]:
