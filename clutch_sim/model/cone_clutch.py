@@ -61,8 +61,9 @@ class ConeClutch:
         self._ambient_k = params["thermal.ambient_temperature"]
         self._conductance_w_k = params["thermal.ambient_conductance"]
         self._max_temperature_k = params["limits.max_temperature"]
-        # The fixed friction model under a physical-signal command: the limits change only
-        # with the command and a fault, so _contact works them out once for each.
+        # The fixed friction model under a physical-signal command: between parameter
+        # changes the limits change only with the command and a power fault, so _contact
+        # works them out once for each (they depend on neither temperature nor slip).
         self._constant_contact = (params["friction.model"] == "fixed"
                                   and not self.conserving_port)
         self._cached_contact = None  # (faults.blocks_power, _contact's answer)
@@ -92,7 +93,7 @@ class ConeClutch:
     def _contact(self, slip_speed_rad_s: float) -> tuple[float, float, float]:
         """(normal force, kinetic and static torque limits) now, at this |slip|."""
         cached = self._cached_contact
-        if cached is not None and cached[0] is self.faults.blocks_power:
+        if cached is not None and cached[0] == self.faults.blocks_power:
             return cached[1]
         normal_force_n = self._applied_normal_force_n()
         contact = (normal_force_n, *self._torque_limits_nm(normal_force_n, slip_speed_rad_s))

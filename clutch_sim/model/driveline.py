@@ -21,7 +21,8 @@ Locked clutches and gears are constraints: the shafts they join form rigid group
 3. Integrate the group speeds: friction held over the step, shaft damping and viscous drag
    implicit (backward Euler, as the single-clutch plant). When a slipping clutch's slip
    reaches zero within the step and it can hold there, the step is split at the earliest
-   such crossing (simultaneous crossings lock together), and the rest of it runs locked.
+   such crossing (simultaneous crossings lock together, less the most overloaded while
+   any cannot hold), and the rest of it runs locked.
 
 Two shafts, one clutch and no gear is the single-clutch plant: `make_plant` steps it with
 that plant's arithmetic, so its outputs are the single-clutch plant's, float for float.
@@ -134,7 +135,7 @@ class DrivelinePlant:
         self._max_speed_rad_s = params["limits.max_speed"]
         self._automatic_faults = [clutch for clutch in self.clutches if clutch.faults.automatic]
         self._topologies: dict[frozenset[int], Topology] = {}
-        self._inverses: dict[frozenset[int], list[list[float]]] = {}
+        self._inverses: dict[frozenset[int], tuple] = {}  # Topology.implicit_inverse's
         self._input_terms_of: dict[frozenset[int], tuple] = {}  # under the current inputs
 
     def apply_live_parameters(self, params: Params) -> None:
@@ -293,13 +294,13 @@ class DrivelinePlant:
         (Topology.constraint_terms)."""
         _, constraint = self._input_terms(topology)
         constraint = dict(constraint)
-        unlocked = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
+        unlocked_nm = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
         for k, (speed_terms, clutch_terms) in topology.constraint_terms.items():
             torque_nm = constraint[k]
             for group, c in speed_terms:
                 torque_nm += c * group_speeds[group]
             for u, c in clutch_terms:
-                torque_nm += c * unlocked[u]
+                torque_nm += c * unlocked_nm[u]
             constraint[k] = torque_nm
         return constraint
 
@@ -375,7 +376,7 @@ class DrivelinePlant:
         current = self._topology
         if not candidates:  # the usual step: the same set, if it still holds
             torques = self._constraint_torques(current, self._speeds, slips, decision)
-            if self._most_overloaded(current, torques, decision) < 0:
+            if self._most_overloaded(current.locked_in_order, torques, decision) < 0:
                 return current.locked
         locked = set(current.locked)
         for k in candidates:
@@ -386,7 +387,7 @@ class DrivelinePlant:
             merged = self._merged_speeds(topology)
             torques = self._constraint_torques(topology, merged, topology.slips(merged),
                                                decision)
-            worst = self._most_overloaded(topology, torques, decision)
+            worst = self._most_overloaded(topology.locked_in_order, torques, decision)
             if worst < 0:
                 break
             locked.discard(worst)
@@ -396,12 +397,13 @@ class DrivelinePlant:
             decision.directions[k] = 0.0
         return topology.locked
 
-    def _most_overloaded(self, topology: Topology, torques: dict[int, float],
+    def _most_overloaded(self, locked: list[int] | tuple[int, ...], torques: dict[int, float],
                          decision: _Decision) -> int:
-        """The locked clutch with the largest |constraint torque| / static limit among those
-        that cannot hold (ties: the first by name), or -1 when all hold."""
+        """The clutch of `locked` (in name order) with the largest |constraint torque| /
+        static limit among those that cannot hold (ties: the first by name), or -1 when all
+        hold."""
         worst, worst_ratio = -1, 0.0
-        for k in topology.locked_in_order:
+        for k in locked:
             static_nm = decision.static_nm[k]
             if abs(torques[k]) <= static_nm and decision.kinetic_nm[k] > 0.0:
                 continue  # the usual case, which can_hold would say holds
@@ -448,8 +450,7 @@ class DrivelinePlant:
         for clutch, clutch_work_j, shift_force_n in zip(self.clutches, work_j,
                                                         self._shift_forces_n, strict=True):
             clutch._step_thermal(clutch_work_j, dt)
-            within_limits = (within_limits
-                             and 0.0 <= clutch.temperature_k <= clutch._max_temperature_k)
+            within_limits = within_limits and clutch._temperature_within_limit()
             if clutch.conserving_port:
                 clutch.linkage.step(shift_force_n, dt)
         self.steps += 1
@@ -567,13 +568,13 @@ class DrivelinePlant:
         input_generalised, _ = self._input_terms(topology)
         generalised = list(input_generalised)  # then the clutches', then the damping
         holding, slip_terms = decision.holding_nm, topology.slip_terms
-        unlocked = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
+        unlocked_nm = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
         for k in topology.unlocked_in_order:
             if k in holding:
                 continue  # its group is held at rest
             group_f, factor_f, group_b, factor_b = slip_terms[k]
-            generalised[group_f] += factor_f * unlocked[k]
-            generalised[group_b] -= factor_b * unlocked[k]
+            generalised[group_f] += factor_f * unlocked_nm[k]
+            generalised[group_b] -= factor_b * unlocked_nm[k]
         inverse = self._inverses.get(topology.locked) if whole_step else None
         if inverse is None:
             drags = [(k, self.clutches[k]._drag_nm_s) for k in topology.unlocked_in_order
@@ -612,24 +613,43 @@ class DrivelinePlant:
         crossings.sort()
         while crossings:
             fraction = crossings[0][0]
-            locking = [k for f, k in crossings if f <= fraction + SIMULTANEOUS]
-            crossings = crossings[len(locking):]
+            simultaneous = [k for f, k in crossings if f <= fraction + SIMULTANEOUS]
+            crossings = crossings[len(simultaneous):]
             at_crossing = [v + fraction * dv for v, dv in zip(speeds, change, strict=True)]
-            candidate = self._topology_for(topology.locked | frozenset(locking))
-            if not candidate.consistent:
-                holding = self._holds_at_rest(locking, topology, at_crossing, decision)
+            if not self._topology_for(topology.locked | frozenset(simultaneous)).consistent:
+                holding = self._holds_at_rest(simultaneous, topology, at_crossing, decision)
                 if holding:
                     return fraction, [], holding, {}, at_crossing
                 continue
-            merged = candidate.group_speeds(topology.shaft_speeds(at_crossing), self._inertias)
-            torques = self._constraint_torques(candidate, merged, candidate.slips(merged),
-                                               decision)
-            if all(can_hold(decision.kinetic_nm[k] > 0.0, torques[k], decision.static_nm[k],
-                            self.clutches[k].faults.blocks_unlock) for k in locking):
-                return fraction, sorted(locking), {}, {}, at_crossing
-            if fraction > 0.0:  # it slips on through zero, the way the driveline pushes
-                return fraction, [], {}, {k: -sign(torques[k]) for k in locking}, at_crossing
+            locking, passing = self._locks_at_crossing(simultaneous, topology, at_crossing,
+                                                       decision)
+            if fraction == 0.0:  # nothing to pass through: the others keep their direction
+                passing = {}
+            if locking or passing:
+                return fraction, locking, {}, passing, at_crossing
         return None
+
+    def _locks_at_crossing(self, simultaneous: list[int], topology: Topology,
+                           at_crossing: list[float], decision: _Decision
+                           ) -> tuple[list[int], dict[int, float]]:
+        """Of clutches at zero slip together (a consistent set), those that lock, in name
+        order, and those that slip on through zero, with their new slip direction. While any
+        cannot hold, the most overloaded slips on, the way the driveline pushes it, and the
+        rest are solved again, as at a breakaway: an open clutch beside one that closes
+        (both reaching zero slip at once on equal ratios) does not keep it from locking."""
+        locking, passing = sorted(simultaneous), {}
+        trial = decision._replace(directions=list(decision.directions))
+        shaft_speeds = topology.shaft_speeds(at_crossing)
+        while locking:
+            candidate = self._topology_for(topology.locked | frozenset(locking))
+            merged = candidate.group_speeds(shaft_speeds, self._inertias)
+            torques = self._constraint_torques(candidate, merged, candidate.slips(merged), trial)
+            worst = self._most_overloaded(locking, torques, trial)
+            if worst < 0:
+                break
+            locking.remove(worst)
+            passing[worst] = trial.directions[worst] = -sign(torques[worst])
+        return locking, passing
 
     def _holds_at_rest(self, crossing: list[int], topology: Topology,
                        at_crossing: list[float], decision: _Decision) -> dict[int, float]:
@@ -674,7 +694,7 @@ class DrivelinePlant:
         shaft_speeds = self._shaft_speeds()
         slips = self._current_slips()
         constraint = self._constraint_torques(topology, self._speeds, slips, decision)
-        unlocked = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
+        unlocked_nm = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
         efforts = self._coupling_torques(topology, shaft_speeds, decision)
         shafts = tuple(ShaftSample(self._angles[i], shaft_speeds[i], efforts[i])
                        for i in self._listed_shafts)
@@ -685,7 +705,7 @@ class DrivelinePlant:
                 slip, torque_nm = 0.0, constraint[k]
             else:
                 slip = 0.0 if k in decision.holding_nm else slips[k]
-                torque_nm = unlocked[k]
+                torque_nm = unlocked_nm[k]
             clutches.append(ClutchSample(
                 slip, torque_nm, decision.forces_n[k], clutch.temperature_k,
                 abs(slip * decision.kinetic_nm[k]), clutch.heat_j, k in topology.locked,

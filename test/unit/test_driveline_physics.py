@@ -174,6 +174,53 @@ def test_a_fault_that_blocks_power_drops_a_slipping_clutchs_torque_under_a_held_
     assert abs(plant.sample().clutches[0].clutch_torque_nm) == pytest.approx(2.0 * kinetic_nm)
 
 
+def test_an_open_clutch_reaching_zero_slip_beside_a_closing_one_does_not_keep_it_from_locking():
+    """engine -c1-> a and engine -c2-> b, a and b both geared 2:1 to out: the two slips are
+    equal, so both reach zero at one instant. c1 is closed and can hold, c2 is open: c1 locks
+    there and c2 slips on (at zero slip, carrying nothing). Then every shaft turns with the
+    engine, out at half its speed, and c1 carries the torque that makes a, b and out
+    accelerate with it: tau = J_R alpha - Q_R, with J_R = sum f^2 J and Q_R = sum f (t - b w)
+    over them (f: speed / engine speed) and alpha the whole body's acceleration."""
+    inertia = {"engine": 0.2, "a": 0.02, "b": 0.03, "out": 1.2}
+    damping = {"engine": 0.01, "a": 0.002, "b": 0.0, "out": 0.3}
+    torque = {"engine": 30.0, "a": 0.0, "b": 0.0, "out": -5.0}
+    factor = {"engine": 1.0, "a": 1.0, "b": 1.0, "out": 0.5}
+    params = validate({
+        "driveline.shafts": list(inertia), "driveline.clutches": ["c1", "c2"],
+        "driveline.gears": ["g1", "g2"],
+        **{f"shafts.{name}.inertia": value for name, value in inertia.items()},
+        **{f"shafts.{name}.damping": value for name, value in damping.items()},
+        "shafts.engine.initial_speed": 120.0, "shafts.a.initial_speed": 20.0,
+        "shafts.b.initial_speed": 20.0, "shafts.out.initial_speed": 10.0,
+        "clutches.c1.base": "engine", "clutches.c1.follower": "a",
+        "clutches.c2.base": "engine", "clutches.c2.follower": "b",
+        "gears.g1.base": "a", "gears.g1.follower": "out", "gears.g1.ratio": 2.0,
+        "gears.g2.base": "b", "gears.g2.follower": "out", "gears.g2.ratio": 2.0})
+    plant = DrivelinePlant(params)
+    plant.set_inputs((1500.0, 0.0, 0.0, 0.0, torque["engine"], 0.0, 0.0, torque["out"]))
+    plant.advance(3000)  # 0.3 s: c1 closes the 100 rad/s slip within about 0.02 s
+    sample = plant.sample()
+    c1, c2 = sample.clutches
+    assert c1.locked and c1.slip_rad_s == 0.0
+    assert not c2.locked and not c2.engaged and c2.clutch_torque_nm == 0.0
+    speed = {name: shaft.speed_rad_s for name, shaft in zip(plant.shaft_names, sample.shafts,
+                                                             strict=True)}
+    engine_rad_s = speed["engine"]
+    assert [speed[name] for name in inertia] == pytest.approx(
+        [factor[name] * engine_rad_s for name in inertia], rel=1e-12)
+
+    def generalised_nm(names) -> float:
+        return sum(factor[n] * (torque[n] - damping[n] * speed[n]) for n in names)
+
+    def reflected_kg_m2(names) -> float:
+        return sum(factor[n] ** 2 * inertia[n] for n in names)
+
+    alpha = generalised_nm(inertia) / reflected_kg_m2(inertia)
+    rest = ("a", "b", "out")
+    assert c1.clutch_torque_nm == pytest.approx(
+        reflected_kg_m2(rest) * alpha - generalised_nm(rest), rel=1e-9)
+
+
 def test_results_do_not_depend_on_the_order_elements_are_listed_in():
     forward = dct(**{"clutches.c1.initial.locked": False})
     backward = {**forward, "driveline.shafts": ["output", "even", "odd", "engine"],
