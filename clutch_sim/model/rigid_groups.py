@@ -112,8 +112,14 @@ class Topology:
         # factor_F v[group_F] - factor_B v[group_B].
         self.slip_terms = tuple((self.group_of[f], self.factor[f], self.group_of[b], self.factor[b])
                                 for b, f in clutch_ends)
-        self._unlocked_slip_terms = tuple(None if k in locked else terms
-                                          for k, terms in enumerate(self.slip_terms))
+        # A clutch whose two shafts its group turns at one speed (their factors equal to the
+        # ratio tolerance: locked, or closing a loop of gears on ratios that agree, 1.9 and
+        # 1.9 as floats) has zero slip, not a rounding error whose sign turns its friction.
+        self.rigid = frozenset(k for k, (group_f, factor_f, group_b, factor_b)
+                               in enumerate(self.slip_terms)
+                               if group_f == group_b and close_ratios(factor_f, factor_b))
+        self._slip_terms_or_none = tuple(None if k in self.rigid else terms
+                                         for k, terms in enumerate(self.slip_terms))
         self.members = tuple(tuple(i for i in range(shaft_count) if self.group_of[i] == g)
                              for g in range(groups))
         self.largest_factor = tuple(max(abs(self.factor[i]) for i in members)
@@ -224,12 +230,16 @@ class Topology:
         return None, np.linalg.inv(matrix).tolist()
 
     def slips(self, group_speeds: list[float]) -> list[float]:
-        """Every clutch's slip, indexed by clutch; zero for the locked ones."""
+        """Every clutch's slip, indexed by clutch; zero for the rigid ones."""
         return [0.0 if terms is None else terms[1] * group_speeds[terms[0]]
-                - terms[3] * group_speeds[terms[2]] for terms in self._unlocked_slip_terms]
+                - terms[3] * group_speeds[terms[2]] for terms in self._slip_terms_or_none]
 
     def slip(self, k: int, group_speeds: list[float]) -> float:
-        group_f, factor_f, group_b, factor_b = self.slip_terms[k]
+        """Clutch k's slip (zero for a rigid one)."""
+        terms = self._slip_terms_or_none[k]
+        if terms is None:
+            return 0.0
+        group_f, factor_f, group_b, factor_b = terms
         return factor_f * group_speeds[group_f] - factor_b * group_speeds[group_b]
 
     def slip_row(self, ends: tuple[int, int]) -> list[float]:

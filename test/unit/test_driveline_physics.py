@@ -221,6 +221,53 @@ def test_an_open_clutch_reaching_zero_slip_beside_a_closing_one_does_not_keep_it
         reflected_kg_m2(rest) * alpha - generalised_nm(rest), rel=1e-9)
 
 
+@pytest.mark.parametrize("ratio", [2.0, 1.9])  # 1.9: (1 / 1.9) x 1.9 is not 1.0 as floats
+def test_a_weak_clutch_in_parallel_with_a_locked_one_helps_it_without_chatter(ratio):
+    """engine -c1-> a and engine -c2-> b, a and b geared `ratio`:1 to out, c3 slipping
+    between out and a heavy x (the load). c1 (static limit 18 N m) locks; c2 (5 N m) cannot
+    hold its share and slips at zero slip inside the rigid group, its kinetic torque K2 on
+    the side that helps: c1 carries tau - K2, tau being what a, b and out need to turn with
+    the engine (tau = J_R alpha - Q_R, as above). No rounding error's sign may turn c2
+    against c1 (a 1e-15 slip did, and c1 then locked and broke every step)."""
+    inertia = {"engine": 0.2, "a": 0.02, "b": 0.03, "out": 1.2, "x": 50.0}
+    params = validate({
+        "driveline.shafts": list(inertia), "driveline.clutches": ["c1", "c2", "c3"],
+        "driveline.gears": ["g1", "g2"],
+        **{f"shafts.{name}.inertia": value for name, value in inertia.items()},
+        "shafts.engine.initial_speed": 25.0, "shafts.a.initial_speed": 20.0,
+        "shafts.b.initial_speed": 20.0, "shafts.out.initial_speed": 20.0 / ratio,
+        "shafts.x.initial_speed": -100.0,
+        "clutches.c1.base": "engine", "clutches.c1.follower": "a",
+        "clutches.c2.base": "engine", "clutches.c2.follower": "b",
+        "clutches.c3.base": "out", "clutches.c3.follower": "x",
+        "gears.g1.base": "a", "gears.g1.follower": "out", "gears.g1.ratio": ratio,
+        "gears.g2.base": "b", "gears.g2.follower": "out", "gears.g2.ratio": ratio})
+    plant = DrivelinePlant(params)
+    k2_nm, k3_nm = 5.0 * KK / KS, 100.0
+    plant.set_inputs((force_for_static_limit(18.0), 0.0, force_for_static_limit(5.0), 0.0,
+                      k3_nm / (KK * R_EFF_M), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    start = plant.sample()
+    locked = []
+    for _ in range(6000):
+        plant.advance(1)
+        locked.append(plant.sample().clutches[0].locked)
+    first = locked.index(True)
+    assert all(locked[first:]), "c1 let go after it locked"
+    sample = plant.sample()
+    c1, c2, c3 = sample.clutches
+    assert c2.slip_rad_s == 0.0 and not c2.locked
+    assert c2.clutch_torque_nm == pytest.approx(k2_nm, rel=1e-12)
+    # The rigid group engine, a, b, out (factors 1, 1, 1, 1 / ratio) and c3's kinetic
+    # torque on out against x's faster reverse turn: -K3 on out.
+    reflected_rest = inertia["a"] + inertia["b"] + inertia["out"] / ratio ** 2
+    alpha = (-k3_nm / ratio) / (inertia["engine"] + reflected_rest)
+    tau_nm = reflected_rest * alpha - (-k3_nm / ratio)
+    assert c1.clutch_torque_nm == pytest.approx(tau_nm - k2_nm, rel=1e-9)
+    assert abs(c1.clutch_torque_nm) <= 18.0
+    lost_j = kinetic_energy_j(plant, start) - kinetic_energy_j(plant, sample)
+    assert total_heat_j(sample) == pytest.approx(lost_j, rel=1e-9)
+
+
 def test_results_do_not_depend_on_the_order_elements_are_listed_in():
     forward = dct(**{"clutches.c1.initial.locked": False})
     backward = {**forward, "driveline.shafts": ["output", "even", "odd", "engine"],
