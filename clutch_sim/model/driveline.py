@@ -292,8 +292,7 @@ class DrivelinePlant:
                             slips: list[float], decision: _Decision) -> dict[int, float]:
         """Each locked clutch's torque on its follower at these group speeds and slips
         (Topology.constraint_terms)."""
-        _, constraint = self._input_terms(topology)
-        constraint = dict(constraint)
+        constraint = dict(self._input_terms(topology)[1])  # the inputs' share, then the rest
         unlocked_nm = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
         for k, (speed_terms, clutch_terms) in topology.constraint_terms.items():
             torque_nm = constraint[k]
@@ -405,8 +404,6 @@ class DrivelinePlant:
         worst, worst_ratio = -1, 0.0
         for k in locked:
             static_nm = decision.static_nm[k]
-            if abs(torques[k]) <= static_nm and decision.kinetic_nm[k] > 0.0:
-                continue  # the usual case, which can_hold would say holds
             if can_hold(decision.kinetic_nm[k] > 0.0, torques[k], static_nm,
                         self.clutches[k].faults.blocks_unlock):
                 continue

@@ -113,8 +113,9 @@ class Topology:
         self.slip_terms = tuple((self.group_of[f], self.factor[f], self.group_of[b], self.factor[b])
                                 for b, f in clutch_ends)
         # A clutch whose two shafts its group turns at one speed (their factors equal to the
-        # ratio tolerance: locked, or closing a loop of gears on ratios that agree, 1.9 and
-        # 1.9 as floats) has zero slip, not a rounding error whose sign turns its friction.
+        # ratio tolerance: locked, or closing a loop of gears on ratios that agree but not
+        # as floats, (1 / 1.9) x 1.9 against 1) has zero slip, not a rounding error whose
+        # sign turns its friction.
         self.rigid = frozenset(k for k, (group_f, factor_f, group_b, factor_b)
                                in enumerate(self.slip_terms)
                                if group_f == group_b and close_ratios(factor_f, factor_b))
