@@ -70,6 +70,59 @@
       # [N*m*s/rad] Viscous drag torque coefficient between the shafts; 0 <= value <= 10000; applies
       # live
       viscous_drag_coefficient: 0.0
+    actuator:
+      # ideal: normal_force is the command; hydraulic: pressure_command (Pa) to a valve and piston;
+      # electromechanical: position_command (m) to a travel servo and spring curve (ideal |
+      # hydraulic | electromechanical); applies at_start
+      model: ideal
+      # [s] Delay of the actuator command, rounded to whole plant steps (hydraulic and
+      # electromechanical); 0 <= value <= 0.5; applies live
+      dead_time: 0.005
+      # [m] Lining wear at start and after ~/reset: moves the kiss point by as much; 0 <= value <=
+      # 0.01; applies live
+      initial_wear: 0.0
+      # [m/J] Wear per joule of heat the clutch dissipates (real linings about 1e-12); 0 <= value <=
+      # 1e-06; applies live
+      wear_per_joule: 0.0
+      # [s] Valve lag tau_v: tau_v dp_v/dt = p_cmd(t - dead_time) - p_v; 1e-05 <= value <= 10;
+      # applies live
+      hydraulic.valve_time_constant: 0.02
+      # [Pa] Largest pressure_command accepted; 0 < value <= 1e+08; applies live
+      hydraulic.max_pressure: 3000000.0
+      # [m^2] Piston area A; 1e-06 <= value <= 1; applies live
+      hydraulic.piston_area: 0.001
+      # [N] Return spring force F0 at rest; 0 <= value <= 100000; applies live
+      hydraulic.return_spring_preload: 100.0
+      # [N/m] Return spring rate k; 1 <= value <= 1e+08; applies live
+      hydraulic.return_spring_rate: 20000.0
+      # [m] Piston stroke from rest to the kiss point of a new clutch; 0 <= value <= 0.1; applies
+      # live
+      hydraulic.stroke_to_kiss: 0.0015
+      # [m^3/(s*Pa)] Feed conductance G at each oil temperature (flow limited by the valve and
+      # passages); 1e-16 <= value <= 1e-06; applies live
+      hydraulic.conductance_vector: [1.33e-11, 2.2e-11, 3.6e-11, 5.0e-11]
+      # [K] Oil temperature breakpoints of conductance_vector, strictly increasing; 1 <= value <=
+      # 1000; applies live
+      hydraulic.oil_temperature_vector: [253.15, 278.15, 298.15, 333.15]
+      # [K] Oil temperature: G is interpolated linearly, held at the end values outside; 1 <= value
+      # <= 1000; applies live
+      hydraulic.oil_temperature: 333.15
+      # [s] Chamber pressure lag tau_c in contact: tau_c dp_c/dt = p_v - p_c; 1e-05 <= value <= 10;
+      # applies live
+      hydraulic.pressure_build_up_time_constant: 0.005
+      # [s] Servo lag tau_a of the travel; 1e-05 <= value <= 10; applies live
+      electromechanical.servo_time_constant: 0.01
+      # [m/s] Largest servo speed; 0 < value <= 100; applies live
+      electromechanical.max_speed: 0.1
+      # [m] Largest position_command accepted (at most the last travel_vector value); 0 < value <=
+      # 1; applies live
+      electromechanical.max_travel: 0.006
+      # [m] Travel breakpoints of a new clutch, strictly increasing; the first is the kiss point; 0
+      # <= value <= 1; applies live
+      electromechanical.travel_vector: [0.002, 0.003, 0.004, 0.005, 0.006]
+      # [N] Normal force at each travel: starts at 0, never decreases; 0 <= value <= 1e+07; applies
+      # live
+      electromechanical.force_vector: [0.0, 400.0, 1100.0, 2000.0, 3000.0]
     thermal:
       # [J/K] Thermal mass of the clutch; 0.001 <= value <= 1e+09; applies live
       mass: 50.0
@@ -143,8 +196,9 @@
       mode: realtime
       # triggered mode: the command topic whose every message applies the commands of the coming
       # period and advances the plant one publish period (a command topic of the plant, or
-      # joint_commands); applies at_start
-      trigger_topic: normal_force
+      # joint_commands). Not set: normal_force, or a single clutch's actuator model command
+      # (pressure_command, position_command); applies at_start
+      # trigger_topic: normal_force
       # lockstep mode: publish periods one ~/step call advances; 1 <= value <= 1e+06; applies live
       periods_per_step: 1
       # lockstep mode: a ~/step call publishes the state of every period it advances, not only the

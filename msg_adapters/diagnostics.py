@@ -17,8 +17,10 @@ def _status(name: str, level: bytes, message: str, values: dict) -> DiagnosticSt
                             values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
 
 
-def _clutch_status(name: str, time_s: float, clutch, stopped_reason: str) -> DiagnosticStatus:
-    """A clutch's status from a Sample or a driveline's ClutchSample (the same fields)."""
+def _clutch_status(name: str, time_s: float, clutch, stopped_reason: str,
+                   actuator=None) -> DiagnosticStatus:
+    """A clutch's status from a Sample or a driveline's ClutchSample (the same fields), with
+    its actuator model's phase and ground truth (`actuator`: its ActuatorSample, if any)."""
     ok, warn, error = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
     if stopped_reason:
         level, message = error, stopped_reason
@@ -29,7 +31,13 @@ def _clutch_status(name: str, time_s: float, clutch, stopped_reason: str) -> Dia
     return _status(name, level, message, {
         "time_s": time_s, "locked": clutch.locked, "engaged": clutch.engaged,
         "faulted": clutch.faulted, "temperature_k": clutch.temperature_k,
-        "slip_rad_s": clutch.slip_rad_s, "heat_j": clutch.heat_j})
+        "slip_rad_s": clutch.slip_rad_s, "heat_j": clutch.heat_j,
+        **({} if actuator is None else {
+            "actuator_phase": actuator.phase, "actuator_position_m": actuator.position_m,
+            "actuator_pressure_pa": actuator.pressure_pa,
+            "truth.kiss_point_m": actuator.kiss_point_m,
+            "truth.kiss_pressure_pa": actuator.kiss_pressure_pa,
+            "truth.wear_m": actuator.wear_m})})
 
 
 def _recording_level(recording_error: str, lost_after_chunk: int, periods: int
@@ -47,15 +55,18 @@ def _recording_level(recording_error: str, lost_after_chunk: int, periods: int
 
 
 def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth, mode: str,
-                        stopped_reason: str, recording_error: str) -> DiagnosticArray:
+                        stopped_reason: str, recording_error: str,
+                        actuators: tuple = ()) -> DiagnosticArray:
+    """`actuators`: each clutch's ActuatorSample (None: ideal), as listed; () for none."""
     prefix = f"{node.get_fully_qualified_name()}: "
     ok, warn = DiagnosticStatus.OK, DiagnosticStatus.WARN
     # One status per clutch: the single clutch's "clutch", a driveline's "clutch <name>".
     clutches = ([("clutch", sample)] if not node.clutch_names else
                 [(f"clutch {name}", clutch)
                  for name, clutch in zip(node.clutch_names, sample.clutches, strict=True)])
-    statuses = [_clutch_status(prefix + name, sample.time_s, clutch, stopped_reason)
-                for name, clutch in clutches]
+    actuators = actuators or (None,) * len(clutches)
+    statuses = [_clutch_status(prefix + name, sample.time_s, clutch, stopped_reason, actuator)
+                for (name, clutch), actuator in zip(clutches, actuators, strict=True)]
     rejected = sum(commands.rejected.values())
     if commands.timed_out_now:
         input_level = warn

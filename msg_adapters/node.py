@@ -22,15 +22,14 @@ from std_srvs.srv import Trigger
 
 from clutch_sim.bag import BagError, qos_profile
 from clutch_sim.config.driveline import is_driveline_name
-from clutch_sim.config.joints import foreign_effort_joints
+from clutch_sim.config.joints import foreign_command_joints
 from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
 from clutch_sim.model.stop import PlantStop
-from clutch_sim.run.commands import command_refusal
 from clutch_sim.run.headless import settle_heap
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, joint_inputs, read_joint_commands
 from clutch_sim.run.loop_health import LoopHealth
-from clutch_sim.run.recording_names import EVENTS_TOPIC
+from clutch_sim.run.recording_names import EVENTS_TOPIC, is_node_role
 from clutch_sim.run.session import Event, Session
 from clutch_sim.sim_time import to_ns
 from msg_adapters.diagnostics import diagnostics_message
@@ -76,16 +75,17 @@ class ClutchSimNode(Node):
         self.create_subscription(JointState, JOINT_COMMANDS_TOPIC, self._on_joint_commands,
                                  reliable)
         self._warned: set[str] = set()  # joint_commands' unknown names and layouts, once
-        for name in foreign_effort_joints(self.params):
+        for name in foreign_command_joints(self.params):
             self.get_logger().warning(
-                f"joints.effort_command_joints: '{name}' is no joint of this plant: its "
-                "joint_commands effort is skipped")
+                f"joints.effort_command_joints / position_command_joints: '{name}' is no "
+                "joint of this plant: its joint_commands value is skipped")
         # A controller started after a triggered node still receives the state at t = 0 it
         # must answer (transient-local publishers).
         self._state_qos = state_qos(self.mode)
         self._state_publishers = {
-            topic: self.create_publisher(kind, topic, self._state_qos)
-            for topic, kind in state_types(self.params).items()}
+            role: self.create_publisher(kind, f"~/{role}" if is_node_role(role) else role,
+                                        self._state_qos)
+            for role, kind in state_types(self.params).items()}
         if self.params["sim.publish_clock"]:
             self._state_publishers["clock"] = self.create_publisher(ClockMessage, "/clock",
                                                                     self._state_qos)
@@ -131,9 +131,14 @@ class ClutchSimNode(Node):
                 raise unknown_parameter(name, parameter.value)
 
     def _checked_trigger_topic(self) -> str:
-        """sim.trigger_topic, which must be a command topic of this plant."""
+        """sim.trigger_topic, which must be a command topic of this plant that it takes (not
+        set: its actuator's command, for a single clutch with an actuator model)."""
         topic = self.params["sim.trigger_topic"]
-        topics = (*self.session.commands.names, JOINT_COMMANDS_TOPIC)
+        commands = self.session.commands
+        topics = [name for name in (*commands.names, JOINT_COMMANDS_TOPIC)
+                  if name not in commands.refusals]
+        if self.mode == "triggered" and topic in commands.refusals:
+            raise ParameterError("sim.trigger_topic", topic, commands.refusals[topic])
         if self.mode == "triggered" and topic not in topics:
             raise ParameterError("sim.trigger_topic", topic,
                                  "must be a command topic of this plant: " + ", ".join(topics))
@@ -162,7 +167,7 @@ class ClutchSimNode(Node):
         return on_command
 
     def _warn_if_rejected(self, name: str, value: float) -> None:
-        refusal = command_refusal(name, value, self.session.commands.limits)
+        refusal = self.session.commands.refusal(name, value)
         if refusal:
             self.get_logger().warning(
                 f"rejected {name} command {value:g} ({refusal}); keeping the last good value",
@@ -178,7 +183,7 @@ class ClutchSimNode(Node):
                             f"joint_commands: ignoring '{name}', no joint of this plant")
         if commands.refusal:
             self._warn_once("refusal", f"joint_commands: message refused: {commands.refusal}")
-        for name, value in joint_inputs(self.params, self.session.plant, commands.efforts):
+        for name, value in joint_inputs(self.params, self.session.plant, commands.values):
             self._warn_if_rejected(name, value)
         self.session.receive_joint_commands(commands)
         if self._trigger_topic == JOINT_COMMANDS_TOPIC:
@@ -197,7 +202,7 @@ class ClutchSimNode(Node):
         tick = self.session.tick(periods, commands_first)
         if tick.stop:
             self.get_logger().error(f"{tick.stop}; ~/reset restarts it")
-        states = self._state_encoder.encode(tick.sample, tick.actuator_speeds_m_s)
+        states = self._state_encoder.encode(tick.sample, tick.actuator_speeds_m_s, tick.actuators)
         if publish:  # first: a triggered controller waits for them, the bag can wait
             for role, publisher in self._publish_order:
                 publisher.publish(states[role])  # bytes, as they are
@@ -268,7 +273,7 @@ class ClutchSimNode(Node):
         message = diagnostics_message(self, self.session.last_sample,
                                       self.session.commands.health,
                                       self.loop_health, self.mode, self.stopped_reason,
-                                      recording_error)
+                                      recording_error, self.session.last_actuators)
         self._diagnostics_publisher.publish(message)
         if self.recorder is not None:
             self.recorder.record_message("diagnostics", message, self.session.time_s)

@@ -127,9 +127,11 @@ class Recorder:
                 # never reaches the bag); a message in the plugin's layout if it were sent
                 # to a node listing those joints. Empty position and velocity arrays: not
                 # padded as published, which rosbags would refuse.
-                names, efforts = zip(*message.efforts, strict=True)
-                data = cdr.encode_joint_state(*split_ns(time_ns), "", names, efforts=efforts,
-                                              as_published=False)
+                names = [joint for joint, _ in (*message.efforts, *message.positions)]
+                data = cdr.encode_joint_state(
+                    *split_ns(time_ns), "", names,
+                    positions=[position for _, position in message.positions],
+                    efforts=[effort for _, effort in message.efforts], as_published=False)
             else:
                 (_, value), = message.commands
                 data = cdr.encode_float64(value)
@@ -144,7 +146,8 @@ class Recorder:
                                stamp_offset_ns=self.time_offset_ns)
 
         def record(tick: Tick) -> None:
-            self.record_tick(tick, encoder.encode(tick.sample, tick.actuator_speeds_m_s))
+            self.record_tick(tick, encoder.encode(tick.sample, tick.actuator_speeds_m_s,
+                                                  tick.actuators))
             self.write_pending()
         return record
 

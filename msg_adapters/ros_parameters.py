@@ -11,7 +11,13 @@ from clutch_sim.config.driveline import (
     is_graph_name,
     is_replaced_name,
 )
-from clutch_sim.config.joints import EFFORT_COMMAND_JOINTS, implied_effort_command_joints
+from clutch_sim.config.joints import (
+    EFFORT_COMMAND_JOINTS,
+    POSITION_COMMAND_JOINTS,
+    implied_effort_command_joints,
+    implied_position_command_joints,
+)
+from clutch_sim.config.parameters import TRIGGER_TOPIC, implied_trigger_topic
 from clutch_sim.config.schema import (
     AT_START,
     BOOL,
@@ -58,6 +64,10 @@ def declare_all(node, overrides: dict[str, object]) -> None:
         default = list(spec.default) if spec.kind in (FLOAT_LIST, STRING_LIST) else spec.default
         if spec.name == EFFORT_COMMAND_JOINTS:
             default = implied_effort_command_joints(overrides)
+        elif spec.name == POSITION_COMMAND_JOINTS:
+            default = implied_position_command_joints(overrides)
+        elif spec.name == TRIGGER_TOPIC:
+            default = implied_trigger_topic(overrides)
         node.declare_parameter(spec.name, default, descriptor(spec))
 
 

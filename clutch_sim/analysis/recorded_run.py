@@ -13,7 +13,7 @@ from clutch_sim.config.parameters import ParameterError, Params, validate
 from clutch_sim.model.driveline import ClutchSample, DrivelineSample, ShaftSample
 from clutch_sim.model.plant import Sample
 from clutch_sim.run.commands import command_defaults
-from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, read_joint_commands
 from clutch_sim.run.recording_names import (
     COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
@@ -32,6 +32,9 @@ from clutch_sim.run.signals import (
     CLUTCH_SIGNALS,
     FLOAT_TOPICS,
     KELVIN_AT_ZERO_CELSIUS,
+    actuator_role,
+    actuator_signals,
+    clutch_prefixes,
 )
 from clutch_sim.sim_time import to_s
 
@@ -42,8 +45,8 @@ class RecordedTick:
     instant (a recording cut short by a kill)."""
 
     time_ns: int
-    # In arrival order: (name, value) of a Float64 command, (JOINT_COMMANDS_TOPIC, the
-    # (joint, effort) pairs) of a joint_commands message.
+    # In arrival order: (name, value) of a Float64 command, (JOINT_COMMANDS_TOPIC, its
+    # JointCommands as read) of a joint_commands message.
     commands: list[tuple[str, object]] = field(default_factory=list)
     events: list[Event] = field(default_factory=list)
     signals: dict[str, float] = field(default_factory=dict)
@@ -175,8 +178,9 @@ def _ticks(bag: RecordedBag, names: dict[str, str], params: Params,
     ticks = {time_ns(m): RecordedTick(time_ns(m)) for m in bag.messages(names["joint_states"])}
     arrivals = [(recorded, name, recorded.message.data) for name in command_defaults(params)
                 for recorded in bag.messages(names[name])]
-    arrivals += [(recorded, JOINT_COMMANDS_TOPIC,
-                  tuple(zip(recorded.message.name, recorded.message.effort, strict=True)))
+    arrivals += [(recorded, JOINT_COMMANDS_TOPIC, read_joint_commands(
+                      params, recorded.message.name, recorded.message.position,
+                      recorded.message.velocity, recorded.message.effort))
                  for recorded in bag.messages(names.get(JOINT_COMMANDS_TOPIC, ""))]
     for recorded, topic, payload in sorted(arrivals, key=lambda arrival: arrival[0].index):
         _tick_at(ticks, time_ns(recorded)).commands.append((topic, payload))
@@ -197,6 +201,7 @@ def _ticks(bag: RecordedBag, names: dict[str, str], params: Params,
         if all(message is not None for message in messages.values()):
             tick.signals = (_signals(messages, params) if params.driveline is None
                             else _driveline_signals(messages, params))
+            tick.signals.update(_actuator_signals(messages, params))
     return [ticks[t] for t in sorted(ticks)]
 
 
@@ -219,6 +224,12 @@ def _driveline_signals(messages: dict, params: Params) -> dict[str, float]:
     for clutch in params.driveline.clutches:
         values.update(_clutch_signals(messages, f"{clutch.name}/"))
     return values
+
+
+def _actuator_signals(messages: dict, params: Params) -> dict[str, float]:
+    """Every clutch's actuator model signals (clutch_sim.run.signals' names)."""
+    return {prefix + signal: messages[actuator_role(prefix, signal)].data
+            for prefix, clutch in clutch_prefixes(params) for signal in actuator_signals(clutch)}
 
 
 def _clutch_signals(messages: dict, prefix: str = "") -> dict[str, float]:

@@ -4,7 +4,7 @@ from dataclasses import dataclass, field
 
 from clutch_sim.analysis.recorded_run import RecordedRun
 from clutch_sim.config.parameters import ParameterError, Params
-from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, JointCommands
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.session import Session, TickObserver
 from clutch_sim.run.signals import SIGNAL_NAMES, signal_names, signals
 from clutch_sim.sim_time import to_ns
@@ -58,8 +58,8 @@ def resimulate(run: RecordedRun, params: Params | None = None,
     period_ns = to_ns(session.period_s)
     comparison = Comparison(signal_names(params))
     driveline = params.driveline
-    names = (() if driveline is None else ([s.name for s in driveline.shafts],
-                                           [c.name for c in driveline.clutches]))
+    names = (((), ()) if driveline is None else ([s.name for s in driveline.shafts],
+                                                 [c.name for c in driveline.clutches]))
     # A triggered node applied each tick's commands before advancing to it.
     triggered = run.info.get("mode") == "triggered"
     previous_ns = None
@@ -70,12 +70,13 @@ def resimulate(run: RecordedRun, params: Params | None = None,
             session.request(event)
         for topic, value in recorded.commands:
             if topic == JOINT_COMMANDS_TOPIC:
-                session.receive_joint_commands(JointCommands(value))
+                session.receive_joint_commands(value)
             else:
                 session.receive(topic, value)
         tick = session.tick(periods, commands_first=triggered)
         if recorded.signals:
-            _compare(comparison, signals(tick.sample, *names), recorded.signals, tick.time_s)
+            _compare(comparison, signals(tick.sample, *names, tick.actuators),
+                     recorded.signals, tick.time_s)
     return comparison
 
 

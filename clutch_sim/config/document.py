@@ -33,17 +33,27 @@ HEADER = """\
 WIDTH = 100
 
 
+def _float_text(value: float) -> str:
+    """repr, with a decimal point where YAML 1.1 (PyYAML) needs one to read a float: 5e-11
+    would be a string, 5.0e-11 is a number."""
+    text = repr(value)
+    mantissa, e, exponent = text.partition("e")
+    return f"{mantissa}.0e{exponent}" if e and "." not in mantissa else text
+
+
 def _value_text(spec: ParamSpec) -> str:
     value = spec.default
     if spec.kind == BOOL:
         return "true" if value else "false"
     if spec.kind == FLOAT_LIST:
-        return "[" + ", ".join(repr(v) for v in value) + "]"
+        return "[" + ", ".join(_float_text(v) for v in value) + "]"
     if spec.kind == STRING_LIST:
         return "[" + ", ".join(value) + "]"
     if spec.kind == PATH and not value:
         return '""'
-    return str(value) if spec.kind == ENUM or isinstance(value, str) else repr(value)
+    if spec.kind == ENUM or isinstance(value, str):
+        return str(value)
+    return _float_text(value) if isinstance(value, float) else repr(value)
 
 
 def _comment(spec: ParamSpec) -> str:

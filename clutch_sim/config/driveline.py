@@ -23,7 +23,7 @@ REPLACED_SECTIONS = ("plant",)
 REPLACED_PARAMETERS = ("initial.base_speed", "initial.follower_speed", "joints.base_name",
                        "joints.follower_name", "joints.actuator_name")
 # What each clutch takes from the top level unless it sets its own value.
-CLUTCH_SECTIONS = ("geometry", "friction", "thermal", "shift_linkage", "faults")
+CLUTCH_SECTIONS = ("geometry", "friction", "thermal", "shift_linkage", "faults", "actuator")
 CLUTCH_PARAMETERS = tuple(spec.name for spec in PARAMETERS
                           if spec.section in CLUTCH_SECTIONS or spec.name == "initial.locked")
 # A shaft's fields, each checked like the single-clutch parameter it generalises.

@@ -8,6 +8,7 @@ import difflib
 import itertools
 from collections.abc import Mapping
 
+from clutch_sim.config.actuator_commands import COMMANDS
 from clutch_sim.config.driveline import (
     Driveline,
     is_driveline_name,
@@ -17,11 +18,16 @@ from clutch_sim.config.driveline import (
 )
 from clutch_sim.config.joints import (
     EFFORT_COMMAND_JOINTS,
+    POSITION_COMMAND_JOINTS,
     check_joints,
     resolved_effort_command_joints,
+    resolved_position_command_joints,
 )
 from clutch_sim.config.schema import PARAMETERS, PARAMETERS_BY_NAME, defaults
 from clutch_sim.config.values import ParameterError, check_range, coerce
+
+ACTUATOR_MODEL = "actuator.model"
+TRIGGER_TOPIC = "sim.trigger_topic"
 
 __all__ = ["ParameterError", "Params", "unknown_parameter", "validate"]
 
@@ -59,13 +65,27 @@ class Params(Mapping):
                 if is_graph_name(name) and self._values.get(name) != value:
                     raise ParameterError(name, value, "the driveline's graph (driveline.*, "
                                                       "base, follower, ratio) is fixed at start")
-        return validate({**self._given, **changes})
+        changed = validate({**self._given, **changes})
+        for name, before, after in _actuator_models(self, changed):
+            if before != after:
+                raise ParameterError(name, after, f"is fixed at start (it is {before}): "
+                                                  "restart with the new actuator model")
+        return changed
 
     def to_dict(self) -> dict[str, object]:
         """Plain values (lists for vectors), e.g. for YAML or JSON; a driveline's without the
         single-clutch parameters its sections replace (so they validate again)."""
         return {k: list(v) if isinstance(v, tuple) else v for k, v in self._values.items()
                 if self.driveline is None or not is_replaced_name(k)}
+
+
+def _actuator_models(before: Params, after: Params):
+    """(name, model before, model after) of every clutch's actuator.model."""
+    yield ACTUATOR_MODEL, before[ACTUATOR_MODEL], after[ACTUATOR_MODEL]
+    if before.driveline is not None:
+        for old, new in zip(before.driveline.clutches, after.driveline.clutches, strict=True):
+            yield (f"clutches.{old.name}.{ACTUATOR_MODEL}", old.params[ACTUATOR_MODEL],
+                   new.params[ACTUATOR_MODEL])
 
 
 def unknown_parameter(name: str, value: object) -> ParameterError:
@@ -94,10 +114,24 @@ def validate(values: Mapping[str, object]) -> Params:
     return _with_joints(Params({**merged, **driveline_values}, values, driveline))
 
 
+def implied_trigger_topic(values: Mapping[str, object]) -> str:
+    """What `sim.trigger_topic` means when not given, from dotted values: a single clutch's
+    actuator model command, else normal_force (a driveline names its own)."""
+    if any(is_driveline_name(name) for name in values):
+        return PARAMETERS_BY_NAME[TRIGGER_TOPIC].default
+    return COMMANDS.get(values.get(ACTUATOR_MODEL), PARAMETERS_BY_NAME[TRIGGER_TOPIC].default)
+
+
 def _with_joints(params: Params) -> Params:
-    """`params` holding the effort command joints that apply, checked."""
-    resolved = Params({**params, EFFORT_COMMAND_JOINTS: resolved_effort_command_joints(
-        params, params.given)}, params.given, params.driveline)
+    """`params` holding the effort command joints and the trigger topic that apply, the
+    joints checked."""
+    trigger_topic = (params.given[TRIGGER_TOPIC] if TRIGGER_TOPIC in params.given
+                     else implied_trigger_topic(params.given))
+    resolved = Params({**params, TRIGGER_TOPIC: trigger_topic,
+                       EFFORT_COMMAND_JOINTS: resolved_effort_command_joints(
+                           params, params.given),
+                       POSITION_COMMAND_JOINTS: resolved_position_command_joints(
+                           params, params.given)}, params.given, params.driveline)
     check_joints(resolved)
     return resolved
 
@@ -124,6 +158,7 @@ def _check_cross_rules(p: dict[str, object]) -> None:
             "geometry.inner_diameter", p["geometry.inner_diameter"],
             f"must be less than geometry.outer_diameter ({p['geometry.outer_diameter']:g})")
     _check_friction_tables(p)
+    _check_actuator(p)
     ratio = p["sim.step_rate"] / p["sim.publish_rate"]
     if ratio < 1.0 or abs(ratio - round(ratio)) > 1e-9 * ratio:
         raise ParameterError(
@@ -189,6 +224,34 @@ def _check_friction_tables(p: dict[str, object]) -> None:
                     "friction.static_coefficient_vector", static_vector,
                     f"must be greater than the kinetic coefficient ({max(kinetic_row):g}) at "
                     f"temperature {temperatures[row]:g} K")
+
+
+def _check_actuator(p: dict[str, object]) -> None:
+    """An actuator model drives the normal force (physical-signal mode), through tables
+    that make sense."""
+    model = p["actuator.model"]
+    if model != "ideal" and p["geometry.shift_linkage_control"] == "conserving_port":
+        raise ParameterError("geometry.shift_linkage_control", "conserving_port",
+                             f"cannot be used with actuator.model {model}: an actuator model "
+                             "drives the normal force (physical_signal)")
+    if model == "hydraulic":
+        _check_breakpoints(p, "actuator.hydraulic.oil_temperature_vector", 2)
+        _check_length(p, "actuator.hydraulic.conductance_vector",
+                      "actuator.hydraulic.oil_temperature_vector")
+    if model == "electromechanical":
+        _check_breakpoints(p, "actuator.electromechanical.travel_vector", 2)
+        _check_length(p, "actuator.electromechanical.force_vector",
+                      "actuator.electromechanical.travel_vector")
+        forces = p["actuator.electromechanical.force_vector"]
+        if forces[0] != 0.0 or any(b < a for a, b in itertools.pairwise(forces)):
+            raise ParameterError("actuator.electromechanical.force_vector", forces,
+                                 "must start at 0 (the kiss point) and never decrease")
+        last_travel = p["actuator.electromechanical.travel_vector"][-1]
+        if p["actuator.electromechanical.max_travel"] > last_travel:
+            raise ParameterError("actuator.electromechanical.max_travel",
+                                 p["actuator.electromechanical.max_travel"],
+                                 f"must not exceed the last travel of travel_vector "
+                                 f"({last_travel:g})")
 
 
 def _check_breakpoints(p: dict[str, object], name: str, minimum_points: int) -> None:

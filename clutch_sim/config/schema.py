@@ -40,6 +40,7 @@ class ParamSpec:
     # The default follows other parameters (its description says how): a parameters file
     # that sets it fixes it, so the shipped file leaves it out (commented).
     implied: bool = False
+    may_be_empty: bool = False  # a STRING_LIST that may list nothing
 
     @property
     def section(self) -> str:
@@ -155,6 +156,57 @@ PARAMETERS: tuple[ParamSpec, ...] = (
                   "Normal force at or below which no friction torque is applied", 1e6),
     _non_negative("friction.viscous_drag_coefficient", 0.0, "N*m*s/rad",
                   "Viscous drag torque coefficient between the shafts", 1e4),
+    # Actuator between the controller's command and the normal force (physical_signal mode
+    # only). Ranges: every time constant and rate a real valve, piston or servo has, and
+    # more; the models integrate with exact exponentials, so none is too fast for the step.
+    _enum("actuator.model", ("ideal", "hydraulic", "electromechanical"),
+          "ideal: normal_force is the command; hydraulic: pressure_command (Pa) to a valve and "
+          "piston; electromechanical: position_command (m) to a travel servo and spring curve",
+          applies=AT_START),
+    _non_negative("actuator.dead_time", 0.005, "s",
+                  "Delay of the actuator command, rounded to whole plant steps (hydraulic and "
+                  "electromechanical)", 0.5),
+    _non_negative("actuator.initial_wear", 0.0, "m",
+                  "Lining wear at start and after ~/reset: moves the kiss point by as much",
+                  0.01),
+    _non_negative("actuator.wear_per_joule", 0.0, "m/J",
+                  "Wear per joule of heat the clutch dissipates (real linings about 1e-12)",
+                  1e-6),
+    _at_least("actuator.hydraulic.valve_time_constant", 0.02, "s",
+              "Valve lag tau_v: tau_v dp_v/dt = p_cmd(t - dead_time) - p_v", 1e-5, 10.0),
+    _positive("actuator.hydraulic.max_pressure", 3.0e6, "Pa",
+              "Largest pressure_command accepted", 1e8),
+    _at_least("actuator.hydraulic.piston_area", 1.0e-3, "m^2", "Piston area A", 1e-6, 1.0),
+    _non_negative("actuator.hydraulic.return_spring_preload", 100.0, "N",
+                  "Return spring force F0 at rest", 1e5),
+    _at_least("actuator.hydraulic.return_spring_rate", 2.0e4, "N/m",
+              "Return spring rate k", 1.0, 1e8),
+    _non_negative("actuator.hydraulic.stroke_to_kiss", 0.0015, "m",
+                  "Piston stroke from rest to the kiss point of a new clutch", 0.1),
+    _vector("actuator.hydraulic.conductance_vector", (1.33e-11, 2.2e-11, 3.6e-11, 5.0e-11),
+            "m^3/(s*Pa)", "Feed conductance G at each oil temperature (flow limited by the "
+            "valve and passages)", minimum=1e-16, maximum=1e-6, minimum_exclusive=False),
+    _vector("actuator.hydraulic.oil_temperature_vector", (253.15, 278.15, 298.15, 333.15),
+            "K", "Oil temperature breakpoints of conductance_vector, strictly increasing",
+            minimum=1.0, maximum=1e3, minimum_exclusive=False),
+    _at_least("actuator.hydraulic.oil_temperature", 333.15, "K",
+              "Oil temperature: G is interpolated linearly, held at the end values outside",
+              1.0, 1e3),
+    _at_least("actuator.hydraulic.pressure_build_up_time_constant", 0.005, "s",
+              "Chamber pressure lag tau_c in contact: tau_c dp_c/dt = p_v - p_c", 1e-5, 10.0),
+    _at_least("actuator.electromechanical.servo_time_constant", 0.01, "s",
+              "Servo lag tau_a of the travel", 1e-5, 10.0),
+    _positive("actuator.electromechanical.max_speed", 0.1, "m/s", "Largest servo speed",
+              100.0),
+    _positive("actuator.electromechanical.max_travel", 0.006, "m",
+              "Largest position_command accepted (at most the last travel_vector value)",
+              1.0),
+    _vector("actuator.electromechanical.travel_vector", (0.002, 0.003, 0.004, 0.005, 0.006),
+            "m", "Travel breakpoints of a new clutch, strictly increasing; the first is the "
+            "kiss point", minimum=0.0, maximum=1.0, minimum_exclusive=False),
+    _vector("actuator.electromechanical.force_vector", (0.0, 400.0, 1100.0, 2000.0, 3000.0),
+            "N", "Normal force at each travel: starts at 0, never decreases", minimum=0.0,
+            maximum=1e7, minimum_exclusive=False),
     # Thermal mass of the clutch.
     _at_least("thermal.mass", 50.0, "J/K", "Thermal mass of the clutch", 1e-3, 1e9),
     _positive("thermal.initial_temperature", 300.0, "K",
@@ -222,7 +274,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     ParamSpec("sim.trigger_topic", STRING, "normal_force", "",
               "triggered mode: the command topic whose every message applies the commands "
               "of the coming period and advances the plant one publish period (a command "
-              "topic of the plant, or joint_commands)", applies=AT_START),
+              "topic of the plant, or joint_commands). Not set: normal_force, or a single "
+              "clutch's actuator model command (pressure_command, position_command)",
+              applies=AT_START, implied=True),
     ParamSpec("sim.periods_per_step", INT, 1, "",
               "lockstep mode: publish periods one ~/step call advances", minimum=1,
               maximum=1_000_000),
@@ -253,9 +307,16 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               applies=AT_START),
     ParamSpec("joints.effort_command_joints", STRING_LIST, ("clutch_actuator",), "",
               "joint_commands: the joints that have an effort command interface; the i-th "
-              "effort value belongs to the i-th of them in the message's name order. Not "
-              "set: the actuator joint alone (a driveline's: every clutch)", applies=AT_START,
-              implied=True),
+              "effort value belongs to the i-th of them in the message's name order (a "
+              "hydraulic actuator's effort is its pressure, Pa). Not set: the actuator joint "
+              "alone (a driveline's: every clutch), less electromechanical ones",
+              applies=AT_START, implied=True, may_be_empty=True),
+    ParamSpec("joints.position_command_joints", STRING_LIST, (), "",
+              "joint_commands: the joints that have a position command interface, read from "
+              "the message's positions as effort_command_joints from its efforts: an "
+              "electromechanical actuator's travel (m); never a shaft. Not set: the "
+              "electromechanical actuator joints (none without one)", applies=AT_START,
+              implied=True, may_be_empty=True),
     _flag("joints.publish_actuator", False,
           "joint_states also carries the actuator joint (a driveline's: one per clutch, named "
           "after it): position = linkage position (m), velocity = linkage speed (m/s), effort "

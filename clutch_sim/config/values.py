@@ -58,7 +58,7 @@ def coerce(spec: ParamSpec, value: object) -> object:
             raise ParameterError(spec.name, value, "must be a non-empty string")
         return value
     if spec.kind == STRING_LIST:
-        if not (isinstance(value, (list, tuple)) and value
+        if not (isinstance(value, (list, tuple)) and (value or spec.may_be_empty)
                 and all(isinstance(v, str) and v.strip() for v in value)):
             raise ParameterError(spec.name, value, "must be a list of non-empty strings")
         if len(set(value)) != len(value):

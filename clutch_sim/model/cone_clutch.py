@@ -6,11 +6,16 @@ driveline (`driveline.py`) both build on this, so every clutch behaves the same 
 
 from typing import NamedTuple
 
+from clutch_sim.config.actuator_commands import actuator_command
 from clutch_sim.config.parameters import Params
+from clutch_sim.model.electromechanical_actuator import ElectromechanicalActuator
 from clutch_sim.model.faults import FaultMonitor
 from clutch_sim.model.friction import coefficient_function
 from clutch_sim.model.geometry import effective_radius_m
+from clutch_sim.model.hydraulic_actuator import HydraulicActuator
 from clutch_sim.model.linkage import ShiftLinkage
+
+ACTUATOR_MODELS = {"hydraulic": HydraulicActuator, "electromechanical": ElectromechanicalActuator}
 
 
 class ClutchSample(NamedTuple):
@@ -32,24 +37,33 @@ class ConeClutch:
     """State of one clutch (locked flag, temperature, heat, linkage, faults) and the derived
     constants of its parameters. Not thread safe."""
 
-    def __init__(self, params: Params, start_time_s: float = 0.0):
+    def __init__(self, params: Params, dt_s: float, start_time_s: float = 0.0):
+        """`dt_s`: the plant's step, which the actuator model (if any) is stepped at."""
         self.locked = params["initial.locked"]
         self.temperature_k = params["thermal.initial_temperature"]
         self.heat_j = 0.0
         self.conserving_port = params["geometry.shift_linkage_control"] == "conserving_port"
         self.linkage = ShiftLinkage(params)
         self.faults = FaultMonitor(params, start_time_s)
+        # The actuator model between the command and the normal force; None: the command is
+        # the normal force itself (the ideal actuator).
+        model = ACTUATOR_MODELS.get(params["actuator.model"])
+        self.actuator = None if model is None else model(params, dt_s)
         self._configure_clutch(params)
         self._command_force_n = 0.0
 
     @property
     def actuator_kind(self) -> str:
-        """The command the clutch's actuator takes: the normal force (physical_signal) or the
-        force on the shift linkage body (conserving_port)."""
+        """The command the clutch's actuator takes: the normal force (physical_signal), the
+        force on the shift linkage body (conserving_port), or an actuator model's pressure or
+        travel."""
+        if self.actuator is not None:
+            return actuator_command(self._params)
         return "shift_force" if self.conserving_port else "normal_force"
 
     def _configure_clutch(self, params: Params) -> None:
         """Derived constants of the parameters that take effect live."""
+        self._params = params
         self._radius_m = effective_radius_m(params["geometry.outer_diameter"],
                                             params["geometry.inner_diameter"],
                                             params["geometry.half_angle"])
@@ -67,19 +81,38 @@ class ConeClutch:
         self._constant_contact = (params["friction.model"] == "fixed"
                                   and not self.conserving_port)
         self._cached_contact = None  # (faults.blocks_power, _contact's answer)
+        self._actuator_force_n = 0.0
 
     def apply_clutch_parameters(self, params: Params, normal_force_command_n: float) -> None:
         """Use new live values from the next step, keeping the state."""
         self._configure_clutch(params)
+        if self.actuator is not None:
+            self.actuator.configure(params, self.heat_j)
         self.set_normal_force_command(normal_force_command_n)  # the threshold may have changed
         travel_m, speed_m_s = self.linkage.travel_m, self.linkage.speed_m_s
         self.linkage = ShiftLinkage(params)
         self.linkage.travel_m, self.linkage.speed_m_s = travel_m, speed_m_s
 
     def set_normal_force_command(self, force_n: float) -> None:
-        """The physical-signal command, worked out once per input change."""
+        """The physical-signal command, worked out once per input change (with an actuator
+        model, its force stands in for it)."""
+        if self.actuator is not None:
+            force_n = self.actuator.force_n
         self._command_force_n = self._after_threshold_n(max(0.0, force_n))
         self._cached_contact = None
+
+    def set_actuator_command(self, value: float) -> None:
+        """The actuator model's command (Pa or m), from the current step on."""
+        self.actuator.give(value)
+
+    def step_actuator(self) -> None:
+        """The actuator one step on, after the step's heat (it sets the wear); a new force
+        reaches the contact from the next step."""
+        force_n = self.actuator.step(self.heat_j)
+        if force_n != self._actuator_force_n:
+            self._actuator_force_n = force_n
+            self._command_force_n = self._after_threshold_n(force_n)
+            self._cached_contact = None
 
     def _after_threshold_n(self, force_n: float) -> float:
         return force_n if force_n > self._threshold_n else 0.0

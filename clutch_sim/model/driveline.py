@@ -31,6 +31,7 @@ that plant's arithmetic, so its outputs are the single-clutch plant's, float for
 import math
 from typing import NamedTuple
 
+from clutch_sim.config.actuator_commands import actuator_command
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.clutch_mode import can_hold, sign
 from clutch_sim.model.cone_clutch import ClutchSample, ConeClutch
@@ -68,12 +69,19 @@ class DrivelineSample(NamedTuple):
                 yield f"{name}.{field}", value
 
 
+def clutch_command_kinds(clutch_params: Params) -> tuple[str, ...]:
+    """A clutch's inputs in order: its normal and shift force, and its actuator model's
+    command if it has one."""
+    actuator = actuator_command(clutch_params)
+    return ("normal_force", "shift_force", *((actuator,) if actuator else ()))
+
+
 def command_names(params: Params) -> list[str]:
-    """A driveline's inputs in order: each clutch's normal and shift force, each shaft's
+    """A driveline's inputs in order: each clutch's (clutch_command_kinds), each shaft's
     torque (as listed)."""
     driveline = params.driveline
     return ([f"{c.name}/{kind}" for c in driveline.clutches
-             for kind in ("normal_force", "shift_force")]
+             for kind in clutch_command_kinds(c.params)]
             + [f"{s.name}/torque" for s in driveline.shafts])
 
 
@@ -106,7 +114,7 @@ class DrivelinePlant:
         clutch_index = {clutch.name: k for k, clutch in enumerate(clutches)}
         self._listed_clutches = [clutch_index[name] for name in self.clutch_names]
         self._ends = [(index[c.base], index[c.follower]) for c in clutches]
-        self.clutches = [ConeClutch(c.params, self.time_s) for c in clutches]
+        self.clutches = [ConeClutch(c.params, self.dt_s, self.time_s) for c in clutches]
         self._bodies = gear_bodies(len(shafts), sorted(
             (index[g.base], index[g.follower], g.ratio) for g in driveline.gears))
         self._angles = [0.0] * len(shafts)
@@ -117,8 +125,8 @@ class DrivelinePlant:
             frozenset(k for k, clutch in enumerate(self.clutches) if clutch.locked))
         self._set_group_speeds(self._topology.group_speeds(speeds, self._inertias))
         # Input k of the listed order -> (what, sorted index).
-        self._input_slots = ([(what, clutch_index[name]) for name in self.clutch_names
-                              for what in ("normal_force", "shift_force")]
+        self._input_slots = ([(what, clutch_index[c.name]) for c in driveline.clutches
+                              for what in clutch_command_kinds(c.params)]
                              + [("torque", index[name]) for name in self.shaft_names])
         self._input_names = command_names(params)
         self.inputs: tuple[float, ...] | None = None
@@ -168,8 +176,10 @@ class DrivelinePlant:
                 torques_nm[i] = value
             elif what == "shift_force":
                 self._shift_forces_n[i] = value
-            else:
+            elif what == "normal_force":
                 self.clutches[i].set_normal_force_command(value)
+            else:
+                self.clutches[i].set_actuator_command(value)
         if torques_nm != self._torques_nm:
             self._torques_nm = torques_nm
             self._input_terms_of.clear()
@@ -190,8 +200,15 @@ class DrivelinePlant:
         return f"{clutch}/{named.actuator_kind}"
 
     def actuator_speeds_m_s(self) -> tuple[float, ...]:
-        """Each clutch's shift linkage speed, as listed."""
-        return tuple(named.linkage.velocity_m_s for _, named in self._named_clutches(""))
+        """Each clutch's actuator speed (its actuator model's, else its shift linkage's), as
+        listed."""
+        return tuple(named.linkage.velocity_m_s if named.actuator is None
+                     else named.actuator.speed_m_s for _, named in self._named_clutches(""))
+
+    def actuator_samples(self) -> tuple:
+        """Each clutch's actuator model outputs (None for an ideal actuator), as listed."""
+        return tuple(None if named.actuator is None else named.actuator.sample()
+                     for _, named in self._named_clutches(""))
 
     def fault_refusal(self, clutch: str = "") -> str:
         """Why an external fault trigger of `clutch` ('' for every clutch whose fault is
@@ -450,6 +467,8 @@ class DrivelinePlant:
             within_limits = within_limits and clutch._temperature_within_limit()
             if clutch.conserving_port:
                 clutch.linkage.step(shift_force_n, dt)
+            elif clutch.actuator is not None:
+                clutch.step_actuator()
         self.steps += 1
         max_speed = self._max_speed_rad_s
         # |f v| of a group's fastest shaft is |f| |v| exactly: no shaft speed is needed.
@@ -725,8 +744,11 @@ class TwoShaftDriveline:
         self._plant = ClutchPlant(_single_clutch_params(params), start_steps)
         self.inputs: tuple[float, ...] | None = None
         shafts = {shaft.name: shaft for shaft in driveline.shafts}
-        self._torque_slots = (2, 3) if self._base_listed_first else (3, 2)
-        defaults = [0.0, 0.0, 0.0, 0.0]
+        clutch_inputs = len(clutch_command_kinds(clutch.params))  # then the two torques
+        first, second = clutch_inputs, clutch_inputs + 1
+        self._torque_slots = (first, second) if self._base_listed_first else (second, first)
+        self._actuator_slot = 2 if clutch_inputs == 3 else None
+        defaults = [0.0] * (clutch_inputs + 2)
         defaults[self._torque_slots[0]] = shafts[clutch.base].torque_nm
         defaults[self._torque_slots[1]] = shafts[clutch.follower].torque_nm
         self.set_inputs(tuple(defaults))
@@ -747,8 +769,9 @@ class TwoShaftDriveline:
         if inputs is self.inputs:
             return
         base_slot, follower_slot = self._torque_slots
+        actuator_command = 0.0 if self._actuator_slot is None else inputs[self._actuator_slot]
         self._plant.set_inputs(Inputs(inputs[0], inputs[1], inputs[base_slot],
-                                      -inputs[follower_slot]))
+                                      -inputs[follower_slot], actuator_command))
         self.inputs = inputs
 
     def apply_live_parameters(self, params: Params) -> None:
@@ -763,6 +786,9 @@ class TwoShaftDriveline:
 
     def actuator_speeds_m_s(self) -> tuple[float, ...]:
         return self._plant.actuator_speeds_m_s()
+
+    def actuator_samples(self) -> tuple:
+        return self._plant.actuator_samples()
 
     def fault_refusal(self, clutch: str = "") -> str:
         if clutch not in ("", *self.clutch_names):

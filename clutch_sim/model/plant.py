@@ -26,12 +26,14 @@ from clutch_sim.sim_time import time_at_step_s
 
 class Inputs(NamedTuple):
     """Commands held over a publish period. normal_force_n is used in physical_signal mode,
-    shift_force_n in conserving_port mode."""
+    shift_force_n in conserving_port mode, actuator_command by an actuator model (its
+    pressure_command in Pa or position_command in m) instead of either."""
 
     normal_force_n: float = 0.0
     shift_force_n: float = 0.0
     drive_torque_nm: float = 0.0
     load_torque_nm: float = 0.0
+    actuator_command: float = 0.0
 
 
 # The plant's outputs at one instant (SI units, temperature in K): time, the two shafts,
@@ -70,7 +72,7 @@ class ClutchPlant(ConeClutch):
         self.step_rate_hz = params["sim.step_rate"]
         self.dt_s = 1.0 / self.step_rate_hz
         self.steps = start_steps
-        super().__init__(params, self.time_s)
+        super().__init__(params, self.dt_s, self.time_s)
         self.base_angle_rad = 0.0
         self.follower_angle_rad = 0.0
         self.base_speed_rad_s = params["initial.base_speed"]
@@ -108,6 +110,8 @@ class ClutchPlant(ConeClutch):
             if not math.isfinite(value):
                 raise ValueError(f"input {name} must be finite, got {value}")
         self.inputs = inputs
+        if self.actuator is not None:
+            self.set_actuator_command(inputs.actuator_command)
         self.set_normal_force_command(inputs.normal_force_n)
 
     def fault_refusal(self) -> str:
@@ -156,6 +160,8 @@ class ClutchPlant(ConeClutch):
         self._step_thermal(work_j, dt)
         if self.conserving_port:
             self.linkage.step(self.inputs.shift_force_n, dt)
+        elif self.actuator is not None:
+            self.step_actuator()
         self.steps += 1
         # One comparison chain per step, false for NaN too: nothing beyond the limits (or
         # not finite) is ever sampled.
@@ -244,8 +250,15 @@ class ClutchPlant(ConeClutch):
         return self.actuator_kind
 
     def actuator_speeds_m_s(self) -> tuple[float, ...]:
-        """The rate of the shift linkage's position (0 unless it is a body: conserving_port)."""
+        """The rate of the actuator's position: an actuator model's, or the shift linkage's
+        (0 unless it is a body: conserving_port)."""
+        if self.actuator is not None:
+            return (self.actuator.speed_m_s,)
         return (self.linkage.velocity_m_s,)
+
+    def actuator_samples(self) -> tuple:
+        """The actuator model's outputs (None for the ideal actuator)."""
+        return (None if self.actuator is None else self.actuator.sample(),)
 
     def sample(self) -> Sample:
         """The outputs at the current instant, for the current inputs."""

@@ -4,19 +4,21 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+from clutch_sim.config.actuator_commands import COMMAND_LIMITS, COMMAND_UNITS, actuator_command
 from clutch_sim.model.driveline import command_names as driveline_command_names
 from clutch_sim.model.plant import Inputs
 
 FORCE_COMMANDS = ("normal_force", "shift_force")
 TORQUE_COMMANDS = ("drive_torque", "load_torque")
 COMMAND_NAMES = FORCE_COMMANDS + TORQUE_COMMANDS  # in the order of Inputs' fields
+ACTUATOR_COMMANDS = tuple(COMMAND_LIMITS)  # an actuator model's, after them
 # By the kind of command (a driveline's `c1/normal_force` is of kind normal_force, its
 # `engine/torque` of kind torque): the parameter that bounds its magnitude, and its unit.
 LIMIT_PARAMETERS = {"normal_force": "limits.max_force", "shift_force": "limits.max_force",
                     "drive_torque": "limits.max_torque", "load_torque": "limits.max_torque",
-                    "torque": "limits.max_torque"}
+                    "torque": "limits.max_torque", **COMMAND_LIMITS}
 UNITS = {"normal_force": "N", "shift_force": "N", "drive_torque": "N m", "load_torque": "N m",
-         "torque": "N m"}
+         "torque": "N m", **COMMAND_UNITS}
 
 
 def command_kind(name: str) -> str:
@@ -26,38 +28,74 @@ def command_kind(name: str) -> str:
 def is_command_name(name: str) -> bool:
     """Whether any plant can have this input: the single clutch's, or a driveline's
     `<clutch>/normal_force`, `<clutch>/shift_force`, `<shaft>/torque`."""
-    if name in COMMAND_NAMES:
+    if name in COMMAND_NAMES or name in ACTUATOR_COMMANDS:
         return True
     element, _, kind = name.rpartition("/")
     return bool(element) and "/" not in element and kind in ("normal_force", "shift_force",
-                                                              "torque")
+                                                              "torque", *ACTUATOR_COMMANDS)
 
 
 def command_defaults(params: Mapping[str, object]) -> dict[str, float]:
     """Every command of the plant, in input order, with the value it holds until one
-    arrives: forces zero, torques their parameter default."""
+    arrives: forces, pressures and travels zero, torques their parameter default."""
     driveline = getattr(params, "driveline", None)
     if driveline is None:
+        actuator = actuator_command(params)
         return {"normal_force": 0.0, "shift_force": 0.0,
                 "drive_torque": params["plant.drive_torque"],
-                "load_torque": params["plant.load_torque"]}
+                "load_torque": params["plant.load_torque"],
+                **({actuator: 0.0} if actuator else {})}
     torques = {f"{shaft.name}/torque": shaft.torque_nm for shaft in driveline.shafts}
     return {name: torques.get(name, 0.0) for name in driveline_command_names(params)}
 
 
+def _clutch_params(params: Mapping[str, object]) -> dict[str, Mapping[str, object]]:
+    """Each clutch's own parameter set by its command prefix ('' for the single clutch)."""
+    driveline = getattr(params, "driveline", None)
+    if driveline is None:
+        return {"": params}
+    return {f"{clutch.name}/": clutch.params for clutch in driveline.clutches}
+
+
+def command_refusals(params: Mapping[str, object]) -> dict[str, str]:
+    """Commands the plant refuses whatever their value: the normal force of a clutch whose
+    actuator model takes a pressure or a travel instead."""
+    refusals = {}
+    for prefix, clutch_params in _clutch_params(params).items():
+        actuator = actuator_command(clutch_params)
+        if actuator:
+            refusals[f"{prefix}normal_force"] = (
+                f"the clutch has a {clutch_params['actuator.model']} actuator: command "
+                f"{prefix}{actuator} instead")
+    return refusals
+
+
 def inputs_factory(params: Mapping[str, object]) -> Callable[[list[float]], tuple]:
-    """How the plant takes its inputs: the single clutch's Inputs, a driveline's tuple."""
-    return tuple if getattr(params, "driveline", None) is not None else Inputs._make
+    """How the plant takes its inputs: the single clutch's Inputs (the actuator command
+    last, if any), a driveline's tuple."""
+    if getattr(params, "driveline", None) is not None:
+        return tuple
+    return lambda values: Inputs(*values)
 
 
 def command_limits(params: Mapping[str, object]) -> dict[str, float]:
-    """The largest accepted magnitude of each command."""
-    return {name: params[LIMIT_PARAMETERS[command_kind(name)]]
-            for name in command_defaults(params)}
+    """The largest accepted magnitude of each command (an actuator model's from its
+    clutch's own parameters)."""
+    clutches = _clutch_params(params)
+    limits = {}
+    for name in command_defaults(params):
+        kind = command_kind(name)
+        owner = clutches[name[:-len(kind)]] if kind in ACTUATOR_COMMANDS else params
+        limits[name] = owner[LIMIT_PARAMETERS[kind]]
+    return limits
 
 
-def command_refusal(name: str, value: float, limits: Mapping[str, float]) -> str:
-    """Why the command value is rejected: '' when it is accepted."""
+def command_refusal(name: str, value: float, limits: Mapping[str, float],
+                    refusals: Mapping[str, str] | None = None) -> str:
+    """Why the command value is rejected: '' when it is accepted. `refusals`: the commands
+    refused whatever their value (command_refusals)."""
+    if refusals and name in refusals:
+        return refusals[name]
     if not math.isfinite(value):
         return "not finite"
     if abs(value) > limits[name]:
@@ -85,13 +123,16 @@ class CommandInputs:
     """
 
     def __init__(self, defaults: Mapping[str, float], timeout_s: float,
-                 limits: Mapping[str, float], make_inputs: Callable[[list[float]], tuple]):
-        """`defaults`: every command in input order with its fallback value."""
+                 limits: Mapping[str, float], make_inputs: Callable[[list[float]], tuple],
+                 refusals: Mapping[str, str] | None = None):
+        """`defaults`: every command in input order with its fallback value; `refusals`:
+        those refused whatever their value, with why (command_refusals)."""
         self.defaults = dict(defaults)
         self.names = tuple(defaults)
         self._make_inputs = make_inputs
         self.timeout_s = timeout_s
         self.limits = dict(limits)
+        self.refusals = dict(refusals or {})
         self._values: dict[str, float] = {}
         self._received_s: dict[str, float] = {}
         self.health = CommandHealth()
@@ -106,7 +147,7 @@ class CommandInputs:
         """Store a command; returns why it was rejected (and counts it), '' if accepted."""
         if name not in self.defaults:
             return "not an input of this plant"
-        refusal = command_refusal(name, value, self.limits)
+        refusal = self.refusal(name, value)
         if refusal:
             self.health.rejected[name] = self.health.rejected.get(name, 0) + 1
             self.health.last_rejection = f"{name} = {value:g} ({refusal})"
@@ -116,6 +157,10 @@ class CommandInputs:
         self.health.timed_out_now.discard(name)
         self._unchanged = None
         return ""
+
+    def refusal(self, name: str, value: float) -> str:
+        """Why `receive` would reject the value ('' if it would take it)."""
+        return command_refusal(name, value, self.limits, self.refusals)
 
     def refuse(self, topic: str, reason: str) -> None:
         """Count a message refused whole (a joint_commands message of the wrong layout)."""

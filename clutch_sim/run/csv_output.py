@@ -11,6 +11,7 @@ from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
 from clutch_sim.run.session import Tick
+from clutch_sim.run.signals import ACTUATOR_SIGNALS, actuator_signals
 
 # A clutch's columns, in the order of ClutchSample's fields (SI units, K).
 CLUTCH_COLUMNS = ("slip", "clutch_torque", "normal_force", "temperature", "power", "heat",
@@ -20,41 +21,58 @@ CSV_COLUMNS = ("time", "base_speed", "follower_speed", *CLUTCH_COLUMNS)
 
 def csv_columns(params: Params) -> tuple[str, ...]:
     """The single clutch's columns, or a driveline's: time, each shaft's angle and speed,
-    each clutch's outputs (as listed)."""
+    each clutch's outputs (as listed); after a clutch's, its actuator model's signals."""
     driveline = params.driveline
     if driveline is None:
-        return CSV_COLUMNS
+        return CSV_COLUMNS + actuator_signals(params)
     return ("time",
             *(f"{s.name}.{what}" for s in driveline.shafts for what in ("angle", "speed")),
-            *(f"{c.name}.{column}" for c in driveline.clutches for column in CLUTCH_COLUMNS))
+            *(f"{c.name}.{column}" for c in driveline.clutches
+              for column in (*CLUTCH_COLUMNS, *actuator_signals(c.params))))
 
 
-def csv_row(sample: Sample | DrivelineSample) -> list[str]:
-    """Full-precision text of the outputs (repr round-trips every float); booleans 0/1."""
-    if isinstance(sample, DrivelineSample):
-        values = [sample.time_s,
-                  *itertools.chain(*((s.angle_rad, s.speed_rad_s) for s in sample.shafts)),
-                  *itertools.chain(*sample.clutches)]
-    else:
-        values = [sample.time_s, sample.base_speed_rad_s, sample.follower_speed_rad_s,
-                  *sample[-len(CLUTCH_COLUMNS):]]
-    return [repr(int(v)) if isinstance(v, bool) else repr(v) for v in values]
+class CsvRows:
+    """Rows of one plant's columns (csv_columns)."""
+
+    def __init__(self, params: Params):
+        clutches = [params] if params.driveline is None else [
+            clutch.params for clutch in params.driveline.clutches]
+        # Each clutch's actuator model fields, in its columns' order (none: no columns).
+        self._actuator_fields = [[ACTUATOR_SIGNALS[name] for name in actuator_signals(clutch)]
+                                 for clutch in clutches]
+
+    def row(self, sample: Sample | DrivelineSample, actuators: tuple = ()) -> list[str]:
+        """Full-precision text of the outputs (repr round-trips every float); booleans 0/1.
+        `actuators`: each clutch's ActuatorSample, as a Tick has them."""
+        if isinstance(sample, DrivelineSample):
+            clutches = sample.clutches
+            values = [sample.time_s,
+                      *itertools.chain(*((s.angle_rad, s.speed_rad_s) for s in sample.shafts))]
+        else:
+            clutches = (sample[-len(CLUTCH_COLUMNS):],)
+            values = [sample.time_s, sample.base_speed_rad_s, sample.follower_speed_rad_s]
+        for k, (clutch, fields) in enumerate(zip(clutches, self._actuator_fields, strict=True)):
+            values += clutch
+            if fields:
+                values += [getattr(actuators[k], field) for field in fields]
+        return [repr(int(v)) if isinstance(v, bool) else repr(v) for v in values]
 
 
 class CsvSink:
     """Writes to `<path>.partial` and renames to `path` only when `finish()` is called, so a
     run that fails never leaves a file that looks complete."""
 
-    def __init__(self, path: str | Path, columns: tuple[str, ...] = CSV_COLUMNS):
+    def __init__(self, path: str | Path, params: Params):
         self.path = Path(path)
+        self._rows = CsvRows(params)
         self.partial_path = self.path.with_name(self.path.name + ".partial")
         # Held open across the run; closed by finish() or abandon().
         self._file = open(self.partial_path, "w", newline="", encoding="utf-8")
         self._writer = csv.writer(self._file)
-        self._writer.writerow(columns)
+        self._writer.writerow(csv_columns(params))
 
     def __call__(self, tick: Tick) -> None:
-        self._writer.writerow(csv_row(tick.sample))
+        self._writer.writerow(self._rows.row(tick.sample, tick.actuators))
 
     def finish(self) -> None:
         self._file.close()

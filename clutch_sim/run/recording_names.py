@@ -2,7 +2,14 @@
 records. The recorder writes them, the recorded-run reader finds them again."""
 
 from clutch_sim.run.commands import COMMAND_NAMES, command_defaults
-from clutch_sim.run.signals import BOOL_TOPICS, FLOAT_TOPICS
+from clutch_sim.run.signals import (
+    BOOL_TOPICS,
+    FLOAT_TOPICS,
+    TRUTH_PREFIX,
+    actuator_role,
+    actuator_signals,
+    clutch_prefixes,
+)
 
 METADATA_PARAMETERS = "clutch_sim.parameters"
 METADATA_SCENARIO = "clutch_sim.scenario"
@@ -25,11 +32,22 @@ CLUTCH_STATE_TOPICS = tuple(topic for topic in STATE_TOPICS if topic != "joint_s
 
 def state_roles(params=None) -> tuple[str, ...]:
     """The state topics of a plant by role (relative name): the single clutch's, or a
-    driveline's joint_states and `<clutch>/<topic>` per clutch."""
-    if params is None or params.driveline is None:
+    driveline's joint_states and `<clutch>/<topic>` per clutch; then each actuator model's
+    signals (clutch_sim.run.signals.actuator_role: ground truth under `truth/`, the node's
+    own topics)."""
+    if params is None:
         return STATE_TOPICS
+    actuators = tuple(actuator_role(prefix, signal) for prefix, clutch in clutch_prefixes(params)
+                      for signal in actuator_signals(clutch))
+    if params.driveline is None:
+        return STATE_TOPICS + actuators
     return ("joint_states", *(f"{clutch.name}/{topic}" for clutch in params.driveline.clutches
-                              for topic in CLUTCH_STATE_TOPICS))
+                              for topic in CLUTCH_STATE_TOPICS), *actuators)
+
+
+def is_node_role(role: str) -> bool:
+    """Whether the role is a topic of the node's own namespace (~/...)."""
+    return role == EVENTS_TOPIC or role.startswith(TRUTH_PREFIX)
 
 
 def run_topic_names(namespace: str, node_name: str, params=None) -> dict[str, str]:
@@ -37,6 +55,6 @@ def run_topic_names(namespace: str, node_name: str, params=None) -> dict[str, st
     single clutch's without `params`."""
     prefix = namespace.rstrip("/")
     commands = COMMAND_NAMES if params is None else tuple(command_defaults(params))
-    names = {name: f"{prefix}/{name}" for name in (*commands, *state_roles(params))}
-    names[EVENTS_TOPIC] = f"{prefix}/{node_name}/{EVENTS_TOPIC}"
+    names = {name: f"{prefix}/{node_name}/{name}" if is_node_role(name) else f"{prefix}/{name}"
+             for name in (*commands, *state_roles(params), EVENTS_TOPIC)}
     return names

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from clutch_sim.config.params_file import read_yaml
-from clutch_sim.run.commands import command_limits, command_refusal
+from clutch_sim.run.commands import command_limits, command_refusal, command_refusals
 
 EVENT_ACTIONS = ("trigger_fault", "reset_fault", "reset")
 INITIAL_KEYS = {"base_speed": "initial.base_speed", "follower_speed": "initial.follower_speed",
@@ -132,7 +132,10 @@ def check_limits(scenario: Scenario, params: Mapping[str, object]) -> None:
     is refused as unknown rather than let through unchecked."""
     limits = command_limits(params)
     check_inputs(scenario, list(limits))
+    refusals = command_refusals(params)
     for name, signal in scenario.profiles.items():
+        if name in refusals:
+            raise ScenarioError(f"{scenario.source}: inputs.{name}: {refusals[name]}")
         for time_s, value in signal.extremes():
             refusal = command_refusal(name, value, limits)
             if not refusal:

@@ -24,6 +24,7 @@ from clutch_sim.run.commands import (
     CommandInputs,
     command_defaults,
     command_limits,
+    command_refusals,
     inputs_factory,
 )
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, JointCommands, joint_inputs
@@ -43,11 +44,13 @@ class Event:
 
 class AppliedMessage(NamedTuple):
     """One arrived command message as a tick applied it: the accepted (input, value) pairs,
-    and for a joint_commands message the accepted (joint, effort) pairs they came from."""
+    and for a joint_commands message the accepted (joint, effort) and (joint, position)
+    pairs they came from."""
 
     topic: str  # a Float64 command's own name, or JOINT_COMMANDS_TOPIC
     commands: tuple[tuple[str, float], ...]
     efforts: tuple[tuple[str, float], ...] = ()
+    positions: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass
@@ -59,7 +62,10 @@ class Tick:
     messages: list[AppliedMessage]  # in arrival order, each with something accepted
     events: list[Event]
     sample: Sample
-    actuator_speeds_m_s: tuple[float, ...]  # each clutch's shift linkage speed
+    actuator_speeds_m_s: tuple[float, ...]  # each clutch's actuator (or shift linkage) speed
+    # Each clutch's actuator model outputs (ActuatorSample, None for an ideal clutch), as
+    # listed; () when no clutch has an actuator model.
+    actuators: tuple = ()
     stop: str = ""  # why the plant stopped at this tick ('' if it did not stop here)
     # Rejected commands (name, value, why); a refused joint_commands message has value None.
     rejected: list[tuple[str, float | None, str]] = field(default_factory=list)
@@ -95,13 +101,16 @@ class Session:
         # Only for joint_states with the actuator joints (joints.publish_actuator).
         self._with_actuators = params["joints.publish_actuator"]
         self.last_actuator_speeds_m_s = _checked_speeds(self.plant) if self._with_actuators else ()
+        self._with_models = has_actuator_model(params)
+        self.last_actuators = _checked_actuators(self.plant) if self._with_models else ()
 
     def _new_commands(self) -> CommandInputs:
         timeout_s = self._timeout_override
         if timeout_s is None:
             timeout_s = self.params["sim.command_timeout"]
         return CommandInputs(command_defaults(self.params), timeout_s,
-                             command_limits(self.params), inputs_factory(self.params))
+                             command_limits(self.params), inputs_factory(self.params),
+                             command_refusals(self.params))
 
     @property
     def time_s(self) -> float:
@@ -153,7 +162,7 @@ class Session:
             sample = sample._replace(time_s=time_s)  # the last finite state, stamped now
         stop = self.stopped_reason if self.stopped_reason and not was_stopped else ""
         tick = Tick(time_s, periods, messages, events, sample, self.last_actuator_speeds_m_s,
-                    stop, rejected)
+                    self.last_actuators, stop, rejected)
         for observer in self.observers:
             observer(tick)
         return tick
@@ -169,6 +178,8 @@ class Session:
                 self.last_sample = _checked(self.plant.sample(), self.plant)
                 if self._with_actuators:
                     self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
+                if self._with_models:
+                    self.last_actuators = _checked_actuators(self.plant)
         except PlantStop as error:
             self._stop(error)
 
@@ -189,13 +200,17 @@ class Session:
                 self.commands.refuse(topic, payload.refusal)
                 rejected.append((topic, None, payload.refusal))
             else:
-                pairs = zip(joint_inputs(self.params, self.plant, payload.efforts),
-                            payload.efforts, strict=True)
-                accepted = [(command, effort) for command, effort in pairs
+                pairs = zip(joint_inputs(self.params, self.plant, payload.values),
+                            payload.values, strict=True)
+                accepted = [(command, value) for command, value in pairs
                             if self._accepted(*command, time_s, rejected)]
                 if accepted:
-                    commands, efforts = zip(*accepted, strict=True)
-                    messages.append(AppliedMessage(topic, commands, efforts))
+                    commands, values = zip(*accepted, strict=True)
+                    positioned = {joint for joint, _ in payload.positions}
+                    messages.append(AppliedMessage(
+                        topic, commands,
+                        tuple(value for value in values if value[0] not in positioned),
+                        tuple(value for value in values if value[0] in positioned)))
         return events, messages, rejected
 
     def _accepted(self, name: str, value: float, time_s: float, rejected: list) -> bool:
@@ -237,8 +252,27 @@ class Session:
             if self._timeout_override is None:
                 self.commands.timeout_s = self.params["sim.command_timeout"]
             self.commands.limits = command_limits(self.params)
+            self.commands.refusals = command_refusals(self.params)
         else:
             raise ValueError(f"unknown event action {event.action!r}")
+
+
+def has_actuator_model(params: Params) -> bool:
+    """Whether any clutch of the plant has an actuator model (not the ideal actuator)."""
+    driveline = params.driveline
+    clutches = [params] if driveline is None else [clutch.params for clutch in driveline.clutches]
+    return any(clutch["actuator.model"] != "ideal" for clutch in clutches)
+
+
+def _checked_actuators(plant) -> tuple:
+    """The plant's actuator samples, or StateLimitError naming one that is not finite."""
+    samples = plant.actuator_samples()
+    for index, sample in enumerate(samples):
+        if sample is not None and not all(map(math.isfinite, sample[:-1])):
+            name, value = next((n, v) for n, v in zip(sample._fields, sample[:-1], strict=False)
+                               if not math.isfinite(v))
+            raise StateLimitError(f"output actuator {name} of clutch {index} is {value}")
+    return samples
 
 
 def _checked_speeds(plant) -> tuple[float, ...]:

@@ -4,7 +4,7 @@ import argparse
 
 from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder
 from clutch_sim.config.params_file import load_params
-from clutch_sim.run.csv_output import CsvSink, csv_columns, write_parameters_beside
+from clutch_sim.run.csv_output import CsvSink, write_parameters_beside
 from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
 from clutch_sim.run.scenario import load_scenario
 
@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     driveline = run_params.driveline
     summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(driveline)
     observers = [lambda tick: summary.add(tick.sample)]
-    csv_sink = CsvSink(args.csv, csv_columns(run_params)) if args.csv else None
+    csv_sink = CsvSink(args.csv, run_params) if args.csv else None
     if csv_sink:
         observers.append(csv_sink)
     recorder = None

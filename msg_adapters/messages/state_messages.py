@@ -15,7 +15,15 @@ from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
 from clutch_sim.run.recording_names import state_roles
-from clutch_sim.run.signals import BOOL_TOPICS, FLOAT_TOPICS, temperature_c
+from clutch_sim.run.signals import (
+    ACTUATOR_SIGNALS,
+    BOOL_TOPICS,
+    FLOAT_TOPICS,
+    actuator_role,
+    actuator_signals,
+    clutch_prefixes,
+    temperature_c,
+)
 from clutch_sim.sim_time import split_ns, to_ns
 from msg_adapters.messages import cdr
 
@@ -25,10 +33,13 @@ STATE_TYPES = {"joint_states": JointState, **{t: Float64 for t in FLOAT_TOPICS},
 
 def state_types(params: Params) -> dict[str, type]:
     """The state topics of the plant by role, with their message types: the single
-    clutch's, or a driveline's joint_states and `<clutch>/<topic>` per clutch."""
-    if params.driveline is None:
-        return STATE_TYPES  # in the order the single clutch has always published them
-    return {role: STATE_TYPES[role.rsplit("/", 1)[-1]] for role in state_roles(params)}
+    clutch's, or a driveline's joint_states and `<clutch>/<topic>` per clutch; then the
+    actuator models' (Float64)."""
+    if params.driveline is None:  # in the order the single clutch has always published them
+        return {**STATE_TYPES, **{role: Float64 for role in state_roles(params)
+                                  if role not in STATE_TYPES}}
+    return {role: STATE_TYPES.get(role.rsplit("/", 1)[-1], Float64)
+            for role in state_roles(params)}
 
 
 def state_qos(mode: str) -> QoSProfile:
@@ -71,14 +82,20 @@ class StateEncoder:
             actuator_joints(params) if self._with_actuators else ())
         self._joint_encoder = cdr.JointStateEncoder(joint_names)
         self._with_clock = with_clock
+        # Each clutch's actuator model topics: (role, ActuatorSample field) as listed.
+        self._actuator_roles = [
+            [(actuator_role(prefix, signal), ACTUATOR_SIGNALS[signal])
+             for signal in actuator_signals(clutch)] for prefix, clutch in clutch_prefixes(params)]
 
     def encode(self, sample: Sample | DrivelineSample,
-               actuator_speeds_m_s: tuple[float, ...] = ()) -> dict[str, bytes]:
+               actuator_speeds_m_s: tuple[float, ...] = (),
+               actuators: tuple = ()) -> dict[str, bytes]:
         """Effort is the net clutch (and gear) torque on each shaft (the single clutch's:
         -tau_c on the base), the temperature in degrees Celsius; the stamp is the sample's
         time, whole nanoseconds. With joints.publish_actuator, each clutch's actuator joint
-        follows the shafts: linkage position (m), `actuator_speeds_m_s`, applied normal
-        force (N)."""
+        follows the shafts: its actuator model's position or the linkage position (m),
+        `actuator_speeds_m_s`, applied normal force (N). `actuators`: each clutch's
+        ActuatorSample (None for an ideal clutch; a Tick's), as listed."""
         sec, nanosec = split_ns(self._stamp_offset_ns + to_ns(sample.time_s))
         if self._clutches is None:
             clutches = (sample,)
@@ -91,7 +108,9 @@ class StateEncoder:
             velocities = [s.speed_rad_s for s in shafts]
             efforts = [s.effort_nm for s in shafts]
         if self._with_actuators:
-            positions += [clutch.shift_position_m for clutch in clutches]
+            positions += [clutch.shift_position_m if model is None else model.position_m
+                          for clutch, model in zip(clutches, actuators or (None,) * len(clutches),
+                                                   strict=True)]
             velocities += actuator_speeds_m_s
             efforts += [clutch.normal_force_n for clutch in clutches]
         states = {"joint_states": self._joint_encoder.encode(sec, nanosec, positions,
@@ -101,6 +120,9 @@ class StateEncoder:
         else:
             for (name, encoder), clutch in zip(self._clutches, sample.clutches, strict=True):
                 self._encode_clutch(states, f"{name}/", clutch, encoder, sec, nanosec)
+        for roles, actuator in zip(self._actuator_roles, actuators, strict=False):
+            for role, field in roles:
+                states[role] = cdr.encode_float64(getattr(actuator, field))
         if self._with_clock:
             states["clock"] = cdr.encode_clock(sec, nanosec)
         return states

@@ -11,7 +11,7 @@ import struct
 
 import numpy as np
 
-from clutch_sim.run.signals import KELVIN_AT_ZERO_CELSIUS
+from clutch_sim.run.signals import KELVIN_AT_ZERO_CELSIUS, TRUTH_PREFIX
 from clutch_sim.sim_time import NS_PER_S, to_s
 from msg_adapters.testing.records import TopicRecords
 from msg_adapters.testing.state import (
@@ -28,7 +28,11 @@ SINGLE_CLUTCH = "clutch"  # the key of a single clutch's values in `clutches`
 CLUTCH_FIELDS = {"slip": "slip_rad_s", "clutch_torque": "torque_nm",
                  "applied_normal_force": "applied_normal_force_n", "power": "power_w",
                  "temperature": "temperature_k", "shift_position": "shift_position_m",
-                 "locked": "locked", "engaged": "engaged", "faulted": "faulted"}
+                 "locked": "locked", "engaged": "engaged", "faulted": "faulted",
+                 "actuator_position": "actuator_position_m",
+                 "actuator_pressure": "actuator_pressure_pa",
+                 "kiss_point": "truth_kiss_point_m", "kiss_pressure": "truth_kiss_pressure_pa",
+                 "wear": "truth_wear_m"}
 _BOOLS = ("locked", "engaged", "faulted")
 _CLUTCH_FIELD_ORDER = [field.name for field in dataclasses.fields(ClutchState)]
 _HEADER_BYTES = 4  # CDR encapsulation; alignment counts from the byte after it
@@ -109,8 +113,9 @@ def _kelvin(celsius: float) -> float:
 
 
 def clutch_of(role: str) -> tuple[str, str]:
-    """(clutch name, topic) of a clutch's state role: 'c1/locked' or the single 'locked'."""
-    clutch, _, topic = role.rpartition("/")
+    """(clutch name, topic) of a clutch's state role: 'c1/locked' or the single 'locked',
+    ground truth 'truth/c1/wear' or 'truth/wear'."""
+    clutch, _, topic = role.removeprefix(TRUTH_PREFIX).rpartition("/")
     return clutch or SINGLE_CLUTCH, topic
 
 
@@ -143,12 +148,13 @@ class StateDecoder:
                                       if field == "temperature_k"
                                       else _Field(_HEADER_BYTES, 1, "B" if field in _BOOLS
                                                   else "d"))
-        # Per clutch, its topics in ClutchState's field order, and how each value converts:
-        # one positional pass per period.
-        self._plans = [(clutch, [(roles[field], records[roles[field]], self._fields[roles[field]],
+        # Per clutch, its topics in ClutchState's field order (those it has), and how each
+        # value converts: one pass per period.
+        self._plans = [(clutch, [(field, roles[field], records[roles[field]],
+                                  self._fields[roles[field]],
                                   bool if field in _BOOLS else
                                   _kelvin if field == "temperature_k" else None)
-                                 for field in _CLUTCH_FIELD_ORDER])
+                                 for field in _CLUTCH_FIELD_ORDER if field in roles])
                        for clutch, roles in self.clutch_roles.items()]
 
     def state(self, records: dict[str, TopicRecords], indexes: dict[str, int]) -> PlantState:
@@ -164,11 +170,11 @@ class StateDecoder:
                   for name, i in zip(self.shaft_names, self._shaft_index, strict=True)}
         clutches = {}
         for clutch, plan in self._plans:
-            values = []
-            for role, topic, field, convert in plan:
+            values = {}
+            for name, role, topic, field, convert in plan:
                 (value,) = field.read(topic.data, indexes[role] * topic.record_size)
-                values.append(value if convert is None else convert(value))
-            clutches[clutch] = ClutchState(*values)
+                values[name] = value if convert is None else convert(value)
+            clutches[clutch] = ClutchState(**values)
         return PlantState(to_s(sec * NS_PER_S + nanosec), shafts, clutches)
 
     def history(self, records: dict[str, TopicRecords], rows: dict[str, np.ndarray]) -> History:
@@ -200,5 +206,5 @@ class StateDecoder:
         return History(empty, {name: ShaftHistory(empty, empty, empty)
                                for name in self.shaft_names},
                        {clutch: ClutchHistory(**{field: empty.astype(bool) if field in _BOOLS
-                                                 else empty for field in CLUTCH_FIELDS.values()})
-                        for clutch in self.clutch_roles})
+                                                 else empty for field in fields})
+                        for clutch, fields in self.clutch_roles.items()})

@@ -25,6 +25,7 @@ from std_srvs.srv import Trigger
 
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
+from clutch_sim.run.recording_names import is_node_role
 from msg_adapters.messages import cdr
 from msg_adapters.testing.records import TopicRecords
 
@@ -91,7 +92,7 @@ class PlantLink:
                                durability=durability)
         self.records = {role: TopicRecords() for role in state_types}
         self._subscriptions = [
-            (self.node.create_subscription(kind, f"{self.namespace}/{role}", _unused,
+            (self.node.create_subscription(kind, self.topic_name(role), _unused,
                                            state_qos, raw=True), self.records[role])
             for role, kind in state_types.items()]
         self.diagnostics_received = 0
@@ -114,6 +115,11 @@ class PlantLink:
         self._others = [reader for reader in self._readers.values()
                         if reader is not self._joints and reader[2] is not None]
         self._diagnostics_reader = self._readers[self._diagnostics.handle.pointer]
+
+    def topic_name(self, role: str) -> str:
+        """A state topic's absolute name: the node's own (ground truth) under its name."""
+        return (f"{self.service_prefix}/{role}" if is_node_role(role)
+                else f"{self.namespace}/{role}")
 
     def close(self) -> None:
         self.node.destroy_node()

@@ -144,19 +144,23 @@ class SimulatedPlant:
 
     # Commands ------------------------------------------------------------------------------
     def publish(self, name: str, value: float) -> None:
-        """Publish a Float64 command (N, N m) and wait until the node has acknowledged it,
-        so the next step applies it. In triggered mode one on sim.trigger_topic advances a
-        period: that one is not waited for (the period's state shows it arrived)."""
+        """Publish a Float64 command (N, N m; an actuator model's Pa or m) and wait until the
+        node has acknowledged it, so the next step applies it. In triggered mode one on
+        sim.trigger_topic advances a period: that one is not waited for (the period's state
+        shows it arrived)."""
         if name not in self.command_names:
             raise ValueError(f"no command {name!r}: this plant takes "
                              f"{', '.join(self.command_names)}")
         self._publish(name, float(value))
 
-    def publish_joint_commands(self, names: list[str], efforts: list[float]) -> None:
+    def publish_joint_commands(self, names: list[str], efforts: list[float],
+                               positions: list[float] = ()) -> None:
         """A sensor_msgs/JointState on joint_commands, in ros2_control's layout (README:
-        ros2_control), acknowledged like publish()."""
-        self._publish(JOINT_COMMANDS_TOPIC, JointState(name=list(names),
-                                                       effort=[float(e) for e in efforts]))
+        ros2_control; `positions`: those of joints.position_command_joints), acknowledged
+        like publish()."""
+        self._publish(JOINT_COMMANDS_TOPIC, JointState(
+            name=list(names), position=[float(p) for p in positions],
+            effort=[float(e) for e in efforts]))
 
     def _publish(self, topic: str, message) -> None:
         triggers = self.mode == "triggered" and topic == self.params["sim.trigger_topic"]

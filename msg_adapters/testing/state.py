@@ -26,6 +26,13 @@ class ClutchState:
     locked: bool
     engaged: bool
     faulted: bool
+    # An actuator model's (None for an ideal clutch; the pressures: hydraulic only), and its
+    # ground truth, which a controller must find for itself: for tests only.
+    actuator_position_m: float | None = None  # piston stroke or servo travel
+    actuator_pressure_pa: float | None = None  # chamber pressure
+    truth_kiss_point_m: float | None = None
+    truth_kiss_pressure_pa: float | None = None
+    truth_wear_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -46,6 +53,11 @@ class ClutchHistory:
     locked: np.ndarray  # bool
     engaged: np.ndarray
     faulted: np.ndarray
+    actuator_position_m: np.ndarray | None = None  # as ClutchState's
+    actuator_pressure_pa: np.ndarray | None = None
+    truth_kiss_point_m: np.ndarray | None = None
+    truth_kiss_pressure_pa: np.ndarray | None = None
+    truth_wear_m: np.ndarray | None = None
 
 
 class SingleClutchView:
@@ -89,6 +101,11 @@ class SingleClutchView:
     locked = property(lambda self: self.clutch.locked)
     engaged = property(lambda self: self.clutch.engaged)
     faulted = property(lambda self: self.clutch.faulted)
+    actuator_position_m = property(lambda self: self.clutch.actuator_position_m)
+    actuator_pressure_pa = property(lambda self: self.clutch.actuator_pressure_pa)
+    truth_kiss_point_m = property(lambda self: self.clutch.truth_kiss_point_m)
+    truth_kiss_pressure_pa = property(lambda self: self.clutch.truth_kiss_pressure_pa)
+    truth_wear_m = property(lambda self: self.clutch.truth_wear_m)
 
 
 @dataclass(frozen=True, eq=True)

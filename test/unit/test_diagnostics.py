@@ -104,3 +104,21 @@ def test_a_stopped_recording_is_error_whatever_the_loop():
     status = statuses(health, "recording to /x stopped: disk full")["recording"]
     assert status.level == DiagnosticStatus.ERROR
     assert status.message == "recording to /x stopped: disk full"
+
+
+
+def test_a_clutch_with_an_actuator_model_reports_its_phase_and_ground_truth():
+    session = Session(validate({"actuator.model": "hydraulic", "actuator.initial_wear": 2e-4}))
+    session.receive("pressure_command", 8.0e5)
+    session.tick()
+    session.tick(periods=300)  # the 8 bar fill takes about 70 ms
+    message = diagnostics_message(StubNode(), session.last_sample, CommandHealth(),
+                                  LoopHealth(PERIOD_NS), "lockstep", "", "",
+                                  session.last_actuators)
+    values = {kv.key: kv.value for kv in message.status[0].values}
+    assert values["actuator_phase"] == "in contact"
+    # p_kiss = (F0 + k (x_kiss + wear)) / A with the defaults
+    assert float(values["truth.kiss_pressure_pa"]) == pytest.approx(
+        (100.0 + 2.0e4 * (0.0015 + 2e-4)) / 1e-3, rel=1e-12)
+    assert float(values["truth.wear_m"]) == 2e-4
+    assert float(values["truth.kiss_point_m"]) == pytest.approx(0.0017, rel=1e-12)
