@@ -27,6 +27,9 @@ setup(
         ("share/" + package_name + "/config/drivelines", glob("config/drivelines/*.yaml")),
         ("share/" + package_name + "/config/drivelines/scenarios",
          glob("config/drivelines/scenarios/*.yaml")),
+        ("share/" + package_name + "/config/actuators", glob("config/actuators/*.yaml")),
+        ("share/" + package_name + "/config/actuators/scenarios",
+         glob("config/actuators/scenarios/*.yaml")),
         ("share/" + package_name + "/config/ros2_control",
          glob("config/ros2_control/*.yaml") + glob("config/ros2_control/*.xacro")
          + glob("config/ros2_control/*.launch.py")),

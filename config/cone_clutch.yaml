@@ -78,8 +78,8 @@
       # [s] Delay of the actuator command, rounded to whole plant steps (hydraulic and
       # electromechanical); 0 <= value <= 0.5; applies live
       dead_time: 0.005
-      # [m] Lining wear at start and after ~/reset: moves the kiss point by as much; 0 <= value <=
-      # 0.01; applies live
+      # [m] Lining wear before any heat (at start, after ~/reset, and live): moves the kiss point by
+      # as much; 0 <= value <= 0.01; applies live
       initial_wear: 0.0
       # [m/J] Wear per joule of heat the clutch dissipates (real linings about 1e-12); 0 <= value <=
       # 1e-06; applies live
@@ -225,9 +225,15 @@
       # (physical_signal) or the shift force (conserving_port); applies at_start
       actuator_name: clutch_actuator
       # joint_commands: the joints that have an effort command interface; the i-th effort value
-      # belongs to the i-th of them in the message's name order. Not set: the actuator joint alone
-      # (a driveline's: every clutch); applies at_start
+      # belongs to the i-th of them in the message's name order (a hydraulic actuator's effort is
+      # its pressure, Pa). Not set: the actuator joint alone (a driveline's: every clutch), less
+      # electromechanical ones; applies at_start
       # effort_command_joints: [clutch_actuator]
+      # joint_commands: the joints that have a position command interface, read from the message's
+      # positions as effort_command_joints from its efforts: an electromechanical actuator's travel
+      # (m); never a shaft. Not set: the electromechanical actuator joints (none without one);
+      # applies at_start
+      # position_command_joints: []
       # joint_states also carries the actuator joint (a driveline's: one per clutch, named after
       # it): position = linkage position (m), velocity = linkage speed (m/s), effort = applied
       # normal force (N); applies at_start

@@ -1,15 +1,25 @@
 """The reviewer's summary of a recorded run."""
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from clutch_sim.analysis.recorded_run import RecordedRun
+from clutch_sim.analysis.resimulate import applies_command_timeout
 from clutch_sim.analysis.summary import (
     DrivelineSummaryBuilder,
     RunSummary,
     SummaryBuilder,
     format_summary,
 )
+from clutch_sim.config.actuator_commands import actuator_command
+from clutch_sim.run.commands import (
+    CommandInputs,
+    command_defaults,
+    command_limits,
+    command_refusals,
+)
+from clutch_sim.run.signals import actuator_signals, clutch_prefixes
+from clutch_sim.sim_time import to_s
 
 
 def loop_and_input_health(run: RecordedRun) -> dict:
@@ -35,6 +45,67 @@ def loop_and_input_health(run: RecordedRun) -> dict:
 
 
 @dataclass
+class ActuatorTrace:
+    """One clutch's actuator model over a recorded run, as the review figure draws it."""
+
+    clutch: str  # '' for the single clutch, else the driveline clutch's name
+    model: str  # its actuator.model: hydraulic or electromechanical
+    command_name: str  # pressure_command (Pa) or position_command (m)
+    time_s: list[float]
+    # The command the plant held from each recorded instant on: the last one it accepted
+    # (as a Float64 command; a joint_commands message's are not decoded here).
+    command: list[float]
+    signals: dict[str, list[float]]  # the clutch's actuator_signals, by unprefixed name
+    fill_ends_s: list[float]  # where the actuator reaches the kiss point (contact)
+    first_torques_s: list[float]  # where the clutch then starts to transmit torque (engaged)
+
+
+def actuator_traces(run: RecordedRun) -> list[ActuatorTrace]:
+    """Every clutch with an actuator model, as listed (none for ideal actuators only). The
+    end of fill is each sample at which the actuator reaches its kiss point from outside it,
+    the first torque each at which the clutch becomes engaged."""
+    params = run.params
+    timeout_s = params["sim.command_timeout"] if applies_command_timeout(run) else 0.0
+    held = CommandInputs(command_defaults(params), timeout_s, command_limits(params), tuple,
+                         command_refusals(params))
+    actuated = [(prefix, clutch, prefix + actuator_command(clutch))
+                for prefix, clutch in clutch_prefixes(params) if actuator_command(clutch)]
+    traces = [ActuatorTrace(prefix.rstrip("/"), clutch["actuator.model"],
+                            actuator_command(clutch), [], [],
+                            {name: [] for name in actuator_signals(clutch)}, [], [])
+              for prefix, clutch, _ in actuated]
+    if not traces:
+        return []
+    engaged: list[list[bool]] = [[] for _ in traces]
+    for tick in run.ticks:
+        time_s = to_s(tick.time_ns)
+        for name, value in tick.commands:
+            held.receive(name, value, time_s)
+        if not tick.signals:
+            continue
+        values = dict(zip(held.names, held.inputs(time_s), strict=True))
+        for trace, flags, (prefix, _, command) in zip(traces, engaged, actuated, strict=True):
+            trace.time_s.append(time_s)
+            trace.command.append(values[command])
+            for name, series in trace.signals.items():
+                series.append(tick.signals[prefix + name])
+            flags.append(bool(tick.signals[prefix + "engaged"]))
+    for trace, flags in zip(traces, engaged, strict=True):
+        contact = [position >= kiss for position, kiss in
+                   zip(trace.signals["actuator_position"], trace.signals["kiss_point"],
+                       strict=True)]
+        trace.fill_ends_s = _rises(trace.time_s, contact)
+        trace.first_torques_s = _rises(trace.time_s, flags)
+    return traces
+
+
+def _rises(time_s: list[float], flags: list[bool]) -> list[float]:
+    """The times at which `flags` turns true (never the first sample)."""
+    return [t for t, before, now in zip(time_s[1:], flags, flags[1:], strict=False)
+            if now and not before]
+
+
+@dataclass
 class Review:
     """`summary` of a single-clutch run; a driveline run's is `driveline` (one summary per
     clutch, the final shaft speeds) and `summary` is None."""
@@ -45,6 +116,7 @@ class Review:
     source: str
     mode: str
     driveline: DrivelineSummaryBuilder | None = None
+    actuators: list[ActuatorTrace] = field(default_factory=list)  # for the figure only
 
     def to_dict(self) -> dict:
         if self.driveline is None:
@@ -78,7 +150,8 @@ class Review:
 
 def review(run: RecordedRun) -> Review:
     common = {"health": loop_and_input_health(run), "rejected_commands": run.rejected_commands,
-              "source": run.info.get("source", ""), "mode": run.info.get("mode", "")}
+              "source": run.info.get("source", ""), "mode": run.info.get("mode", ""),
+              "actuators": actuator_traces(run)}
     driveline = run.params.driveline
     if driveline is not None:
         builder = DrivelineSummaryBuilder(driveline)

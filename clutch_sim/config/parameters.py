@@ -257,10 +257,11 @@ def _check_actuator(p: dict[str, object]) -> None:
 def _check_breakpoints(p: dict[str, object], name: str, minimum_points: int) -> None:
     points = p[name]
     if len(points) < minimum_points:
+        interpolation = (p["friction.interpolation"] if name.startswith("friction.")
+                         else "linear")
         raise ParameterError(
             name, points,
-            f"needs at least {minimum_points} breakpoints for "
-            f"{p['friction.interpolation']} interpolation")
+            f"needs at least {minimum_points} breakpoints for {interpolation} interpolation")
     if any(b <= a for a, b in itertools.pairwise(points)):
         raise ParameterError(name, points, "breakpoints must be strictly increasing")
 

@@ -167,7 +167,8 @@ PARAMETERS: tuple[ParamSpec, ...] = (
                   "Delay of the actuator command, rounded to whole plant steps (hydraulic and "
                   "electromechanical)", 0.5),
     _non_negative("actuator.initial_wear", 0.0, "m",
-                  "Lining wear at start and after ~/reset: moves the kiss point by as much",
+                  "Lining wear before any heat (at start, after ~/reset, and live): moves the "
+                  "kiss point by as much",
                   0.01),
     _non_negative("actuator.wear_per_joule", 0.0, "m/J",
                   "Wear per joule of heat the clutch dissipates (real linings about 1e-12)",

@@ -85,8 +85,12 @@ class ElectromechanicalActuator:
             move = limit
         elif move < -limit:
             move = -limit
-        self.position_m = x + move
-        self.speed_m_s = move / self.dt_s
-        if move or self._wear_per_joule:
+        position_m = x + move
+        if position_m == x:  # settled (a move below the travel's resolution)
+            self.speed_m_s = 0.0
+        else:
+            self.position_m = position_m
+            self.speed_m_s = move / self.dt_s
+        if position_m != x or self._wear_per_joule:
             self._update_force()
         return self.force_n

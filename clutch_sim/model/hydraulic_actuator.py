@@ -31,6 +31,7 @@ from clutch_sim.model.tables import Table1D
 
 _BISECTIONS = 52  # a phase change located to 2^-52 of the step
 _MAX_PHASES = 6  # phase changes one step may take (rest, fill and contact need three)
+_SETTLED = 1e-13  # relative distance to the command taken as reaching it
 
 
 def _lags(t_s: float, valve_rate: float, chamber_rate: float) -> tuple[float, float, float]:
@@ -150,7 +151,10 @@ class HydraulicActuator:
                 p_c = rest
                 whole = False
                 continue
-            in_contact = p_c > p_kiss or (p_c == p_kiss and p_v > p_c)
+            # At the kiss pressure it is in contact when the chamber is about to rise (the
+            # valve above it, or at it and rising: a kiss point at rest).
+            in_contact = p_c > p_kiss or (p_c == p_kiss and (p_v > p_c
+                                                             or (p_v == p_c and u > p_c)))
             rate = self._contact_rate if in_contact else self._stroke_rate
             if whole:
                 a_v, a_c, c = self._contact_step if in_contact else self._stroke_step
@@ -174,6 +178,12 @@ class HydraulicActuator:
                 p_c = min(p_v, rest)  # at rest the chamber has the valve's pressure
             h -= t
             whole = False
+        # The exponential approach rounds to a value some ulps short of u for ever: within
+        # SETTLED of it, take u, so a settled actuator costs nothing (step's shortcut).
+        if abs(p_v - u) <= _SETTLED * u:
+            p_v = u
+            if abs(p_c - u) <= _SETTLED * u:
+                p_c = u
         self.valve_pressure_pa, self.pressure_pa = p_v, p_c
 
     def _crossing_s(self, u: float, p_v: float, p_c: float, rate: float, h: float,

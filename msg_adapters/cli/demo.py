@@ -24,6 +24,7 @@ LOCKED_FOR_S = 0.5  # the controller in the loop: how long the demo runs on afte
 CONTROLLER_TIMEOUT_S = 60.0
 # The shipped drivelines and the scenario each is demonstrated with.
 DRIVELINE_SCENARIOS = {"launch": "launch.yaml", "dct": "dct_upshift.yaml",
+                       "dct_hydraulic": "dct_hydraulic_upshift.yaml",
                        "chain": "chain_sequence.yaml"}
 
 

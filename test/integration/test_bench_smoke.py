@@ -42,6 +42,17 @@ RUNS = [
       r"^4 shafts, 3 clutches (meets|MISSES) the 50,000 steps/s target: [\d,]+ steps/s here, "
       r"ratio [\d.]+ to the single clutch; projection \(not a measurement\): [\d,]+ steps/s"],
      15),
+    # The script itself fails unless no case locked and the actuators stayed in contact.
+    (["actuator_steps.py", "--seconds", "0.05", "--repeats", "1"],
+     [r"^held command: ideal +[\d,]+ +[\d,]+ +[\d,]+ +1\.00 +1\.00$",
+      r"^varying command: hydraulic +[\d,]+ +[\d,]+ +[\d,]+ +[\d.]+ +[\d.]+$",
+      r"^  varying command: electromechanical: [\d,]+ steps, normal force [\d.]+ to [\d.]+ N, "
+      r"\|slip\| [\d.]+ to [\d.]+ rad/s$",
+      r"^no case locked; the actuators were in contact throughout$",
+      r"^held command: the hydraulic actuator settled exactly by the end: (yes|no)",
+      r"^hydraulic, varying command, (meets|MISSES) the 0\.6 x ideal target: ratio [\d.]+$",
+      r"^electromechanical, varying command, (meets|MISSES) the 0\.6 x ideal target: ratio "
+      r"[\d.]+$"], 30),
     (["steps_vs_commit.py", "--baseline", "HEAD", "--rounds", "1", "--seconds", "0.05"],
      [r"^baseline +[\d,]+ +[\d,]+ +[\d,]+$", r"^this tree +[\d,]+ +[\d,]+ +[\d,]+$",
       r"^this tree (keeps|LOSES) the single clutch's speed within 10 % of HEAD: ratio of "

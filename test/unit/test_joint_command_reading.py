@@ -80,7 +80,8 @@ def test_a_driveline_has_an_actuator_joint_per_clutch_and_shaft_joints():
 @pytest.mark.parametrize(("values", "culprit"), [
     ({"joints.actuator_name": "base_shaft"}, "must differ"),
     ({"joints.effort_command_joints": ["base_shaft", "base_shaft"]}, "twice"),
-    ({"joints.effort_command_joints": []}, "non-empty strings"),
+    # [] is a valid list (an electromechanical clutch's joint takes a position instead).
+    ({"joints.effort_command_joints": [""]}, "non-empty strings"),
 ])
 def test_joint_parameters_that_break_a_rule_are_refused(values, culprit):
     with pytest.raises(ParameterError, match=culprit):
