@@ -9,33 +9,16 @@
 import math
 
 from clutch_sim.config.parameters import Params
-from clutch_sim.model.actuator import (
-    FILLING,
-    IN_CONTACT,
-    RETRACTED,
-    ActuatorSample,
-    delay_steps,
-    wear_m,
-)
-from clutch_sim.model.dead_time import DeadTime
+from clutch_sim.model.actuator import Actuator, ActuatorSample, wear_m
 from clutch_sim.model.tables import Table1D
 
 
-class ElectromechanicalActuator:
+class ElectromechanicalActuator(Actuator):
     """State: the servo's travel. Commands and outputs in SI units. Not thread safe."""
-
-    def __init__(self, params: Params, dt_s: float):
-        self.dt_s = dt_s
-        self._delay = DeadTime(delay_steps(params, dt_s))
-        self.position_m = 0.0
-        self.speed_m_s = 0.0
-        self.force_n = 0.0
-        self.configure(params, heat_j=0.0)
 
     def configure(self, params: Params, heat_j: float) -> None:
         """Live values from the next step, keeping the travel."""
-        self._params = params
-        self._delay.delay_steps = delay_steps(params, self.dt_s)
+        super().configure(params, heat_j)
         self._lag = -math.expm1(-self.dt_s
                                 / params["actuator.electromechanical.servo_time_constant"])
         self._max_move_m = params["actuator.electromechanical.max_speed"] * self.dt_s
@@ -44,7 +27,6 @@ class ElectromechanicalActuator:
         self._force_curve = Table1D("actuator.electromechanical.force_vector", "travel",
                                     travels, params["actuator.electromechanical.force_vector"],
                                     "linear", "nearest")
-        self._wear_per_joule = params["actuator.wear_per_joule"]
         self._set_wear(wear_m(params, heat_j))
 
     def _set_wear(self, wear: float) -> None:
@@ -56,16 +38,6 @@ class ElectromechanicalActuator:
         travel_m = self.position_m - self.wear_m
         self.force_n = (self._force_curve(travel_m) if travel_m > self._first_travel_m
                         else 0.0)
-
-    def give(self, position_m: float) -> None:
-        """The travel command from the current step on (negative reads as 0)."""
-        self._delay.give(max(0.0, position_m))
-
-    @property
-    def phase(self) -> str:
-        if self.force_n > 0.0:
-            return IN_CONTACT
-        return FILLING if self.position_m > 0.0 else RETRACTED
 
     def sample(self) -> ActuatorSample:
         return ActuatorSample(self.position_m, self.speed_m_s, 0.0, self.kiss_point_m, 0.0,

@@ -18,15 +18,7 @@ the end of fill is not rounded to a step.
 import math
 
 from clutch_sim.config.parameters import Params
-from clutch_sim.model.actuator import (
-    FILLING,
-    IN_CONTACT,
-    RETRACTED,
-    ActuatorSample,
-    delay_steps,
-    wear_m,
-)
-from clutch_sim.model.dead_time import DeadTime
+from clutch_sim.model.actuator import Actuator, ActuatorSample, wear_m
 from clutch_sim.model.tables import Table1D
 
 _BISECTIONS = 52  # a phase change located to 2^-52 of the step
@@ -47,29 +39,22 @@ def _lags(t_s: float, valve_rate: float, chamber_rate: float) -> tuple[float, fl
     return a_v, a_c, chamber_rate / difference * (a_v - a_c)
 
 
-class HydraulicActuator:
+class HydraulicActuator(Actuator):
     """State: the valve pressure p_v and the chamber pressure p_c (the stroke follows from
     p_c). Commands in Pa, outputs in SI units. Not thread safe."""
 
     def __init__(self, params: Params, dt_s: float):
-        self.dt_s = dt_s
-        self._delay = DeadTime(delay_steps(params, dt_s))
         self.valve_pressure_pa = 0.0
         self.pressure_pa = 0.0
-        self.position_m = 0.0
-        self.speed_m_s = 0.0
-        self.force_n = 0.0
-        self.configure(params, heat_j=0.0)
+        super().__init__(params, dt_s)
 
     def configure(self, params: Params, heat_j: float) -> None:
         """Live values from the next step, keeping the pressures."""
-        self._params = params
-        self._delay.delay_steps = delay_steps(params, self.dt_s)
+        super().configure(params, heat_j)
         self._area_m2 = params["actuator.hydraulic.piston_area"]
         self._preload_n = params["actuator.hydraulic.return_spring_preload"]
         self._rate_n_m = params["actuator.hydraulic.return_spring_rate"]
         self._stroke_to_kiss_m = params["actuator.hydraulic.stroke_to_kiss"]
-        self._wear_per_joule = params["actuator.wear_per_joule"]
         self.rest_pressure_pa = self._preload_n / self._area_m2
         conductance = Table1D("actuator.hydraulic.conductance_vector", "oil temperature",
                               params["actuator.hydraulic.oil_temperature_vector"],
@@ -100,16 +85,6 @@ class HydraulicActuator:
         else:
             self.position_m = max(0.0, (self._area_m2 * p_c - self._preload_n) / self._rate_n_m)
             self.force_n = 0.0
-
-    def give(self, pressure_pa: float) -> None:
-        """The pressure command from the current step on (negative reads as 0)."""
-        self._delay.give(max(0.0, pressure_pa))
-
-    @property
-    def phase(self) -> str:
-        if self.force_n > 0.0:
-            return IN_CONTACT
-        return FILLING if self.position_m > 0.0 else RETRACTED
 
     def sample(self) -> ActuatorSample:
         return ActuatorSample(self.position_m, self.speed_m_s, self.pressure_pa,

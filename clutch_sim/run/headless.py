@@ -49,11 +49,15 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -
     periods = round(scenario.duration_s / session.period_s)
     pending = list(scenario.events)
     last_sent: dict[str, float] = {}
+    # The commands the plant takes (not a clutch's normal force when an actuator model takes
+    # its pressure or travel: a scenario giving it was refused above), with their defaults.
+    defaults = {name: value for name, value in session.commands.defaults.items()
+                if name not in session.commands.refusals}
     for _ in range(periods + 1):
         time_s = session.next_tick_time_s()
         for event in pop_due_events(pending, time_s, session.period_s):
             session.request(Event(event.action))
-        inputs = scenario.inputs_at(time_s, session.commands.defaults)
+        inputs = scenario.inputs_at(time_s, defaults)
         for name, value in inputs.items():
             if last_sent.get(name) != value:
                 session.receive(name, value)

@@ -20,10 +20,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 
+from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.bag import BagError
 from clutch_sim.bag.reader import read_bag
 from msg_adapters.bag_player import load_schedule, message_class
-from support import ChildProcess, cli_command, run_cli, unique_domain_id
+from support import CONFIG, ChildProcess, cli_command, run_cli, unique_domain_id
 
 pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 
@@ -102,9 +103,10 @@ def listen(bag):
     asked); closed at the end of the test."""
     started = []
 
-    def start(topics, clock: bool = False) -> tuple[Listener, int]:
+    def start(topics, clock: bool = False, of=None) -> tuple[Listener, int]:
+        """`of`: the recorded bag the topics are of (the module's engagement by default)."""
         domain_id = unique_domain_id()
-        types = {topic: bag.types[topic] for topic in topics}
+        types = {topic: (of or bag).types[topic] for topic in topics}
         if clock:
             types["/clock"] = "rosgraph_msgs/msg/Clock"
         started.append(Listener(domain_id, types))
@@ -313,3 +315,23 @@ def test_schedule_merges_topics_in_log_time_order_from_the_offset(bag):
     assert single.log_times == [0] and single.loop_period_ns == 1_000_000_000
     with pytest.raises(BagError, match="no messages on /clutch/shift_force from"):
         load_schedule(bag.path, ["/clutch/shift_force"], start_offset_s=0.1)
+
+
+def test_a_hydraulic_clutchs_bag_replays_its_actuator_and_ground_truth_topics(tmp_path, listen):
+    hydraulic = CONFIG / "actuators"
+    result = run_cli("simulate", "--params", str(hydraulic / "hydraulic_wet_clutch.yaml"),
+                     "--scenario", str(hydraulic / "scenarios" / "hydraulic_fill_and_ramp.yaml"),
+                     "--record", str(tmp_path / "bag"), timeout_s=60)
+    assert result.returncode == 0, result.stderr
+    # The scenario commands pressures only: nothing was fed the refused normal_force.
+    assert load_run(tmp_path / "bag").rejected_commands == {}
+    recorded = read_bag(tmp_path / "bag", keep_raw=True)
+    assert {"/clutch/actuator_position", "/clutch/actuator_pressure",
+            "/clutch/clutch_sim/truth/kiss_point", "/clutch/clutch_sim/truth/kiss_pressure",
+            "/clutch/clutch_sim/truth/wear"} <= set(recorded.raw)
+    listener, domain_id = listen(list(recorded.raw), of=recorded)
+    code, stderr = play(listener, domain_id, str(recorded.path), *WAIT,
+                        expected={topic: len(messages)
+                                  for topic, messages in recorded.raw.items()})
+    assert code == 0, stderr
+    assert_replayed_unchanged(listener, recorded, recorded.raw)
