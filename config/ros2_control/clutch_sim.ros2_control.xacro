@@ -3,13 +3,19 @@
      plant, JointStateTopicSystem carries the commands to it and its joint_states back.
      Joint names are the node's joints.* defaults; the order of the joints in <ros2_control>
      is the order of the efforts the plugin sends, so joints.effort_command_joints in
-     clutch_sim.yaml lists them in this order. -->
+     clutch_sim.yaml lists them in this order. Every joint takes an effort: this serves the
+     ideal actuator (normal force) and the hydraulic one (pressure); an electromechanical
+     actuator takes a position (clutch_sim_electromechanical.ros2_control.xacro). -->
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="clutch_sim">
-  <!-- The node's own limits.* defaults: a controller manager that enforces command limits
-       (enforce_command_limits) clips nothing the plant would accept. -->
+  <!-- The node's own limits.* and actuator.hydraulic.* defaults: a controller manager that
+       enforces command limits (enforce_command_limits) clips nothing the plant would
+       accept. -->
   <xacro:property name="max_torque" value="1.0e6"/>  <!-- N m, limits.max_torque -->
   <xacro:property name="max_force" value="1.0e6"/>   <!-- N, limits.max_force -->
   <xacro:property name="max_speed" value="1.0e5"/>   <!-- rad/s, limits.max_speed -->
+  <xacro:property name="max_pressure" value="3.0e6"/> <!-- Pa, actuator.hydraulic.max_pressure -->
+  <!-- The actuator's effort: a force (N), or with a hydraulic actuator a pressure (Pa). -->
+  <xacro:property name="max_actuator_effort" value="${max(max_force, max_pressure)}"/>
 
   <link name="housing"/>
   <link name="base_shaft_link"/>
@@ -34,7 +40,7 @@
     <parent link="housing"/>
     <child link="actuator_link"/>
     <axis xyz="1 0 0"/>
-    <limit lower="-1.0" upper="1.0" effort="${max_force}" velocity="${max_speed}"/>
+    <limit lower="-1.0" upper="1.0" effort="${max_actuator_effort}" velocity="${max_speed}"/>
   </joint>
 
   <!-- Literal values only in this block (no xacro expressions): the unit test reads it as
@@ -70,7 +76,7 @@
       <state_interface name="effort"/>
     </joint>
     <!-- Effort: normal force (N; the shift force with geometry.shift_linkage_control:
-         conserving_port). -->
+         conserving_port), or with actuator.model: hydraulic the pressure command (Pa). -->
     <joint name="clutch_actuator">
       <command_interface name="effort">
         <param name="initial_value">0.0</param>

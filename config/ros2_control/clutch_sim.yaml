@@ -1,6 +1,9 @@
 # clutch_sim node parameters for the ros2_control setup of this folder: the node is the
 # hardware of JointStateTopicSystem (clutch_sim.ros2_control.xacro). Every other parameter
-# keeps its default (config/cone_clutch.yaml lists them); the joint names too.
+# keeps its default (config/cone_clutch.yaml lists them); the joint names too, and
+# actuator.model: ideal, the actuator's effort a normal force (N). With actuator.model:
+# hydraulic (the launch file's actuator:=hydraulic sets it) the same effort is the pressure
+# command (Pa); an electromechanical actuator has clutch_sim_electromechanical.yaml.
 # '/**' and not 'clutch_sim': the node runs in namespace /clutch, where a bare node name
 # would not match it.
 /**:

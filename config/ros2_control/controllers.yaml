@@ -2,7 +2,7 @@
 # the node's sim.publish_rate (1 kHz). Every effort command interface is claimed by exactly
 # one forward controller, so the plugin never sends a value no controller owns.
 #   ros2 topic pub --once /clutch_force_controller/commands std_msgs/msg/Float64MultiArray \
-#     "{data: [1500.0]}"                       # N
+#     "{data: [1500.0]}"                       # N (a hydraulic actuator's: Pa, e.g. 8.0e5)
 #   ros2 topic pub --once /shaft_torque_controller/commands std_msgs/msg/Float64MultiArray \
 #     "{data: [50.0, -20.0]}"                  # N m: drive torque, external follower torque
 controller_manager:
