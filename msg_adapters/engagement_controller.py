@@ -1,14 +1,30 @@
 """The example engagement controller as a ROS 2 node (`clutch-sim-controller`).
 
 Node `engagement_controller`, names relative (run it in the plant's namespace): it answers
-every `joint_states` message with one `normal_force` command (std_msgs/Float64, N) computed by
-clutch_sim.control.engagement from that state, the message's stamp taken as the time (the
-plant stamps simulated time). It reacts to states only, no timer, so it closes the loop with
-a realtime plant and with one that advances a period per command alike. A state that arrives
-before anyone subscribes to `normal_force` waits for that subscriber (its command would be
-lost, and a plant that advances per command would wait for it forever). The joints are found
-by name (`base_joint`, `follower_joint`); every setting of the law is a read-only parameter of
-the same name as in EngagementSettings.
+every `joint_states` message with one command computed from that state, the message's stamp
+taken as the time (the plant stamps simulated time). `actuator` (read-only) chooses what it
+commands (std_msgs/Float64):
+
+- '' (default): `normal_force`, N, from clutch_sim.control.engagement;
+- hydraulic: `pressure_command`, Pa, from clutch_sim.control.actuator_engagement: a fill
+  pulse and a hold at its kiss pressure estimate, then the same slip profile through its
+  pressure-to-force map; it learns its kiss pressure and fill time constant estimates from
+  every engagement;
+- electromechanical: `position_command`, m, from
+  clutch_sim.control.electromechanical_engagement: travel to its kiss point estimate, then
+  the slip profile through the force curve; it learns the wear from every engagement.
+
+It reacts to states only, no timer, so it closes the loop with a realtime plant and with
+one that advances a period per command alike. A state that arrives before anyone subscribes
+to the command waits for that subscriber (its command would be lost, and a plant that
+advances per command would wait for it forever). The joints are found by name
+(`base_joint`, `follower_joint`); every setting of the law is a read-only parameter of the
+same name as in its settings class (behind an actuator the slip gains default lower).
+
+Services (std_srvs/Trigger): `~/engage` re-arms: the next state starts a new engagement
+(keeping what the actuator modes have learnt); `~/release` opens the clutch (a 0 command)
+from the next state until `~/engage`. The controller engages from its first state without
+being asked.
 """
 
 import sys
@@ -21,8 +37,23 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
+from clutch_sim.control.actuator_engagement import (
+    ACTUATOR_FORCE_SETTINGS,
+    HOLDING,
+    RELEASED,
+    FillSettings,
+    HydraulicEngagementController,
+)
+from clutch_sim.control.electromechanical_engagement import (
+    ApproachSettings,
+    ElectromechanicalEngagementController,
+)
 from clutch_sim.control.engagement import EngagementController, EngagementSettings
+from clutch_sim.control.hydraulic_model import HydraulicModelSettings
+from clutch_sim.control.kiss_point import LearningSettings
+from clutch_sim.control.servo_model import ServoModelSettings
 from clutch_sim.sim_time import NS_PER_S, to_s
 from msg_adapters.ros_program import EXIT_BAD_START, create_node, shut_down, start_ros
 
@@ -31,6 +62,15 @@ PROGRAM = "clutch-sim-controller"
 SPIN_TIMEOUT_S = 0.1  # how soon a stop request is noticed while nothing arrives
 SUBSCRIBE_POLL_S = 0.02  # how often to look for the plant's joint_states before it appears
 JOINT_PARAMETERS = {"base_joint": "base_shaft", "follower_joint": "follower_shaft"}
+# `actuator`: what the controller commands, through which controller and the settings
+# classes besides EngagementSettings whose fields are its parameters (no name in two).
+ACTUATORS = {
+    "": ("normal_force", None, ()),
+    "hydraulic": ("pressure_command", HydraulicEngagementController,
+                  (FillSettings, HydraulicModelSettings, LearningSettings)),
+    "electromechanical": ("position_command", ElectromechanicalEngagementController,
+                          (ApproachSettings, ServoModelSettings, LearningSettings)),
+}
 
 
 class EngagementControllerNode(Node):
@@ -45,19 +85,47 @@ class EngagementControllerNode(Node):
         for name, value in self.joints.items():
             if not isinstance(value, str) or not value:
                 raise ValueError(f"{name} = {value!r}: must be a joint name")
-        settings = {item.name: _number(item.name, self.declare_parameter(
-            item.name, item.default, read_only).value) for item in fields(EngagementSettings)}
-        self.controller = EngagementController(EngagementSettings(**settings))
+        self.actuator = self.declare_parameter("actuator", "", read_only).value
+        if self.actuator not in ACTUATORS:
+            raise ValueError(f"actuator = {self.actuator!r}: must be one of "
+                             f"{', '.join(repr(name) for name in ACTUATORS)}")
+        command_topic, controller_class, settings_classes = ACTUATORS[self.actuator]
+        # Behind an actuator the force law needs lower slip gains: its defaults differ.
+        force_defaults = ACTUATOR_FORCE_SETTINGS if self.actuator else EngagementSettings()
+        force = EngagementSettings(**self._settings(force_defaults, read_only))
+        if controller_class is None:
+            self.controller = ForceEngagements(force)
+        else:
+            self.controller = controller_class(
+                force, *(kind(**self._settings(kind(), read_only))
+                         for kind in settings_classes))
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._unanswered: JointState | None = None  # the latest state before a subscriber
         # The controller's times count from the first state's stamp, in whole nanoseconds: a
         # stamp of wall-clock size as a float second would lose a fraction of a microsecond.
         self._origin_ns: int | None = None
-        self._force = self.create_publisher(
-            Float64, "normal_force", reliable,
+        self._command = self.create_publisher(
+            Float64, command_topic, reliable,
             event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
         self._states = self.resolve_topic_name("joint_states")
         self._subscribe_timer = self.create_timer(SUBSCRIBE_POLL_S, self._subscribe)
+        self._phase = ""  # the controller's, as last logged
+        self._engagements = 0  # the engagements logged
+        self.create_service(Trigger, "~/engage", self._on_engage)
+        self.create_service(Trigger, "~/release", self._on_release)
+
+    def _settings(self, defaults, read_only: ParameterDescriptor) -> dict[str, object]:
+        """Each field of the settings `defaults` as a parameter of the same name (a number,
+        or an array of numbers for a tuple)."""
+        values = {}
+        for item in fields(defaults):
+            default = getattr(defaults, item.name)
+            value = self.declare_parameter(
+                item.name, list(default) if isinstance(default, tuple) else default,
+                read_only).value
+            values[item.name] = (tuple(_number(item.name, v) for v in _sequence(item.name, value))
+                                 if isinstance(default, tuple) else _number(item.name, value))
+        return values
 
     def _subscribe(self) -> None:
         """Subscribe to joint_states once its publishers are known, with the durability they
@@ -71,8 +139,20 @@ class EngagementControllerNode(Node):
             depth=10, reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.BEST_AVAILABLE))
 
+    def _on_engage(self, _request, response):
+        self.controller.arm()
+        response.success = True
+        response.message = "engaging from the next state"
+        return response
+
+    def _on_release(self, _request, response):
+        self.controller.release()
+        response.success = True
+        response.message = "released from the next state"
+        return response
+
     def _on_state(self, message: JointState) -> None:
-        if self._force.get_subscription_count() == 0:
+        if self._command.get_subscription_count() == 0:
             self._unanswered = message
             return
         self._answer(message)
@@ -93,21 +173,86 @@ class EngagementControllerNode(Node):
             return
         stamp = message.header.stamp
         stamp_ns = stamp.sec * NS_PER_S + stamp.nanosec
-        first = self._origin_ns is None
-        if first:
+        if self._origin_ns is None:
             self._origin_ns = stamp_ns
         time_s = to_s(stamp_ns - self._origin_ns)
-        was_holding = self.controller.holding
-        self._force.publish(Float64(data=self.controller.command_n(time_s, base, follower)))
-        if first:
-            self.get_logger().info(
-                f"engaging from the state stamped {stamp.sec}.{stamp.nanosec:09d} s, slip "
-                f"{follower - base:.4g} rad/s, over "
-                f"{self.controller.profile.engagement_time_s:.4g} s")
-        if self.controller.holding and not was_holding:
-            self.get_logger().info(
-                f"holding from {time_s:.4f} s after that at slip {follower - base:.4g} rad/s: "
-                f"ramping to {self.controller.settings.holding_force_n:g} N")
+        controller = self.controller
+        self._command.publish(Float64(data=controller.command(time_s, base, follower)))
+        if self.actuator:
+            controller.learn_pending()  # once the command is out: it takes a while
+        if controller.engagements != self._engagements:
+            self._engagements = controller.engagements
+            self._log_start(stamp, follower - base)
+        if controller.phase != self._phase:
+            self._phase = controller.phase
+            self._log_phase(time_s, follower - base)
+
+    def _log_start(self, stamp, slip_rad_s: float) -> None:
+        controller = self.controller
+        line = (f"engagement {controller.engagements}: engaging from the state stamped "
+                f"{stamp.sec}.{stamp.nanosec:09d} s, slip {slip_rad_s:.4g} rad/s")
+        if self.actuator:
+            line += f"; {controller.plan_text()}"
+        else:
+            line += f", over {controller.profile.engagement_time_s:.4g} s"
+        self.get_logger().info(line)
+
+    def _log_phase(self, time_s: float, slip_rad_s: float) -> None:
+        """A line where the controller holds the clutch (and what it learnt) or opens it."""
+        controller, log = self.controller, self.get_logger()
+        phase = controller.phase
+        if phase == HOLDING:
+            log.info(f"holding from {time_s:.4f} s at slip {slip_rad_s:.4g} rad/s: ramping to "
+                     f"{controller.force_settings.holding_force_n:g} N")
+            if self.actuator and controller.lessons:
+                log.info(f"learnt: {controller.lesson_text(controller.lessons[-1])}")
+        elif phase == RELEASED:
+            log.info(f"released at {time_s:.4f} s")
+
+
+class ForceEngagements:
+    """The normal force law, engagement after engagement: the interface of the actuator
+    modes' controllers (arm, release, phase, command) around EngagementController."""
+
+    def __init__(self, settings: EngagementSettings):
+        self.force_settings = settings
+        self.law = EngagementController(settings)
+        self.released = False
+        self.engagements = 0  # started so far
+
+    @property
+    def profile(self):
+        return self.law.profile
+
+    @property
+    def phase(self) -> str:
+        if self.released:
+            return RELEASED
+        if self.law.profile is None:
+            return "armed"
+        return HOLDING if self.law.holding else "torque"
+
+    def arm(self) -> None:
+        self.law = EngagementController(self.force_settings)
+        self.released = False
+
+    def release(self) -> None:
+        self.released = True
+
+    def command(self, time_s: float, base_speed_rad_s: float,
+                follower_speed_rad_s: float) -> float:
+        """The normal force command, N."""
+        if self.released:
+            return 0.0
+        if self.law.profile is None:
+            self.engagements += 1
+        return self.law.command_n(time_s, base_speed_rad_s, follower_speed_rad_s)
+
+
+def _sequence(name: str, value: object) -> list:
+    if not isinstance(value, list | tuple) or not value:
+        raise ValueError(f"{name} = {value!r}: must be an array of numbers")
+    return list(value)
 
 
 def _number(name: str, value: object) -> float:

@@ -123,12 +123,17 @@ class EngagementController:
             return self._limiter.step(settings.holding_force_n, self.clock_s)
         return self._tracking_command_n(slip_rad_s, step_s)
 
+    def feedforward_n(self, clock_s: float) -> float:
+        """F_ff: the force the profile's slip rate takes, `feedforward_lead_s` ahead."""
+        settings = self.settings
+        slip_rate_rad_s2 = self.profile.slip_rate_rad_s2(clock_s + settings.feedforward_lead_s)
+        return (-self._direction * slip_rate_rad_s2 * settings.reduced_inertia_kg_m2
+                / settings.torque_per_force_m)
+
     def _tracking_command_n(self, slip_rad_s: float, step_s: float) -> float:
         settings, profile, clock_s = self.settings, self.profile, self.clock_s
         error_rad_s = self._direction * (slip_rad_s - profile.slip_rad_s(clock_s))
-        slip_rate_rad_s2 = profile.slip_rate_rad_s2(clock_s + settings.feedforward_lead_s)
-        feedforward_n = (-self._direction * slip_rate_rad_s2 * settings.reduced_inertia_kg_m2
-                         / settings.torque_per_force_m)
+        feedforward_n = self.feedforward_n(clock_s)
         integral_rad = self._integral_rad + error_rad_s * step_s
         demand_n = (feedforward_n + settings.slip_gain_n_s_rad * error_rad_s
                     + settings.slip_integral_gain_n_rad * integral_rad)

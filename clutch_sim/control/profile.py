@@ -37,6 +37,21 @@ class SlipProfile:
         u = self._progress(time_s)
         return -30.0 * self.start_slip_rad_s * (u * (1.0 - u))**2 / self.engagement_time_s
 
+    def slip_acceleration_rad_s3(self, time_s: float) -> float:
+        """The slip rate's derivative (0 outside the profile)."""
+        u = self._progress(time_s)
+        return -60.0 * self.start_slip_rad_s * u * (1.0 - u) * (1.0 - 2.0 * u) / (
+            self.engagement_time_s ** 2)
+
+    def slip_jerk_rad_s4(self, time_s: float) -> float:
+        """The slip acceleration's derivative (0 outside the profile; it steps at both
+        ends)."""
+        u = self._progress(time_s)
+        if time_s <= self.start_time_s or u == 1.0:
+            return 0.0
+        return -60.0 * self.start_slip_rad_s * (1.0 - 6.0 * u + 6.0 * u * u) / (
+            self.engagement_time_s ** 3)
+
 
 def shortest_time_s(start_slip_rad_s: float, max_rate_rad_s2: float,
                     max_acceleration_rad_s3: float) -> float:
