@@ -121,11 +121,12 @@ class PeriodCommands:
         self.advance(round(WARMUP_S * self.plant.step_rate_hz))
 
     def settled(self) -> bool:
-        """The actuator settled exactly on a held command (what its shortcut asks)."""
+        """The actuator settled on a held command (what its shortcut asks): the valve and
+        chamber exactly on it, or the servo's last move below the travel's resolution."""
         actuator, command = self.plant.actuator, self.cycle[0].actuator_command
         if hasattr(actuator, "valve_pressure_pa"):
             return actuator.valve_pressure_pa == command == actuator.pressure_pa
-        return actuator.position_m == command
+        return actuator.speed_m_s == 0.0
 
 
 def problems(plant: ClutchPlant, in_window: bool = True) -> str:
