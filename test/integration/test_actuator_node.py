@@ -10,8 +10,10 @@ import pytest
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.resimulate import resimulate
+from support import CONFIG
 
 PERIOD_S = 0.001
+DCT_HYDRAULIC = CONFIG / "drivelines" / "dct_hydraulic.yaml"
 AREA_M2, PRELOAD_N, RATE_N_M, KISS_STROKE_M = 1e-3, 100.0, 2e4, 0.0015  # the defaults
 KISS_PRESSURE_PA = (PRELOAD_N + RATE_N_M * KISS_STROKE_M) / AREA_M2  # 1.3 bar
 # Valve and chamber lags far below a period, no dead time: the stroke's own lag shows alone.
@@ -62,15 +64,19 @@ def test_a_triggered_plant_with_an_actuator_advances_on_its_command(clutch_plant
     assert state.time_s == PERIOD_S and state.actuator_position_m > 0.0
 
 
-def test_normal_force_cannot_trigger_a_clutch_with_an_actuator(tmp_path):
+@pytest.mark.parametrize(("arguments", "instead"), [
+    (["-p", "actuator.model:=hydraulic", "-p", "sim.trigger_topic:=normal_force"],
+     "pressure_command"),
+    (["--params-file", str(DCT_HYDRAULIC), "-p", "sim.trigger_topic:=c2/normal_force"],
+     "c2/pressure_command"),
+], ids=["single", "driveline"])
+def test_normal_force_cannot_trigger_a_clutch_with_an_actuator(tmp_path, arguments, instead):
     """The node refuses to start, naming the parameter and the topic to use instead."""
     result = subprocess.run(
-        [sys.executable, "-m", "msg_adapters.node", "--ros-args",
-         "-p", "actuator.model:=hydraulic", "-p", "sim.mode:=triggered",
-         "-p", "sim.trigger_topic:=normal_force"],
-        capture_output=True, text=True, timeout=60, cwd=tmp_path)
+        [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-p", "sim.mode:=triggered",
+         *arguments], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert result.returncode != 0
-    assert "sim.trigger_topic" in result.stderr and "pressure_command" in result.stderr
+    assert "sim.trigger_topic" in result.stderr and f"command {instead} instead" in result.stderr
 
 
 def test_an_electromechanical_clutch_takes_its_travel_as_a_joint_position(clutch_plant):
