@@ -330,7 +330,9 @@ def test_a_hydraulic_clutchs_bag_replays_its_actuator_and_ground_truth_topics(tm
             "/clutch/clutch_sim/truth/kiss_point", "/clutch/clutch_sim/truth/kiss_pressure",
             "/clutch/clutch_sim/truth/wear"} <= set(recorded.raw)
     listener, domain_id = listen(list(recorded.raw), of=recorded)
-    code, stderr = play(listener, domain_id, str(recorded.path), *WAIT,
+    # A quarter of the speed: the in-test listener takes 18 topics at 1 kHz in Python, and a
+    # reliable publisher keeps only its last 1000 messages for a reader that lags behind.
+    code, stderr = play(listener, domain_id, str(recorded.path), "--rate", "0.25", *WAIT,
                         expected={topic: len(messages)
                                   for topic, messages in recorded.raw.items()})
     assert code == 0, stderr
