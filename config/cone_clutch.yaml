@@ -235,8 +235,8 @@
       # applies at_start
       # position_command_joints: []
       # joint_states also carries the actuator joint (a driveline's: one per clutch, named after
-      # it): position = linkage position (m), velocity = linkage speed (m/s), effort = applied
-      # normal force (N); applies at_start
+      # it): position = the actuator model's stroke or travel, else the linkage position (m),
+      # velocity = its speed (m/s), effort = applied normal force (N); applies at_start
       publish_actuator: false
     record:
       # Record the run to a rosbag2 bag (MCAP); applies at_start

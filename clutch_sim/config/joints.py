@@ -93,6 +93,12 @@ def check_joints(params) -> None:
         raise ParameterError("joints.actuator_name", params["joints.actuator_name"],
                              "must differ from joints.base_name and joints.follower_name")
     servos = servo_joints(params)
+    for name in params[EFFORT_COMMAND_JOINTS]:
+        if name in servos:
+            raise ParameterError(EFFORT_COMMAND_JOINTS, params[EFFORT_COMMAND_JOINTS],
+                                 f"'{name}' takes no effort: an electromechanical actuator "
+                                 "takes its travel as a position (joints."
+                                 "position_command_joints)")
     for name in params[POSITION_COMMAND_JOINTS]:
         if name in joints and name not in servos:
             raise ParameterError(POSITION_COMMAND_JOINTS, params[POSITION_COMMAND_JOINTS],

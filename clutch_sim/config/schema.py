@@ -320,8 +320,9 @@ PARAMETERS: tuple[ParamSpec, ...] = (
               implied=True, may_be_empty=True),
     _flag("joints.publish_actuator", False,
           "joint_states also carries the actuator joint (a driveline's: one per clutch, named "
-          "after it): position = linkage position (m), velocity = linkage speed (m/s), effort "
-          "= applied normal force (N)", applies=AT_START),
+          "after it): position = the actuator model's stroke or travel, else the linkage "
+          "position (m), velocity = its speed (m/s), effort = applied normal force (N)",
+          applies=AT_START),
     # Recording (node only; the headless runner records with --record).
     _flag("record.enabled", False, "Record the run to a rosbag2 bag (MCAP)", applies=AT_START),
     ParamSpec("record.path", PATH, "", "",

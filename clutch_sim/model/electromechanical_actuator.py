@@ -48,8 +48,7 @@ class ElectromechanicalActuator(Actuator):
         normal force at its end, N."""
         x_cmd = self._delay.advance()
         if self._wear_per_joule:
-            self.wear_m = wear_m(self._params, heat_j)
-            self.kiss_point_m = self._first_travel_m + self.wear_m
+            self._set_wear(wear_m(self._params, heat_j))
         x = self.position_m
         move = (x_cmd - x) * self._lag
         limit = self._max_move_m
@@ -63,6 +62,6 @@ class ElectromechanicalActuator(Actuator):
         else:
             self.position_m = position_m
             self.speed_m_s = move / self.dt_s
-        if position_m != x or self._wear_per_joule:
+        if position_m != x:
             self._update_force()
         return self.force_n

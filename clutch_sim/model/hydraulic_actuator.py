@@ -153,6 +153,12 @@ class HydraulicActuator(Actuator):
                 p_c = min(p_v, rest)  # at rest the chamber has the valve's pressure
             h -= t
             whole = False
+        else:
+            # Phase changes of no length, one after the other (a stroke slower than the
+            # rounding at the rest pressure): the valve goes on alone to the step's end.
+            p_v = u + (p_v - u) * math.exp(-self._valve_rate * h)
+            if p_c <= rest and p_v <= rest:
+                p_c = p_v
         # The exponential approach rounds to a value some ulps short of u for ever: within
         # SETTLED of it, take u, so a settled actuator costs nothing (step's shortcut).
         if abs(p_v - u) <= _SETTLED * u:

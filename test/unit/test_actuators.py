@@ -217,13 +217,13 @@ def test_dead_time_keeps_every_change_and_the_last_of_a_step():
     assert outputs(delay, 4) == [0.0, 3.0, 4.0, 4.0]
 
 
-def test_a_shorter_dead_time_overtakes_the_commands_still_on_their_way():
+def test_a_shorter_dead_time_applies_to_the_commands_still_on_their_way():
     delay = DeadTime(10)
-    delay.give(1.0)
+    delay.give(1.0)  # at step 0: due at 10, then at 3 with the new delay
     outputs(delay, 2)
     delay.delay_steps = 3
-    delay.give(2.0)  # due at step 5, before the 1.0 (due at 10), which it supersedes
-    assert outputs(delay, 10) == [0.0] * 3 + [2.0] * 7
+    delay.give(2.0)  # at step 2: due at 5
+    assert outputs(delay, 10) == [0.0] + [1.0] * 2 + [2.0] * 7
 
 
 # --- Hydraulic: valve ---------------------------------------------------------------------
@@ -811,3 +811,24 @@ def test_replace_keeps_the_model_and_takes_other_actuator_values():
     assert changed[HY + "oil_temperature"] == COLD_K and changed["actuator.dead_time"] == 0.01
     servo = validate(SERVO).replace({EM + "max_speed": 0.5})
     assert servo[EM + "max_speed"] == 0.5
+
+
+def test_a_dead_time_shortened_live_brings_a_held_command_forward():
+    # 8 bar given at t = 0 behind 0.5 s; at 1 ms the dead time becomes 0 and the same value
+    # is sent again: it arrives at once (due at its given step plus the new delay), not at
+    # the old 0.5 s.
+    plant = plant_with("hydraulic", {"actuator.dead_time": 0.5})
+    run(plant, EIGHT_BAR_PA, 0.001)
+    assert plant.actuator.valve_pressure_pa == 0.0
+    plant.apply_live_parameters(plant.params.replace({"actuator.dead_time": 0.0}))
+    steps = run(plant, EIGHT_BAR_PA, 0.1)
+    # From the first step after the change: p_v = p (1 - exp(-t / tau_v)), t from 1 ms.
+    expected = EIGHT_BAR_PA * -math.expm1(-0.1 / 0.02)
+    assert steps[-1].valve_pa == pytest.approx(expected, rel=1e-9)
+
+
+def test_an_electromechanical_joint_listed_for_an_effort_is_refused():
+    with pytest.raises(ParameterError, match="joints.effort_command_joints.*position"):
+        validate({"actuator.model": "electromechanical",
+                  "joints.effort_command_joints": ["clutch_actuator"],
+                  "joints.position_command_joints": []})

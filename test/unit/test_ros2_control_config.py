@@ -362,8 +362,8 @@ def test_a_shaft_position_stays_refused():
 
 
 def test_the_electromechanical_actuator_takes_one_command():
-    # Listed with the efforts too, it is refused: a joint takes one command.
-    with pytest.raises(ParameterError, match="one command"):
+    # Listed with the efforts too, it is refused: it takes its travel as a position only.
+    with pytest.raises(ParameterError, match="'clutch_actuator' takes no effort"):
         load_params(ELECTROMECHANICAL.node_params, {"joints.effort_command_joints":
                                                     ["base_shaft", "follower_shaft",
                                                      "clutch_actuator"]})
