@@ -22,8 +22,7 @@ An approach at a finite speed makes the first torque's time show the kiss point:
 estimate off by d moves it by d / approach_speed_m_s (0.5 mm: 50 ms at 10 mm/s).
 """
 
-import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 from clutch_sim.control.actuator_engagement import (
     ACTUATOR_FORCE_SETTINGS,
@@ -34,6 +33,7 @@ from clutch_sim.control.actuator_engagement import (
 from clutch_sim.control.engagement import EngagementController, EngagementSettings
 from clutch_sim.control.kiss_point import EngagementRecord, LearningSettings, Lesson, learn_wear
 from clutch_sim.control.servo_model import ServoEstimate, ServoModel, ServoModelSettings
+from clutch_sim.control.settings_checks import check_settings
 
 
 @dataclass(frozen=True)
@@ -47,13 +47,7 @@ class ApproachSettings:
     wear_m: float = 0.0  # the initial estimate: a new clutch
 
     def __post_init__(self):
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{item.name} = {value}: must be finite and >= 0")
-        for name in ("fill_time_s", "approach_speed_m_s", "max_travel_m"):
-            if getattr(self, name) == 0.0:
-                raise ValueError(f"{name} = 0.0: must be positive")
+        check_settings(self, ("fill_time_s", "approach_speed_m_s", "max_travel_m"))
 
 
 @dataclass(frozen=True)

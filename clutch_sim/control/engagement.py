@@ -33,11 +33,11 @@ last command (at the start: 0 N, the slip unchanged): the engagement pauses, ins
 the slip far behind a profile that ran on.
 """
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from clutch_sim.control.profile import SlipProfile, shortest_time_s
 from clutch_sim.control.rate_limit import RateLimiter
+from clutch_sim.control.settings_checks import check_settings
 
 FEEDFORWARD_SHARE = 0.5  # of the force and of its rate limit; the rest is the feedback's
 POSITIVE = ("engagement_time_s", "max_normal_force_n", "force_rate_limit_n_s",
@@ -67,13 +67,7 @@ class EngagementSettings:
     lock_slip_rad_s: float = 0.001  # the plant's velocity tolerance: it has locked below it
 
     def __post_init__(self):
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{item.name} = {value}: must be finite and >= 0")
-        for name in POSITIVE:
-            if getattr(self, name) == 0.0:
-                raise ValueError(f"{name} = 0.0: must be positive")
+        check_settings(self, POSITIVE)
         for name in ("contact_force_n", "holding_force_n"):
             if getattr(self, name) > self.max_normal_force_n:
                 raise ValueError(f"{name} = {getattr(self, name)}: must be at most "

@@ -20,8 +20,10 @@ with exact exponentials per sub-step. It is the controller's: nothing here knows
 """
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import NamedTuple
+
+from clutch_sim.control.settings_checks import check_settings
 
 SUBSTEP_S = 1e-4  # 0.1 ms: a fraction of the fastest lag (5 ms), the plant's own step
 
@@ -41,13 +43,8 @@ class HydraulicModelSettings:
     command_latency_s: float = 0.001
 
     def __post_init__(self):
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{item.name} = {value}: must be finite and >= 0")
-        for name in ("valve_time_constant_s", "build_up_time_constant_s", "piston_area_m2"):
-            if getattr(self, name) == 0.0:
-                raise ValueError(f"{name} = 0.0: must be positive")
+        check_settings(self, ("valve_time_constant_s", "build_up_time_constant_s",
+                              "piston_area_m2"))
 
 
 @dataclass(frozen=True)

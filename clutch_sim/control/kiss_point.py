@@ -31,7 +31,7 @@ Each estimate moves by `adaptation_gain` of the way to what was found (1: all th
 """
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 
 from clutch_sim.control.engagement import EngagementSettings
 from clutch_sim.control.hydraulic_model import (
@@ -40,6 +40,7 @@ from clutch_sim.control.hydraulic_model import (
     HydraulicModelSettings,
 )
 from clutch_sim.control.servo_model import ServoEstimate, ServoModel, ServoModelSettings
+from clutch_sim.control.settings_checks import check_settings
 
 CONTACT_SETTLE_LAGS = 6.0  # e^-6: the two chambers agree to 0.25 % of where they differed
 MIN_FIT_POINTS = 5
@@ -64,10 +65,7 @@ class LearningSettings:
     adaptation_gain: float = 1.0
 
     def __post_init__(self):
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{item.name} = {value}: must be finite and >= 0")
+        check_settings(self)
         if not 0.0 < self.adaptation_gain <= 1.0:
             raise ValueError(f"adaptation_gain = {self.adaptation_gain}: must be in (0, 1]")
 

@@ -16,6 +16,8 @@ from bisect import bisect_right
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from clutch_sim.control.settings_checks import check_settings
+
 SUBSTEP_S = 1e-4  # 0.1 ms: a hundredth of the servo's lag, the plant's own step
 
 
@@ -32,14 +34,9 @@ class ServoModelSettings:
     command_latency_s: float = 0.001
 
     def __post_init__(self):
-        for name in ("dead_time_s", "servo_time_constant_s", "max_speed_m_s",
-                     "command_latency_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} = {value}: must be finite and >= 0")
-        for name in ("servo_time_constant_s", "max_speed_m_s"):
-            if getattr(self, name) == 0.0:
-                raise ValueError(f"{name} = 0.0: must be positive")
+        check_settings(self, ("servo_time_constant_s", "max_speed_m_s"),
+                       names=("dead_time_s", "servo_time_constant_s", "max_speed_m_s",
+                              "command_latency_s"))
         travels, forces = self.travel_vector_m, self.force_vector_n
         if len(travels) < 2 or len(travels) != len(forces):
             raise ValueError("travel_vector_m and force_vector_n: at least two points, as "
