@@ -12,12 +12,14 @@ from clutch_sim.analysis.summary import (
     format_summary,
 )
 from clutch_sim.config.actuator_commands import actuator_command
+from clutch_sim.model.driveline import make_plant
 from clutch_sim.run.commands import (
     CommandInputs,
     command_defaults,
     command_limits,
     command_refusals,
 )
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, joint_inputs
 from clutch_sim.run.signals import actuator_signals, clutch_prefixes
 from clutch_sim.sim_time import to_s
 
@@ -53,7 +55,7 @@ class ActuatorTrace:
     command_name: str  # pressure_command (Pa) or position_command (m)
     time_s: list[float]
     # The command the plant held from each recorded instant on: the last one it accepted
-    # (as a Float64 command; a joint_commands message's are not decoded here).
+    # (a Float64 command or a joint_commands message's).
     command: list[float]
     signals: dict[str, list[float]]  # the clutch's actuator_signals, by unprefixed name
     fill_ends_s: list[float]  # where the actuator reaches the kiss point (contact)
@@ -77,10 +79,15 @@ def actuator_traces(run: RecordedRun) -> list[ActuatorTrace]:
     if not traces:
         return []
     engaged: list[list[bool]] = [[] for _ in traces]
+    plant = make_plant(params)  # which input each joint of a joint_commands message is
     for tick in run.ticks:
         time_s = to_s(tick.time_ns)
         for name, value in tick.commands:
-            held.receive(name, value, time_s)
+            if name == JOINT_COMMANDS_TOPIC:
+                for command, joint_value in joint_inputs(params, plant, value.values):
+                    held.receive(command, joint_value, time_s)
+            else:
+                held.receive(name, value, time_s)
         if not tick.signals:
             continue
         values = dict(zip(held.names, held.inputs(time_s), strict=True))

@@ -10,6 +10,7 @@ import pytest
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.resimulate import resimulate
+from clutch_sim.analysis.review import actuator_traces
 from support import CONFIG
 
 PERIOD_S = 0.001
@@ -89,3 +90,8 @@ def test_an_electromechanical_clutch_takes_its_travel_as_a_joint_position(clutch
     state = plant.step(200)  # 0.1 m/s: the 4 mm travel takes 40 ms, the lag settles it
     assert state.actuator_position_m == pytest.approx(0.004, abs=1e-9)
     assert state.applied_normal_force_n == pytest.approx(1100.0, rel=1e-6)  # the curve at 4 mm
+    plant.stop()
+    # The review reads the travel back from the recorded joint_commands message.
+    (trace,) = actuator_traces(load_run(plant.bag))
+    assert trace.command_name == "position_command"
+    assert trace.command[0] == 0.0 and trace.command[-1] == 0.004
