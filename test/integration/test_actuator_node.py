@@ -5,6 +5,7 @@ default, ros2_control positions, and a bag that re-simulates bit for bit."""
 import math
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -95,3 +96,21 @@ def test_an_electromechanical_clutch_takes_its_travel_as_a_joint_position(clutch
     (trace,) = actuator_traces(load_run(plant.bag))
     assert trace.command_name == "position_command"
     assert trace.command[0] == 0.0 and trace.command[-1] == 0.004
+
+
+def test_diagnostics_report_the_actuator_phase_and_its_ground_truth(clutch_plant):
+    plant = clutch_plant(overrides={**FAST_HYDRAULIC, "actuator.initial_wear": 2.0e-4})
+    plant.publish("pressure_command", 8.0e5)
+    plant.step(200)  # filled and clamping by 0.2 s
+    time.sleep(2.5)  # /diagnostics goes out once a second of wall time, whatever the stepping
+    plant.stop()
+    statuses = [status for recorded in load_run(plant.bag).bag.messages("/diagnostics")
+                for status in recorded.message.status if status.name.endswith(": clutch")]
+    assert statuses, "no diagnostics recorded"
+    values = {pair.key: pair.value for pair in statuses[-1].values}
+    assert values["actuator_phase"] == "in contact"
+    assert float(values["truth.wear_m"]) == 2.0e-4
+    assert float(values["truth.kiss_point_m"]) == pytest.approx(KISS_STROKE_M + 2.0e-4,
+                                                                rel=1e-12)
+    assert float(values["truth.kiss_pressure_pa"]) == pytest.approx(
+        (PRELOAD_N + RATE_N_M * (KISS_STROKE_M + 2.0e-4)) / AREA_M2, rel=1e-12)
