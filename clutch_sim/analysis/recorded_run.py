@@ -9,6 +9,7 @@ import yaml
 
 from clutch_sim.bag import BagError
 from clutch_sim.bag.reader import RecordedBag, read_bag
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import ParameterError, Params, validate
 from clutch_sim.model.driveline import ClutchSample, DrivelineSample, ShaftSample
 from clutch_sim.model.plant import Sample
@@ -34,7 +35,6 @@ from clutch_sim.run.signals import (
     KELVIN_AT_ZERO_CELSIUS,
     actuator_role,
     actuator_signals,
-    clutch_prefixes,
 )
 from clutch_sim.sim_time import to_s
 

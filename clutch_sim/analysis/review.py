@@ -12,6 +12,7 @@ from clutch_sim.analysis.summary import (
     format_summary,
 )
 from clutch_sim.config.actuator_commands import actuator_command
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.model.driveline import make_plant
 from clutch_sim.run.commands import (
     CommandInputs,
@@ -20,7 +21,7 @@ from clutch_sim.run.commands import (
     command_refusals,
 )
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, joint_inputs
-from clutch_sim.run.signals import actuator_signals, clutch_prefixes
+from clutch_sim.run.signals import actuator_signals
 from clutch_sim.sim_time import to_s
 
 

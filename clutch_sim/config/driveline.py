@@ -84,6 +84,16 @@ def _plain(value: object) -> object:
     return list(value) if isinstance(value, tuple) else value
 
 
+def clutch_prefixes(params) -> list[tuple[str, Mapping[str, object]]]:
+    """(prefix, parameters) of every clutch of a validated parameter set, as listed: '' and
+    the set itself for the single clutch, `<name>/` and its resolved set for a driveline's
+    (the prefix of its commands and signals)."""
+    driveline = params.driveline
+    if driveline is None:
+        return [("", params)]
+    return [(f"{clutch.name}/", clutch.params) for clutch in driveline.clutches]
+
+
 def is_driveline_name(name: str) -> bool:
     return name.split(".", 1)[0] in DRIVELINE_SECTIONS
 

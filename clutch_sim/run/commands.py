@@ -5,6 +5,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from clutch_sim.config.actuator_commands import COMMAND_LIMITS, COMMAND_UNITS, actuator_command
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.model.driveline import command_names as driveline_command_names
 from clutch_sim.model.plant import Inputs
 
@@ -49,19 +50,11 @@ def command_defaults(params: Mapping[str, object]) -> dict[str, float]:
     return {name: torques.get(name, 0.0) for name in driveline_command_names(params)}
 
 
-def _clutch_params(params: Mapping[str, object]) -> dict[str, Mapping[str, object]]:
-    """Each clutch's own parameter set by its command prefix ('' for the single clutch)."""
-    driveline = getattr(params, "driveline", None)
-    if driveline is None:
-        return {"": params}
-    return {f"{clutch.name}/": clutch.params for clutch in driveline.clutches}
-
-
 def command_refusals(params: Mapping[str, object]) -> dict[str, str]:
     """Commands the plant refuses whatever their value: the normal force of a clutch whose
     actuator model takes a pressure or a travel instead."""
     refusals = {}
-    for prefix, clutch_params in _clutch_params(params).items():
+    for prefix, clutch_params in clutch_prefixes(params):
         actuator = actuator_command(clutch_params)
         if actuator:
             refusals[f"{prefix}normal_force"] = (
@@ -81,7 +74,7 @@ def inputs_factory(params: Mapping[str, object]) -> Callable[[list[float]], tupl
 def command_limits(params: Mapping[str, object]) -> dict[str, float]:
     """The largest accepted magnitude of each command (an actuator model's from its
     clutch's own parameters)."""
-    clutches = _clutch_params(params)
+    clutches = dict(clutch_prefixes(params))
     limits = {}
     for name in command_defaults(params):
         kind = command_kind(name)

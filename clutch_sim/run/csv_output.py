@@ -7,6 +7,7 @@ from pathlib import Path
 
 import yaml
 
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
@@ -35,11 +36,9 @@ class CsvRows:
     """Rows of one plant's columns (csv_columns)."""
 
     def __init__(self, params: Params):
-        clutches = [params] if params.driveline is None else [
-            clutch.params for clutch in params.driveline.clutches]
         # Each clutch's actuator model fields, in its columns' order (none: no columns).
         self._actuator_fields = [[ACTUATOR_SIGNALS[name] for name in actuator_signals(clutch)]
-                                 for clutch in clutches]
+                                 for _, clutch in clutch_prefixes(params)]
 
     def row(self, sample: Sample | DrivelineSample, actuators: tuple = ()) -> list[str]:
         """Full-precision text of the outputs (repr round-trips every float); booleans 0/1.

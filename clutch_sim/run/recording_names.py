@@ -1,6 +1,7 @@
 """The names a recording of a run uses: its topics by role and clutch_sim's metadata
 records. The recorder writes them, the recorded-run reader finds them again."""
 
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.run.commands import COMMAND_NAMES, command_defaults
 from clutch_sim.run.signals import (
     BOOL_TOPICS,
@@ -8,7 +9,6 @@ from clutch_sim.run.signals import (
     TRUTH_PREFIX,
     actuator_role,
     actuator_signals,
-    clutch_prefixes,
 )
 
 METADATA_PARAMETERS = "clutch_sim.parameters"

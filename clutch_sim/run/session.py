@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample, make_plant
 from clutch_sim.model.plant import Sample
@@ -259,9 +260,7 @@ class Session:
 
 def has_actuator_model(params: Params) -> bool:
     """Whether any clutch of the plant has an actuator model (not the ideal actuator)."""
-    driveline = params.driveline
-    clutches = [params] if driveline is None else [clutch.params for clutch in driveline.clutches]
-    return any(clutch["actuator.model"] != "ideal" for clutch in clutches)
+    return any(clutch["actuator.model"] != "ideal" for _, clutch in clutch_prefixes(params))
 
 
 def _checked_actuators(plant) -> tuple:

@@ -2,6 +2,7 @@
 recordings and their re-simulation."""
 
 from clutch_sim.config.actuator_commands import actuator_command
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
 
@@ -48,15 +49,6 @@ def actuator_role(prefix: str, signal: str) -> str:
     """The state topic (role) of an actuator signal of the clutch with `prefix` ('' or a
     driveline clutch's `<name>/`): ground truth under `truth/`."""
     return f"{TRUTH_PREFIX}{prefix}{signal}" if signal in TRUTH_SIGNALS else prefix + signal
-
-
-def clutch_prefixes(params) -> list[tuple[str, object]]:
-    """(signal prefix, clutch parameters) of every clutch, as listed: '' for the single
-    clutch, `<name>/` for a driveline's."""
-    driveline = params.driveline
-    if driveline is None:
-        return [("", params)]
-    return [(f"{clutch.name}/", clutch.params) for clutch in driveline.clutches]
 
 
 def signal_names(params) -> tuple[str, ...]:

@@ -10,6 +10,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.joints import actuator_joints, shaft_joints
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
@@ -21,7 +22,6 @@ from clutch_sim.run.signals import (
     FLOAT_TOPICS,
     actuator_role,
     actuator_signals,
-    clutch_prefixes,
     temperature_c,
 )
 from clutch_sim.sim_time import split_ns, to_ns
