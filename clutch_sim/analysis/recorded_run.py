@@ -1,14 +1,22 @@
 """A recorded run read back from its bag: parameters, scenario, and every tick with the
-commands and events it applied and the state it published."""
+commands and events it applied and the state it published, streamed block by block.
+
+A block is a batch of the bag (clutch_sim.bag.stream) as arrays: one entry per tick (a
+recorded joint_states message), every signal a float64 column, and the few ticks that
+took inputs listed beside. Reviewing or re-simulating an hour costs a few blocks of memory.
+"""
 
 import json
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from clutch_sim.bag import BagError
-from clutch_sim.bag.reader import RecordedBag, read_bag
+from clutch_sim.bag.columns import decode_columns, decodes
+from clutch_sim.bag.stream import BagStream, TopicMessages
 from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import ParameterError, Params, validate
 from clutch_sim.model.driveline import ClutchSample, DrivelineSample, ShaftSample
@@ -35,8 +43,13 @@ from clutch_sim.run.signals import (
     KELVIN_AT_ZERO_CELSIUS,
     actuator_role,
     actuator_signals,
+    signal_names,
 )
 from clutch_sim.sim_time import to_s
+
+DEFAULT_NAMESPACE = "/clutch"
+DEFAULT_NODE = "clutch_sim"
+JOINT_STATES = "joint_states"
 
 
 @dataclass
@@ -54,199 +67,396 @@ class RecordedTick:
 
 
 @dataclass
+class TickBlock:
+    """Successive ticks of a run. `signals`: name -> one float64 per tick (booleans 0/1),
+    meaningful where `complete` (every recorded state topic has the tick's message); the
+    inputs of the ticks that took any, by index into the block."""
+
+    time_ns: np.ndarray  # int64, simulated
+    signals: dict[str, np.ndarray]
+    complete: np.ndarray  # bool
+    commands: dict[int, list[tuple[str, object]]] = field(default_factory=dict)
+    events: dict[int, list[Event]] = field(default_factory=dict)
+    rejected: dict[int, list[str]] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.time_ns)
+
+    @property
+    def time_s(self) -> np.ndarray:
+        return self.time_ns * 1e-9
+
+    def tick(self, index: int) -> RecordedTick:
+        signals = ({name: float(values[index]) for name, values in self.signals.items()}
+                   if self.complete[index] else {})
+        return RecordedTick(int(self.time_ns[index]), self.commands.get(index, []),
+                            self.events.get(index, []), signals, self.rejected.get(index, []))
+
+
+@dataclass
 class RecordedRun:
-    bag: RecordedBag
+    stream: BagStream
     params: Params
     info: dict[str, str]
     scenario_document: dict | None
     statistics: dict[str, str]
     topic_names: dict[str, str]
-    ticks: list[RecordedTick]
+    missing_topics: list[str] = field(default_factory=list)  # state topics not in the bag
+
+    @property
+    def bag_dir(self) -> Path:
+        return self.stream.bag_dir
+
+    @property
+    def is_clutch_sim_run(self) -> bool:
+        """Whether clutch_sim recorded it (its parameters are in the bag)."""
+        return METADATA_PARAMETERS in self.stream.metadata
 
     @property
     def time_offset_ns(self) -> int:
         """What the run added to the simulated time to log and stamp its messages."""
         return int(self.info.get(RUN_TIME_OFFSET_NS, "0"))
 
+    @property
+    def span_s(self) -> tuple[float, float]:
+        """The simulated times of the bag's first and last message, from its summary."""
+        return (to_s(self.stream.start_ns - self.time_offset_ns),
+                to_s(self.stream.end_ns - self.time_offset_ns))
+
+    def blocks(self, progress: Callable[[float], None] | None = None) -> Iterator[TickBlock]:
+        """The run's ticks in order, block by block. `progress(simulated_s)` is told how far
+        the reading has got."""
+        reader = _BlockReader(self)
+        on_chunk = None if progress is None else (
+            lambda log_ns: progress(to_s(log_ns - self.time_offset_ns)))
+        for batch in self.stream.batches(reader.topics, progress=on_chunk):
+            block = reader.block(batch)
+            if len(block):
+                yield block
+
+    def messages(self, topic: str) -> Iterator[tuple[int, object]]:
+        """(log_time_ns, decoded message) of one topic, streamed: for the few messages of
+        the topics the blocks do not carry (diagnostics)."""
+        if topic not in self.stream.topics:
+            return
+        for batch in self.stream.batches([topic]):
+            messages = batch[topic]
+            for time_ns, payload in zip(messages.log_time_ns.tolist(), messages.payloads,
+                                        strict=True):
+                yield time_ns, self.stream.decode(topic, payload)
+
+    @property
+    def ticks(self) -> list[RecordedTick]:
+        """Every tick as a RecordedTick: the whole run in memory, for short runs (tests)."""
+        return [block.tick(i) for block in self.blocks() for i in range(len(block))]
+
     def samples(self) -> list[Sample]:
-        """The recorded states of a single-clutch run as Samples (heat: see _HeatTrack)."""
-        heat = _HeatTrack(self.params)
+        """The recorded states of a single-clutch run as Samples (whole run in memory)."""
+        heat = HeatTrack(self.params)
         samples = []
-        for tick in self.ticks:
-            if not tick.signals:
-                continue
-            values = tick.signals
+        for block in self.blocks():
+            values, time_s = block.signals, block.time_s
             temperature_k = values["temperature_c"] + KELVIN_AT_ZERO_CELSIUS
-            samples.append(Sample(
-                time_s=to_s(tick.time_ns), base_angle_rad=values["base_angle"],
-                follower_angle_rad=values["follower_angle"],
-                base_speed_rad_s=values["base_speed"],
-                follower_speed_rad_s=values["follower_speed"],
-                temperature_k=temperature_k,
-                heat_j=heat.add(tick.time_ns, values["power"], temperature_k),
-                **{f: values[t] for t, f in FLOAT_TOPICS.items()},
-                **{f: bool(values[t]) for t, f in BOOL_TOPICS.items()}))
+            heats = heat.add(block.time_ns, values["power"], temperature_k, block.complete)
+            for i in np.flatnonzero(block.complete).tolist():
+                samples.append(Sample(
+                    time_s=float(time_s[i]), base_angle_rad=float(values["base_angle"][i]),
+                    follower_angle_rad=float(values["follower_angle"][i]),
+                    base_speed_rad_s=float(values["base_speed"][i]),
+                    follower_speed_rad_s=float(values["follower_speed"][i]),
+                    temperature_k=float(temperature_k[i]), heat_j=float(heats[i]),
+                    **{f: float(values[t][i]) for t, f in FLOAT_TOPICS.items()},
+                    **{f: bool(values[t][i]) for t, f in BOOL_TOPICS.items()}))
         return samples
 
     def driveline_samples(self) -> list[DrivelineSample]:
-        """The recorded states of a driveline run, shafts and clutches as listed."""
+        """The recorded states of a driveline run, shafts and clutches as listed (whole
+        run in memory)."""
         driveline = self.params.driveline
-        heats = [_HeatTrack(clutch.params) for clutch in driveline.clutches]
+        heats = [HeatTrack(clutch.params) for clutch in driveline.clutches]
         samples = []
-        for tick in self.ticks:
-            if not tick.signals:
-                continue
-            values = tick.signals
-            shafts = tuple(ShaftSample(values[f"{s.name}.angle"], values[f"{s.name}.speed"],
-                                       values[f"{s.name}.effort"]) for s in driveline.shafts)
-            clutches = []
-            for clutch, heat in zip(driveline.clutches, heats, strict=True):
-                own = {name: values[f"{clutch.name}/{name}"] for name in CLUTCH_SIGNALS}
-                temperature_k = own["temperature_c"] + KELVIN_AT_ZERO_CELSIUS
-                clutches.append(ClutchSample(
-                    temperature_k=temperature_k,
-                    heat_j=heat.add(tick.time_ns, own["power"], temperature_k),
-                    **{f: own[t] for t, f in FLOAT_TOPICS.items()},
-                    **{f: bool(own[t]) for t, f in BOOL_TOPICS.items()}))
-            samples.append(DrivelineSample(to_s(tick.time_ns), shafts, tuple(clutches)))
+        for block in self.blocks():
+            values = block.signals
+            clutch_heats = [heat.add(block.time_ns, values[f"{c.name}/power"],
+                                     values[f"{c.name}/temperature_c"] + KELVIN_AT_ZERO_CELSIUS,
+                                     block.complete)
+                            for c, heat in zip(driveline.clutches, heats, strict=True)]
+            for i in np.flatnonzero(block.complete).tolist():
+                shafts = tuple(ShaftSample(*(float(values[f"{s.name}.{what}"][i])
+                                             for what in ("angle", "speed", "effort")))
+                               for s in driveline.shafts)
+                clutches = []
+                for clutch, heat_j in zip(driveline.clutches, clutch_heats, strict=True):
+                    own = {name: float(values[f"{clutch.name}/{name}"][i])
+                           for name in CLUTCH_SIGNALS}
+                    clutches.append(ClutchSample(
+                        temperature_k=own["temperature_c"] + KELVIN_AT_ZERO_CELSIUS,
+                        heat_j=float(heat_j[i]),
+                        **{f: own[t] for t, f in FLOAT_TOPICS.items()},
+                        **{f: bool(own[t]) for t, f in BOOL_TOPICS.items()}))
+                samples.append(DrivelineSample(float(block.time_s[i]), shafts,
+                                               tuple(clutches)))
         return samples
 
     @property
     def rejected_commands(self) -> dict[str, int]:
         """Rejected commands (non-finite or beyond their limits) per command name."""
         counts: dict[str, int] = {}
-        for tick in self.ticks:
-            for name in tick.rejected:
-                counts[name] = counts.get(name, 0) + 1
+        for block in self.blocks():
+            count_rejected(block, counts)
         return counts
 
 
-class _HeatTrack:
+def count_rejected(block: TickBlock, counts: dict[str, int]) -> None:
+    """Add a block's rejected commands to `counts` (command name -> rejections)."""
+    for names in block.rejected.values():
+        for name in names:
+            counts[name] = counts.get(name, 0) + 1
+
+
+class HeatTrack:
     """A clutch's heat, which is not published: for an insulated clutch the thermal mass
     times the temperature rise (exact), else the recorded dissipated power integrated over
-    time (trapezoidal rule), J."""
+    time (trapezoidal rule) from one recorded instant to the next, J."""
 
     def __init__(self, params):
         self._insulated = params["thermal.ambient_conductance"] == 0.0
         self._capacity_j_k = params["thermal.mass"]
         self._initial_k = params["thermal.initial_temperature"]
         self._heat_j = 0.0
-        self._previous: tuple[int, float] | None = None
+        self._previous: tuple[int, float] | None = None  # time (ns) and power (W)
 
-    def add(self, time_ns: int, power_w: float, temperature_k: float) -> float:
-        """The heat at the next recorded instant."""
-        if self._previous is not None:
-            dt_s = to_s(time_ns - self._previous[0])
-            self._heat_j += 0.5 * (self._previous[1] + power_w) * dt_s
-        self._previous = (time_ns, power_w)
+    def add(self, time_ns: np.ndarray, power_w: np.ndarray, temperature_k: np.ndarray,
+            recorded: np.ndarray) -> np.ndarray:
+        """The heat at each of a block's ticks (meaningful where `recorded`)."""
+        heat_j = np.zeros(len(time_ns))
+        at = np.flatnonzero(recorded)
+        if not len(at):
+            return heat_j
         if self._insulated:
-            self._heat_j = self._capacity_j_k * (temperature_k - self._initial_k)
-        return self._heat_j
+            heat_j[at] = self._capacity_j_k * (temperature_k[at] - self._initial_k)
+            return heat_j
+        times, powers = time_ns[at], power_w[at]
+        if self._previous is not None:
+            times = np.concatenate(([self._previous[0]], times))
+            powers = np.concatenate(([self._previous[1]], powers))
+        steps_j = 0.5 * (powers[1:] + powers[:-1]) * ((times[1:] - times[:-1]) * 1e-9)
+        running_j = self._heat_j + np.cumsum(steps_j)
+        heat_j[at] = running_j if self._previous is not None else np.concatenate(
+            ([self._heat_j], running_j))
+        self._heat_j = float(heat_j[at[-1]])
+        self._previous = (int(time_ns[at[-1]]), float(power_w[at[-1]]))
+        return heat_j
 
 
-def load_run(bag_dir: str | Path) -> RecordedRun:
-    """Read a bag written by clutch_sim (node, simulate or resimulate)."""
-    bag = read_bag(bag_dir)
-    for name in (METADATA_PARAMETERS, METADATA_RUN):
-        if name not in bag.metadata:
-            raise BagError(f"bag {bag_dir}: no '{name}' metadata record: not a clutch_sim run")
+def load_run(bag_dir: str | Path, *, need_parameters: str = "") -> RecordedRun:
+    """Open a recorded run (its metadata; the ticks are streamed by `blocks`).
+
+    A bag clutch_sim did not record (a `ros2 bag record` of its topics) is read with the
+    default parameters from the topics it has (`missing_topics` names the others), unless
+    `need_parameters` says what needs the recorded ones: then it is refused."""
+    stream = BagStream(bag_dir)
+    if METADATA_PARAMETERS not in stream.metadata:
+        if need_parameters:
+            raise BagError(f"bag {bag_dir}: no '{METADATA_PARAMETERS}' metadata record (not "
+                           f"recorded by clutch_sim, e.g. a 'ros2 bag record'): "
+                           f"{need_parameters} needs the run's parameters")
+        return _foreign_run(stream)
+    if METADATA_RUN not in stream.metadata:
+        raise BagError(f"bag {bag_dir}: no '{METADATA_RUN}' metadata record: not a "
+                       "clutch_sim run")
     try:
-        params = validate({k: json.loads(v) for k, v in bag.metadata[METADATA_PARAMETERS].items()})
+        params = validate({k: json.loads(v)
+                           for k, v in stream.metadata[METADATA_PARAMETERS].items()})
     except (ParameterError, ValueError) as error:
         raise BagError(f"bag {bag_dir}: its recorded parameters are unusable ({error})") from None
-    info = bag.metadata[METADATA_RUN]
-    scenario_text = bag.metadata.get(METADATA_SCENARIO, {}).get("yaml")
-    namespace = info.get("namespace", "/clutch")
-    names = run_topic_names(namespace, info.get("node", "clutch_sim"), params)
+    info = stream.metadata[METADATA_RUN]
+    scenario_text = stream.metadata.get(METADATA_SCENARIO, {}).get("yaml")
+    namespace = info.get("namespace", DEFAULT_NAMESPACE)
+    names = run_topic_names(namespace, info.get("node", DEFAULT_NODE), params)
     joint_commands = f"{namespace.rstrip('/')}/{JOINT_COMMANDS_TOPIC}"
-    if bag.messages(joint_commands):  # a node run that took ros2_control commands
+    if stream.message_counts.get(joint_commands):  # a node run that took ros2_control commands
         names[JOINT_COMMANDS_TOPIC] = joint_commands
-    run = RecordedRun(bag, params, info, yaml.safe_load(scenario_text) if scenario_text else None,
-                      bag.metadata.get(METADATA_STATISTICS, {}), names, [])
-    run.ticks = _ticks(bag, names, params, run.time_offset_ns)
-    return run
+    return RecordedRun(stream, params, info,
+                       yaml.safe_load(scenario_text) if scenario_text else None,
+                       stream.metadata.get(METADATA_STATISTICS, {}), names,
+                       _missing(stream, names, params))
 
 
-def _ticks(bag: RecordedBag, names: dict[str, str], params: Params,
-           offset_ns: int) -> list[RecordedTick]:
-    """One RecordedTick per recorded joint_states message (every tick publishes one), at
-    its simulated time: the log time less the run's offset, in integers."""
-
-    def time_ns(recorded) -> int:  # a message's simulated time
-        return recorded.log_time_ns - offset_ns
-
-    ticks = {time_ns(m): RecordedTick(time_ns(m)) for m in bag.messages(names["joint_states"])}
-    arrivals = [(recorded, name, recorded.message.data) for name in command_defaults(params)
-                for recorded in bag.messages(names[name])]
-    arrivals += [(recorded, JOINT_COMMANDS_TOPIC, read_joint_commands(
-                      params, recorded.message.name, recorded.message.position,
-                      recorded.message.velocity, recorded.message.effort))
-                 for recorded in bag.messages(names.get(JOINT_COMMANDS_TOPIC, ""))]
-    for recorded, topic, payload in sorted(arrivals, key=lambda arrival: arrival[0].index):
-        _tick_at(ticks, time_ns(recorded)).commands.append((topic, payload))
-    for recorded in bag.messages(names[EVENTS_TOPIC]):
-        payload = json.loads(recorded.message.data)
-        if payload["action"] == PLANT_STOPPED_ACTION:
-            continue  # what the plant did, not a request: re-simulation stops by itself
-        if payload["action"] == COMMAND_REJECTED_ACTION:
-            _tick_at(ticks, time_ns(recorded)).rejected.append(payload["command"])
-            continue  # a rejected command changed nothing
-        _tick_at(ticks, time_ns(recorded)).events.append(
-            Event(payload["action"], payload.get("changes", {}), payload.get("clutch", "")))
-    roles = state_roles(params)
-    states = {role: {time_ns(m): m.message for m in bag.messages(names[role])}
-              for role in roles}
-    for tick_ns, tick in ticks.items():
-        messages = {role: states[role].get(tick_ns) for role in roles}
-        if all(message is not None for message in messages.values()):
-            tick.signals = (_signals(messages, params) if params.driveline is None
-                            else _driveline_signals(messages, params))
-            tick.signals.update(_actuator_signals(messages, params))
-    return [ticks[t] for t in sorted(ticks)]
+def _foreign_run(stream: BagStream) -> RecordedRun:
+    """A bag of a single clutch's topics recorded by another tool: the default parameters,
+    the namespace of its joint_states topic."""
+    params = validate({})
+    joint_states = sorted(t for t in stream.topics if t.rsplit("/", 1)[-1] == JOINT_STATES)
+    if not joint_states:
+        raise BagError(f"bag {stream.bag_dir}: no joint_states topic and no clutch_sim "
+                       f"metadata: nothing to review (topics: {' '.join(sorted(stream.topics))})")
+    namespace = joint_states[0].rsplit("/", 1)[0] or "/"
+    names = run_topic_names(namespace, DEFAULT_NODE, params)
+    info = {"namespace": namespace, "source": "recorded by another tool", "mode": "unknown"}
+    return RecordedRun(stream, params, info, None, {}, names, _missing(stream, names, params))
 
 
-def _tick_at(ticks: dict[int, RecordedTick], time_ns: int) -> RecordedTick:
-    if time_ns not in ticks:
-        raise BagError(f"an input recorded at {time_ns} ns has no published state at that time")
-    return ticks[time_ns]
+def _missing(stream: BagStream, names: dict[str, str], params: Params) -> list[str]:
+    return [names[role] for role in state_roles(params) if names[role] not in stream.topics]
 
 
-def _driveline_signals(messages: dict, params: Params) -> dict[str, float]:
-    """A driveline's signals (clutch_sim.run.signals' names); joints read by name."""
-    joints = messages["joint_states"]
-    by_name = {name: i for i, name in enumerate(joints.name)}
-    values = {}
-    for shaft in params.driveline.shafts:
-        i = by_name[shaft.name]
-        values.update({f"{shaft.name}.angle": joints.position[i],
-                       f"{shaft.name}.speed": joints.velocity[i],
-                       f"{shaft.name}.effort": joints.effort[i]})
-    for clutch in params.driveline.clutches:
-        values.update(_clutch_signals(messages, f"{clutch.name}/"))
-    return values
+class _BlockReader:
+    """Turns the bag's batches into TickBlocks."""
+
+    def __init__(self, run: RecordedRun):
+        self._run = run
+        self._params = run.params
+        names = run.topic_names
+        self._roles = {names[role]: role for role in state_roles(self._params)
+                       if names[role] in run.stream.topics}
+        self._commands = {names[name]: name for name in command_defaults(self._params)}
+        self._joint_commands = names.get(JOINT_COMMANDS_TOPIC, "")
+        self._events = names[EVENTS_TOPIC]
+        self._joint_states = names[JOINT_STATES]
+        self.topics = [*self._roles, *self._commands, self._events] + (
+            [self._joint_commands] if self._joint_commands else [])
+        self._signal_names = signal_names(self._params)
+
+    def block(self, batch: dict[str, TopicMessages]) -> TickBlock:
+        offset_ns = self._run.time_offset_ns
+        joint_states = batch.get(self._joint_states)
+        log_ticks = (np.unique(joint_states.log_time_ns) if joint_states is not None
+                     else np.zeros(0, np.int64))
+        columns, complete = {}, np.ones(len(log_ticks), bool)
+        for topic, role in self._roles.items():
+            here, values = _at_ticks(log_ticks, batch.get(topic), self._columns(topic, batch))
+            complete &= here
+            columns[role] = values
+        block = TickBlock(log_ticks - offset_ns, self._signals(columns, len(log_ticks)),
+                          complete)
+        self._add_inputs(block, batch, log_ticks)
+        return block
+
+    def _columns(self, topic: str, batch) -> dict[str, np.ndarray]:
+        messages = batch.get(topic)
+        if messages is None:
+            return {}
+        type_name = self._run.stream.topics[topic]
+        if messages.rows is not None and decodes(type_name):
+            columns = decode_columns(type_name, messages.rows)
+            if columns is not None:
+                return columns
+        return _decoded_columns([self._run.stream.decode(topic, p) for p in messages.payloads])
+
+    def _signals(self, columns: dict[str, dict], ticks: int) -> dict[str, np.ndarray]:
+        """The signals by clutch_sim.run.signals' names; a topic not in the bag gives NaN
+        (0 for a boolean)."""
+        params = self._params
+        joints = columns.get(JOINT_STATES, {})
+
+        def column(role: str, name: str, missing: float = np.nan) -> np.ndarray:
+            source = columns.get(role, {})
+            return source.get(name, np.full(ticks, missing))
+
+        signals = {}
+        if params.driveline is None:
+            for side in ("base", "follower"):
+                joint = params[f"joints.{side}_name"]
+                signals[f"{side}_angle"] = joints.get(f"position.{joint}", np.full(ticks, np.nan))
+                signals[f"{side}_speed"] = joints.get(f"velocity.{joint}", np.full(ticks, np.nan))
+            prefixes = [""]
+        else:
+            for shaft in params.driveline.shafts:
+                for what, field_name in (("angle", "position"), ("speed", "velocity"),
+                                         ("effort", "effort")):
+                    signals[f"{shaft.name}.{what}"] = joints.get(f"{field_name}.{shaft.name}",
+                                                                 np.full(ticks, np.nan))
+            prefixes = [f"{clutch.name}/" for clutch in params.driveline.clutches]
+        for prefix in prefixes:
+            signals[prefix + "temperature_c"] = column(prefix + "temperature", "temperature")
+            for topic in FLOAT_TOPICS:
+                signals[prefix + topic] = column(prefix + topic, "data")
+            for topic in BOOL_TOPICS:
+                signals[prefix + topic] = column(prefix + topic, "data", 0.0)
+        for prefix, clutch in clutch_prefixes(params):
+            for signal in actuator_signals(clutch):
+                signals[prefix + signal] = column(actuator_role(prefix, signal), "data")
+        return {name: signals[name] for name in self._signal_names}
+
+    def _add_inputs(self, block: TickBlock, batch, log_ticks: np.ndarray) -> None:
+        """The commands (in arrival order) and the events of the block's ticks."""
+        arrivals = []  # (file order, tick index, name, payload)
+        for topic, name in self._commands.items():
+            messages = batch.get(topic)
+            if messages is not None:
+                values = self._columns(topic, batch)["data"]
+                ticks = _tick_indices(log_ticks, messages.log_time_ns, self._run)
+                arrivals += zip(messages.order.tolist(), ticks, [name] * len(ticks),
+                                values.tolist(), strict=True)
+        messages = batch.get(self._joint_commands)
+        if messages is not None:
+            ticks = _tick_indices(log_ticks, messages.log_time_ns, self._run)
+            for order, tick, payload in zip(messages.order.tolist(), ticks, messages.payloads,
+                                            strict=True):
+                joints = self._run.stream.decode(self._joint_commands, payload)
+                arrivals.append((order, tick, JOINT_COMMANDS_TOPIC, read_joint_commands(
+                    self._params, joints.name, joints.position, joints.velocity,
+                    joints.effort)))
+        for _, tick, name, payload in sorted(arrivals, key=lambda arrival: arrival[0]):
+            block.commands.setdefault(tick, []).append((name, payload))
+        messages = batch.get(self._events)
+        if messages is None:
+            return
+        ticks = _tick_indices(log_ticks, messages.log_time_ns, self._run)
+        for tick, payload in zip(ticks, messages.payloads, strict=True):
+            event = json.loads(self._run.stream.decode(self._events, payload).data)
+            if event["action"] == PLANT_STOPPED_ACTION:
+                continue  # what the plant did, not a request: re-simulation stops by itself
+            if event["action"] == COMMAND_REJECTED_ACTION:
+                block.rejected.setdefault(tick, []).append(event["command"])
+                continue  # a rejected command changed nothing
+            block.events.setdefault(tick, []).append(
+                Event(event["action"], event.get("changes", {}), event.get("clutch", "")))
 
 
-def _actuator_signals(messages: dict, params: Params) -> dict[str, float]:
-    """Every clutch's actuator model signals (clutch_sim.run.signals' names)."""
-    return {prefix + signal: messages[actuator_role(prefix, signal)].data
-            for prefix, clutch in clutch_prefixes(params) for signal in actuator_signals(clutch)}
+def _at_ticks(log_ticks: np.ndarray, messages: TopicMessages | None,
+              columns: dict[str, np.ndarray]) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Which ticks have a message of the topic, and its columns at the ticks (NaN where
+    none; of several at one tick, the last)."""
+    here = np.zeros(len(log_ticks), bool)
+    at_ticks = {name: np.full(len(log_ticks), np.nan) for name in columns}
+    if messages is None or not len(log_ticks):
+        return here, at_ticks
+    index = np.minimum(np.searchsorted(log_ticks, messages.log_time_ns), len(log_ticks) - 1)
+    on_tick = log_ticks[index] == messages.log_time_ns
+    here[index[on_tick]] = True
+    for name, values in columns.items():
+        at_ticks[name][index[on_tick]] = values[on_tick]
+    return here, at_ticks
 
 
-def _clutch_signals(messages: dict, prefix: str = "") -> dict[str, float]:
-    """One clutch's signals from the messages of its topics (`prefix`: a driveline
-    clutch's `<name>/`)."""
-    values = {prefix + "temperature_c": messages[prefix + "temperature"].temperature}
-    values.update({prefix + topic: messages[prefix + topic].data for topic in FLOAT_TOPICS})
-    values.update({prefix + topic: float(messages[prefix + topic].data)
-                   for topic in BOOL_TOPICS})
-    return values
+def _tick_indices(log_ticks: np.ndarray, log_time_ns: np.ndarray, run: RecordedRun) -> list[int]:
+    """The tick index of each input's log time; an input between ticks is a broken bag."""
+    index = np.minimum(np.searchsorted(log_ticks, log_time_ns), max(len(log_ticks) - 1, 0))
+    off_tick = (log_ticks[index] != log_time_ns) if len(log_ticks) else np.ones(
+        len(log_time_ns), bool)
+    if off_tick.any():
+        time_ns = int(log_time_ns[np.argmax(off_tick)]) - run.time_offset_ns
+        raise BagError(f"bag {run.bag_dir}: an input recorded at {time_ns} ns has no "
+                       "published state at that time")
+    return index.tolist()
 
 
-def _signals(messages: dict, params: Params) -> dict[str, float]:
-    """The single clutch's signals; joints read by name."""
-    joints = messages["joint_states"]
-    by_name = {name: i for i, name in enumerate(joints.name)}
-    base, follower = by_name[params["joints.base_name"]], by_name[params["joints.follower_name"]]
-    return {"base_angle": joints.position[base], "follower_angle": joints.position[follower],
-            "base_speed": joints.velocity[base], "follower_speed": joints.velocity[follower],
-            **_clutch_signals(messages)}
+def _decoded_columns(messages: list) -> dict[str, np.ndarray]:
+    """Columns (as clutch_sim.bag.columns names them) of messages decoded one by one: for
+    a layout the column decoder does not read (another CDR flavour)."""
+    rows: list[dict[str, float]] = []
+    for message in messages:
+        if hasattr(message, "name"):  # JointState
+            row = {}
+            for field_name in ("position", "velocity", "effort"):
+                row.update({f"{field_name}.{joint}": value for joint, value in
+                            zip(message.name, getattr(message, field_name), strict=False)})
+        elif hasattr(message, "temperature"):
+            row = {"temperature": message.temperature, "variance": message.variance}
+        else:
+            row = {"data": float(message.data)}
+        rows.append(row)
+    names = dict.fromkeys(name for row in rows for name in row)
+    return {name: np.array([row.get(name, np.nan) for row in rows]) for name in names}

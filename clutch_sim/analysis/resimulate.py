@@ -1,8 +1,11 @@
 """Feeding a recording's inputs through a fresh plant and comparing every output."""
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from clutch_sim.analysis.recorded_run import RecordedRun
+import numpy as np
+
+from clutch_sim.analysis.recorded_run import RecordedRun, TickBlock
 from clutch_sim.config.parameters import ParameterError, Params
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.session import Session, TickObserver
@@ -44,10 +47,11 @@ def applies_command_timeout(run: RecordedRun) -> bool:
     return run.info.get("command_timeout", "applies") == "applies"
 
 
-def resimulate(run: RecordedRun, params: Params | None = None,
-               *observers: TickObserver) -> Comparison:
+def resimulate(run: RecordedRun, params: Params | None = None, *observers: TickObserver,
+               progress: Callable[[float], None] | None = None) -> Comparison:
     """Re-run the recorded commands and events, tick by tick at the recorded instants, with
-    the recorded parameters (or `params`), comparing each output with the recorded one."""
+    the recorded parameters (or `params`), comparing each output with the recorded one.
+    Streamed: a block of the bag at a time. `progress(simulated_s)`."""
     params = params or run.params
     if params["sim.publish_rate"] != run.params["sim.publish_rate"]:
         raise ParameterError("sim.publish_rate", params["sim.publish_rate"],
@@ -63,26 +67,37 @@ def resimulate(run: RecordedRun, params: Params | None = None,
     # A triggered node applied each tick's commands before advancing to it.
     triggered = run.info.get("mode") == "triggered"
     previous_ns = None
-    for recorded in run.ticks:
-        periods = 0 if previous_ns is None else round((recorded.time_ns - previous_ns) / period_ns)
-        previous_ns = recorded.time_ns
-        for event in recorded.events:
-            session.request(event)
-        for topic, value in recorded.commands:
-            if topic == JOINT_COMMANDS_TOPIC:
-                session.receive_joint_commands(value)
-            else:
-                session.receive(topic, value)
-        tick = session.tick(periods, commands_first=triggered)
-        if recorded.signals:
-            _compare(comparison, signals(tick.sample, *names, tick.actuators),
-                     recorded.signals, tick.time_s)
+    for block in run.blocks(progress):
+        replayed = {name: np.empty(len(block)) for name in comparison.names}
+        times_ns = block.time_ns.tolist()
+        for index, time_ns in enumerate(times_ns):
+            periods = 0 if previous_ns is None else round((time_ns - previous_ns) / period_ns)
+            previous_ns = time_ns
+            for event in block.events.get(index, ()):
+                session.request(event)
+            for topic, value in block.commands.get(index, ()):
+                if topic == JOINT_COMMANDS_TOPIC:
+                    session.receive_joint_commands(value)
+                else:
+                    session.receive(topic, value)
+            tick = session.tick(periods, commands_first=triggered)
+            values = signals(tick.sample, *names, tick.actuators)
+            for name, series in replayed.items():
+                series[index] = values[name]
+        _compare(comparison, replayed, block)
     return comparison
 
 
-def _compare(comparison: Comparison, replayed: dict, recorded: dict, time_s: float) -> None:
-    comparison.ticks += 1
+def _compare(comparison: Comparison, replayed: dict[str, np.ndarray], block: TickBlock) -> None:
+    """The block's recorded ticks (those with every state message) against the replay."""
+    recorded = block.complete
+    comparison.ticks += int(recorded.sum())
+    if not recorded.any():
+        return
+    time_s = block.time_s[recorded]
     for name, deviation in comparison.deviations.items():
-        difference = abs(replayed[name] - recorded[name])
-        if not difference <= deviation.largest:  # also catches NaN
-            deviation.largest, deviation.at_time_s = difference, time_s
+        difference = np.abs(replayed[name][recorded] - block.signals[name][recorded])
+        difference[np.isnan(difference)] = np.inf  # NaN on one side only: a deviation
+        worst = int(np.argmax(difference))
+        if difference[worst] > deviation.largest:
+            deviation.largest, deviation.at_time_s = float(difference[worst]), float(time_s[worst])

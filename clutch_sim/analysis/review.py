@@ -1,11 +1,18 @@
-"""The reviewer's summary of a recorded run."""
+"""The reviewer's summary of a recorded run, built in one streamed pass over its bag (and
+what the figure draws of it, when asked)."""
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from clutch_sim.analysis.recorded_run import RecordedRun
+import numpy as np
+
+from clutch_sim.analysis.decimate import MinMaxDecimator
+from clutch_sim.analysis.figure_data import ActuatorMarks, FigureRun
+from clutch_sim.analysis.recorded_run import HeatTrack, RecordedRun, TickBlock, count_rejected
 from clutch_sim.analysis.resimulate import applies_command_timeout
 from clutch_sim.analysis.summary import (
+    ClutchSeries,
     DrivelineSummaryBuilder,
     RunSummary,
     SummaryBuilder,
@@ -15,14 +22,13 @@ from clutch_sim.config.actuator_commands import actuator_command
 from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.model.driveline import make_plant
 from clutch_sim.run.commands import (
-    CommandInputs,
     command_defaults,
     command_limits,
+    command_refusal,
     command_refusals,
 )
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, joint_inputs
-from clutch_sim.run.signals import actuator_signals
-from clutch_sim.sim_time import to_s
+from clutch_sim.run.signals import KELVIN_AT_ZERO_CELSIUS
 
 
 def loop_and_input_health(run: RecordedRun) -> dict:
@@ -34,8 +40,8 @@ def loop_and_input_health(run: RecordedRun) -> dict:
                 "worst_lateness_us": float(statistics.get("worst_lateness_us", 0.0)),
                 "command_timeouts": json.loads(statistics.get("command_timeouts", "{}"))}
     health = {"overruns": 0, "worst_lateness_us": 0.0, "command_timeouts": {}}
-    for recorded in run.bag.messages("/diagnostics"):
-        for status in recorded.message.status:
+    for _, message in run.messages("/diagnostics"):
+        for status in message.status:
             values = {pair.key: pair.value for pair in status.values}
             if status.name.endswith(": loop"):
                 health["overruns"] = int(values.get("overruns", 0))
@@ -45,72 +51,6 @@ def loop_and_input_health(run: RecordedRun) -> dict:
                     key.split(".", 1)[1]: int(value) for key, value in values.items()
                     if key.startswith("timeouts.")}
     return health
-
-
-@dataclass
-class ActuatorTrace:
-    """One clutch's actuator model over a recorded run, as the review figure draws it."""
-
-    clutch: str  # '' for the single clutch, else the driveline clutch's name
-    model: str  # its actuator.model: hydraulic or electromechanical
-    command_name: str  # pressure_command (Pa) or position_command (m)
-    time_s: list[float]
-    # The command the plant held from each recorded instant on: the last one it accepted
-    # (a Float64 command or a joint_commands message's).
-    command: list[float]
-    signals: dict[str, list[float]]  # the clutch's actuator_signals, by unprefixed name
-    fill_ends_s: list[float]  # where the actuator reaches the kiss point (contact)
-    first_torques_s: list[float]  # where the clutch then starts to transmit torque (engaged)
-
-
-def actuator_traces(run: RecordedRun) -> list[ActuatorTrace]:
-    """Every clutch with an actuator model, as listed (none for ideal actuators only). The
-    end of fill is each sample at which the actuator reaches its kiss point from outside it,
-    the first torque each at which the clutch becomes engaged."""
-    params = run.params
-    timeout_s = params["sim.command_timeout"] if applies_command_timeout(run) else 0.0
-    held = CommandInputs(command_defaults(params), timeout_s, command_limits(params), tuple,
-                         command_refusals(params))
-    actuated = [(prefix, clutch, prefix + actuator_command(clutch))
-                for prefix, clutch in clutch_prefixes(params) if actuator_command(clutch)]
-    traces = [ActuatorTrace(prefix.rstrip("/"), clutch["actuator.model"],
-                            actuator_command(clutch), [], [],
-                            {name: [] for name in actuator_signals(clutch)}, [], [])
-              for prefix, clutch, _ in actuated]
-    if not traces:
-        return []
-    engaged: list[list[bool]] = [[] for _ in traces]
-    plant = make_plant(params)  # which input each joint of a joint_commands message is
-    for tick in run.ticks:
-        time_s = to_s(tick.time_ns)
-        for name, value in tick.commands:
-            if name == JOINT_COMMANDS_TOPIC:
-                for command, joint_value in joint_inputs(params, plant, value.values):
-                    held.receive(command, joint_value, time_s)
-            else:
-                held.receive(name, value, time_s)
-        if not tick.signals:
-            continue
-        values = dict(zip(held.names, held.inputs(time_s), strict=True))
-        for trace, flags, (prefix, _, command) in zip(traces, engaged, actuated, strict=True):
-            trace.time_s.append(time_s)
-            trace.command.append(values[command])
-            for name, series in trace.signals.items():
-                series.append(tick.signals[prefix + name])
-            flags.append(bool(tick.signals[prefix + "engaged"]))
-    for trace, flags in zip(traces, engaged, strict=True):
-        contact = [position >= kiss for position, kiss in
-                   zip(trace.signals["actuator_position"], trace.signals["kiss_point"],
-                       strict=True)]
-        trace.fill_ends_s = _rises(trace.time_s, contact)
-        trace.first_torques_s = _rises(trace.time_s, flags)
-    return traces
-
-
-def _rises(time_s: list[float], flags: list[bool]) -> list[float]:
-    """The times at which `flags` turns true (never the first sample)."""
-    return [t for t, before, now in zip(time_s[1:], flags, flags[1:], strict=False)
-            if now and not before]
 
 
 @dataclass
@@ -124,7 +64,8 @@ class Review:
     source: str
     mode: str
     driveline: DrivelineSummaryBuilder | None = None
-    actuators: list[ActuatorTrace] = field(default_factory=list)  # for the figure only
+    missing_topics: list[str] = field(default_factory=list)  # state topics not in the bag
+    figure: FigureRun | None = None  # what the figure draws, when asked for
 
     def to_dict(self) -> dict:
         if self.driveline is None:
@@ -137,8 +78,9 @@ class Review:
                      "clutches": {name: builder.summary.to_dict() for (name, _, _), builder
                                   in zip(self.driveline.clutches, self.driveline.builders,
                                          strict=True)}}
+        missing = {"missing_topics": self.missing_topics} if self.missing_topics else {}
         return {**plant, **self.health, "rejected_commands": self.rejected_commands,
-                "source": self.source, "mode": self.mode}
+                "source": self.source, "mode": self.mode, **missing}
 
     def format(self, bag: str) -> str:
         """The summary at a glance, for the terminal."""
@@ -148,25 +90,175 @@ class Review:
                     f"{self.health['worst_lateness_us']:.0f} us)")
         plant = (format_summary(self.summary) if self.driveline is None
                  else self.driveline.format())
+        missing = ([f"not in the bag       {' '.join(self.missing_topics)} (reviewed "
+                    "without them)"] if self.missing_topics else [])
         return "\n".join([
-            f"bag                 {bag} ({self.source}, {self.mode})",
+            f"bag                 {bag} ({self.source}, {self.mode})", *missing,
             plant,
             f"rejected inputs     {rejected or 'none'}",
             f"command timeouts    {timeouts or 'none'}",
             f"loop overruns       {overruns}"])
 
 
-def review(run: RecordedRun) -> Review:
-    common = {"health": loop_and_input_health(run), "rejected_commands": run.rejected_commands,
-              "source": run.info.get("source", ""), "mode": run.info.get("mode", ""),
-              "actuators": actuator_traces(run)}
-    driveline = run.params.driveline
-    if driveline is not None:
-        builder = DrivelineSummaryBuilder(driveline)
-        for sample in run.driveline_samples():
-            builder.add(sample)
-        return Review(None, driveline=builder, **common)
-    single = SummaryBuilder()
-    for sample in run.samples():
-        single.add(sample)
-    return Review(single.summary, **common)
+def review(run: RecordedRun, *, figure: bool = False,
+           progress: Callable[[float], None] | None = None) -> Review:
+    """The run's summary in one pass over its bag; with `figure`, also what the review
+    figure draws (decimated signals, actuator marks). `progress(simulated_s)`."""
+    params = run.params
+    driveline = params.driveline
+    summaries = _Summaries(run)
+    rejected: dict[str, int] = {}
+    drawing = _FigureBuilder(run) if figure else None
+    for block in run.blocks(progress):
+        summaries.add(block)
+        count_rejected(block, rejected)
+        if drawing:
+            drawing.add(block)
+    review_ = Review(None if driveline else summaries.single.summary,
+                     loop_and_input_health(run), rejected, run.info.get("source", ""),
+                     run.info.get("mode", ""),
+                     driveline=summaries.driveline, missing_topics=run.missing_topics)
+    if drawing:
+        review_.figure = drawing.finish(summaries)
+    return review_
+
+
+class _Summaries:
+    """The summary of every clutch, fed block by block (recorded ticks only)."""
+
+    def __init__(self, run: RecordedRun):
+        self._params = run.params
+        driveline = self._params.driveline
+        self.single = SummaryBuilder() if driveline is None else None
+        self.driveline = None if driveline is None else DrivelineSummaryBuilder(driveline)
+        self._heats = [HeatTrack(clutch) for _, clutch in clutch_prefixes(self._params)]
+
+    def add(self, block: TickBlock) -> None:
+        recorded = block.complete
+        if not recorded.any():
+            return
+        values = block.signals
+        driveline = self._params.driveline
+        if driveline is None:
+            self.single.add_block(self._series(block, "", self._heats[0], "base_speed",
+                                               "follower_speed"))
+            return
+        series = [self._series(block, f"{clutch.name}/", heat, f"{clutch.base}.speed",
+                               f"{clutch.follower}.speed")
+                  for clutch, heat in zip(driveline.clutches, self._heats, strict=True)]
+        last = np.flatnonzero(recorded)[-1]
+        self.driveline.add_block(series, [float(values[f"{s.name}.speed"][last])
+                                          for s in driveline.shafts])
+
+    @staticmethod
+    def _series(block: TickBlock, prefix: str, heat: HeatTrack, base_speed: str,
+                follower_speed: str) -> ClutchSeries:
+        values, recorded = block.signals, block.complete
+        temperature_k = values[prefix + "temperature_c"] + KELVIN_AT_ZERO_CELSIUS
+        heat_j = heat.add(block.time_ns, values[prefix + "power"], temperature_k, recorded)
+        return ClutchSeries(block.time_s[recorded], values[prefix + "locked"][recorded] > 0.5,
+                            values[prefix + "engaged"][recorded] > 0.5,
+                            values[prefix + "faulted"][recorded] > 0.5,
+                            temperature_k[recorded], heat_j[recorded],
+                            values[prefix + "power"][recorded],
+                            values[base_speed][recorded], values[follower_speed][recorded])
+
+
+class _HeldCommands:
+    """The actuator command each clutch's model held at every tick: the last accepted
+    value, or its default once older than the node's command timeout."""
+
+    def __init__(self, run: RecordedRun, names: list[str]):
+        params = run.params
+        self._names = names
+        self._defaults = command_defaults(params)
+        self._limits = command_limits(params)
+        self._refusals = command_refusals(params)
+        self._timeout_s = params["sim.command_timeout"] if applies_command_timeout(run) else 0.0
+        self._last: dict[str, tuple[float, float]] = {}  # name -> (time_s, value) accepted
+        self._plant = make_plant(params)  # which input each joint of joint_commands is
+        self._params = params
+
+    def values(self, block: TickBlock) -> dict[str, np.ndarray]:
+        time_s = block.time_s
+        arrivals: dict[str, list[tuple[int, float]]] = {name: [] for name in self._names}
+        for tick, commands in sorted(block.commands.items()):
+            for name, value in commands:
+                pairs = (joint_inputs(self._params, self._plant, value.values)
+                         if name == JOINT_COMMANDS_TOPIC else [(name, value)])
+                for command, command_value in pairs:
+                    if command in arrivals and not command_refusal(
+                            command, command_value, self._limits, self._refusals):
+                        arrivals[command].append((tick, command_value))
+        return {name: self._held(name, time_s, arrivals[name]) for name in self._names}
+
+    def _held(self, name: str, time_s: np.ndarray, arrivals: list) -> np.ndarray:
+        times = [time_s[tick] for tick, _ in arrivals]
+        values = [value for _, value in arrivals]
+        if name in self._last:
+            times.insert(0, self._last[name][0])
+            values.insert(0, self._last[name][1])
+        held = np.full(len(time_s), self._defaults[name])
+        if not times:
+            return held
+        times_s, values = np.array(times), np.array(values)
+        latest = np.searchsorted(times_s, time_s, side="right") - 1
+        fresh = latest >= 0
+        if self._timeout_s > 0.0:
+            fresh &= time_s - times_s[np.maximum(latest, 0)] <= self._timeout_s
+        held[fresh] = values[latest[fresh]]
+        self._last[name] = (float(times_s[-1]), float(values[-1]))
+        return held
+
+
+class _FigureBuilder:
+    """What the review figure draws, gathered block by block: every signal decimated over
+    the bag's time span, the held actuator commands, and where each actuator reaches its
+    kiss point and its clutch starts to transmit torque."""
+
+    def __init__(self, run: RecordedRun):
+        self._run = run
+        self._decimator = MinMaxDecimator(*run.span_s)
+        self._actuated = [(prefix, clutch) for prefix, clutch in clutch_prefixes(run.params)
+                          if actuator_command(clutch)]
+        self._held = _HeldCommands(run, [prefix + actuator_command(clutch)
+                                         for prefix, clutch in self._actuated])
+        self._marks = [ActuatorMarks(prefix.rstrip("/"), clutch["actuator.model"],
+                                     actuator_command(clutch), [], [])
+                       for prefix, clutch in self._actuated]
+        self._before: dict[str, bool] = {}  # a flag's last recorded value
+        self._events: list[tuple[float, str]] = []
+
+    def add(self, block: TickBlock) -> None:
+        recorded = block.complete
+        time_s = block.time_s[recorded]
+        values = {name: series[recorded] for name, series in block.signals.items()}
+        held = self._held.values(block)
+        for (prefix, clutch), marks in zip(self._actuated, self._marks, strict=True):
+            values[prefix + "command"] = held[prefix + actuator_command(clutch)][recorded]
+            contact = values[prefix + "actuator_position"] >= values[prefix + "kiss_point"]
+            marks.fill_ends_s += self._rises(prefix + "contact", contact, time_s)
+            marks.first_torques_s += self._rises(prefix + "engaged",
+                                                 values[prefix + "engaged"] > 0.5, time_s)
+        self._decimator.add(time_s, values)
+        for tick, events in sorted(block.events.items()):
+            self._events += [(float(block.time_s[tick]), event.action) for event in events]
+
+    def _rises(self, flag: str, values: np.ndarray, time_s: np.ndarray) -> list[float]:
+        """Where `values` turns true (never at the run's first sample)."""
+        if not len(values):
+            return []
+        before = np.concatenate(([self._before.get(flag, bool(values[0]))], values[:-1]))
+        self._before[flag] = bool(values[-1])
+        return time_s[values & ~before].tolist()
+
+    def finish(self, summaries: _Summaries) -> FigureRun:
+        run = self._run
+        if summaries.driveline is None:
+            by_clutch = {"": summaries.single.summary}
+        else:
+            by_clutch = {name: builder.summary for (name, _, _), builder in
+                         zip(summaries.driveline.clutches, summaries.driveline.builders,
+                             strict=True)}
+        return FigureRun(run.bag_dir.name, run.params, self._decimator, by_clutch,
+                         self._marks, self._events)

@@ -1,297 +1,354 @@
-"""The review figure: four panels over time, engagement events marked, optionally a second
-run overlaid (dashed) for comparison; a driveline's: every shaft speed, then two panels per
-clutch. A clutch with an actuator model has one panel more, before its normal force: the
-command and the chamber pressure (hydraulic, with the piston stroke) or the travel
-(electromechanical), the kiss point as a line, the end of fill and the first torque marked."""
+"""The review figure of a recorded run, drawn from its decimated signals (figure_data), so a
+one-hour run draws as fast as a short one and still shows every spike and every lock.
 
+One row per panel, sharing the time axis: the speeds; a clutch with an actuator model its
+actuator (the command and the chamber pressure with the piston stroke, or the travel; the
+kiss point as a line); the normal force and the clutch torque; the temperature and the
+dissipated power (a driveline clutch: its slip and temperature); then each state as a lane
+of its own. A driveline has its shaft speeds first, then these rows per clutch. Engagement
+starts, locks, unlocks, faults, fault clearings, ends of fill, first torques and recorded
+requests of runs[0] are marked as vertical lines (whole kinds, at most MAX_MARKER_LINES in
+all) and every one as a tick on the events lane at the bottom. Legends sit in a column of
+their own beside the panels. A second run (compare) is overlaid, thinner and lighter, and
+each run is labelled by its bag's name.
+"""
+
+from collections import defaultdict
 from pathlib import Path
 from typing import NamedTuple
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only, no display needed
-import matplotlib.pyplot as plt
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
-from clutch_sim.analysis.review import ActuatorTrace, actuator_traces
-from clutch_sim.analysis.summary import DrivelineSummaryBuilder, RunSummary
+from clutch_sim.analysis.figure_data import ActuatorMarks, FigureRun
 from clutch_sim.bag import BagError
-from clutch_sim.model.driveline import DrivelineSample
-from clutch_sim.model.plant import Sample
 
-STATE_FIELDS = (("locked", "C0"), ("engaged", "C1"), ("faulted", "C3"))
-# An actuator panel's scales: bar and mm.
+# Okabe and Ito's palette, told apart with the common colour-vision deficiencies.
+OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky blue": "#56B4E9",
+             "bluish green": "#009E73", "yellow": "#F0E442", "blue": "#0072B2",
+             "vermillion": "#D55E00", "reddish purple": "#CC79A7"}
+# The k-th curve of a panel (its left axis first, then its right): a colour and a line
+# style of its own, so the curves stay apart in greyscale too. No yellow: too pale on white.
+CURVE_COLOURS = tuple(OKABE_ITO[name] for name in (
+    "blue", "orange", "bluish green", "vermillion", "reddish purple", "sky blue", "black"))
+CURVE_STYLES = ("-", "--", "-.", ":")
+# runs[0] and the compared run: the same colours and styles, the compared one thinner and
+# lighter.
+RUN_STYLES = ({"linewidth": 1.4}, {"linewidth": 0.9, "alpha": 0.6})
+STATES = {"locked": OKABE_ITO["bluish green"], "engaged": OKABE_ITO["blue"],
+          "faulted": OKABE_ITO["vermillion"]}
+# The marker kinds: (colour, line style), in the order they are chosen for the few lines.
+MARKER_STYLES = {
+    "fault": (OKABE_ITO["vermillion"], "-"),
+    "fault cleared": (OKABE_ITO["vermillion"], ":"),
+    "request": (OKABE_ITO["black"], "-."),
+    "lock": (OKABE_ITO["bluish green"], "--"),
+    "unlock": (OKABE_ITO["reddish purple"], "--"),
+    "end of fill": (OKABE_ITO["blue"], "-."),
+    "first torque": (OKABE_ITO["orange"], "-."),
+    "engagement start": (OKABE_ITO["sky blue"], ":"),
+}
+MAX_MARKER_LINES = 30  # more would hide the curves; every marker is on the events lane
 BAR_PER_PA = 1e-5
 MM_PER_M = 1e3
-# Its markers: (label, color, line style).
-FILL_END_STYLE = ("end of fill", "tab:purple", "-")
-FIRST_TORQUE_STYLE = ("first torque", "tab:brown", "--")
+KW_PER_W = 1e-3
+# Layout, inches: the figure's width, a panel's and a lane's height, an events lane row's.
+WIDTH_IN = 12.0
+PANEL_HEIGHT_IN = 2.4
+LANE_HEIGHT_IN = 0.45
+EVENT_ROW_HEIGHT_IN = 0.25
+DPI = 90
 
 
-class _Panels(NamedTuple):
-    speeds: object
-    force: object
-    torque: object  # right axis of the force panel
-    temperature: object
-    power: object  # right axis of the temperature panel
-    states: object
+class Curve(NamedTuple):
+    signal: str  # the clutch's signal without its prefix (a shaft's: its full name)
+    label: str
+    scale: float = 1.0
+    step: bool = False  # a held value (a command), drawn as steps
 
 
-def _panels(figure_axes) -> _Panels:
-    speeds, force, temperature, states = figure_axes
-    return _Panels(speeds, force, force.twinx(), temperature, temperature.twinx(), states)
+class Panel(NamedTuple):
+    clutch: str | None  # whose signals and markers: '' or a clutch; None: shafts, requests only
+    ylabel: str
+    left: tuple[Curve, ...]
+    right_ylabel: str = ""
+    right: tuple[Curve, ...] = ()
+    actuator: ActuatorMarks | None = None  # an actuator panel: drawn of runs with that model
 
 
-def _draw_run(panels: _Panels, samples: list[Sample], label: str, style: str) -> None:
-    def series(field: str, scale: float = 1.0) -> list[float]:
-        return [float(getattr(s, field)) * scale for s in samples]
-
-    time_s = series("time_s")
-    panels.speeds.plot(time_s, series("base_speed_rad_s"), style, color="C0",
-                       label=f"base speed{label}")
-    panels.speeds.plot(time_s, series("follower_speed_rad_s"), style, color="C1",
-                       label=f"follower speed{label}")
-    panels.speeds.plot(time_s, series("slip_rad_s"), style, color="C2", label=f"slip{label}")
-    panels.force.plot(time_s, series("normal_force_n"), style, color="C3",
-                      label=f"normal force{label}")
-    panels.torque.plot(time_s, series("clutch_torque_nm"), style, color="C4",
-                       label=f"clutch torque{label}")
-    panels.temperature.plot(time_s, series("temperature_k"), style, color="C5",
-                            label=f"temperature{label}")
-    panels.power.plot(time_s, series("power_w", 1e-3), style, color="C6",
-                      label=f"dissipated power{label}")
-    for offset, (field, color) in enumerate(STATE_FIELDS):
-        panels.states.step(time_s, [1.1 * offset + v for v in series(field)], style,
-                           where="post", color=color, label=f"{field}{label}")
+class Lane(NamedTuple):
+    clutch: str
+    state: str  # a key of STATES
 
 
-def _mark_events(panels: _Panels, summary: RunSummary) -> None:
-    _mark(summary, (panels.speeds, panels.force, panels.temperature, panels.states))
+class Marker(NamedTuple):
+    time_s: float
+    kind: str  # a key of MARKER_STYLES
+    clutch: str | None  # None: a request, marked on every panel
+    row: str  # its row on the events lane
 
 
-def _mark(summary: RunSummary, axes) -> None:
-    """Engagement starts, locks and faults of one clutch as vertical lines."""
-    for axis in axes:
-        for engagement in summary.engagements:
-            axis.axvline(engagement.start_s, color="0.4", linestyle=":", linewidth=1)
-            if engagement.lock_s is not None:
-                axis.axvline(engagement.lock_s, color="green", linestyle="--", linewidth=1)
-        for fault_s in summary.fault_times_s:
-            axis.axvline(fault_s, color="red", linestyle="-.", linewidth=1)
+def _prefix(clutch: str | None) -> str:
+    return f"{clutch}/" if clutch else ""
 
 
-class _ActuatorAxes(NamedTuple):
-    main: object  # the command and its response: pressure [bar] or travel [mm]
-    stroke: object | None  # a hydraulic actuator's piston stroke [mm], right axis
+def _named(clutch: str | None, what: str) -> str:
+    return f"{clutch} {what}" if clutch else what
 
 
-def _actuator_axes(axis, trace: ActuatorTrace) -> _ActuatorAxes:
-    return _ActuatorAxes(axis, axis.twinx() if trace.model == "hydraulic" else None)
+def _actuator_panel(marks: ActuatorMarks) -> Panel:
+    command = marks.command_name.replace("_", " ")
+    if marks.model == "hydraulic":
+        return Panel(marks.clutch, "pressure [bar]", (
+            Curve("command", command, BAR_PER_PA, step=True),
+            Curve("actuator_pressure", "chamber pressure", BAR_PER_PA),
+            Curve("kiss_pressure", "kiss pressure", BAR_PER_PA)),
+            "piston stroke [mm]", (Curve("actuator_position", "piston stroke", MM_PER_M),),
+            actuator=marks)
+    return Panel(marks.clutch, "travel [mm]", (
+        Curve("command", command, MM_PER_M, step=True),
+        Curve("actuator_position", "travel", MM_PER_M),
+        Curve("kiss_point", "kiss point", MM_PER_M)), actuator=marks)
 
 
-def _draw_actuator(axes: _ActuatorAxes, trace: ActuatorTrace, label: str, style: str) -> None:
-    """The command held (a step), the response and the kiss point of one clutch's actuator."""
-    def series(name: str, scale: float) -> list[float]:
-        return [value * scale for value in trace.signals[name]]
-
-    name = f"{trace.clutch} " if trace.clutch else ""
-    if axes.stroke is None:  # electromechanical: travel
-        response, kiss, scale = "travel", "kiss point", MM_PER_M
-        response_series, kiss_series = series("actuator_position", scale), series(
-            "kiss_point", scale)
-    else:
-        response, kiss, scale = "chamber pressure", "kiss pressure", BAR_PER_PA
-        response_series, kiss_series = series("actuator_pressure", scale), series(
-            "kiss_pressure", scale)
-        axes.stroke.plot(trace.time_s, series("actuator_position", MM_PER_M), style,
-                         color="C2", linewidth=1, alpha=0.7,
-                         label=f"{name}piston stroke{label}")
-    axes.main.step(trace.time_s, [value * scale for value in trace.command], style,
-                   where="post", color="C0",
-                   label=f"{name}{trace.command_name.replace('_', ' ')}{label}")
-    axes.main.plot(trace.time_s, response_series, style, color="C1",
-                   label=f"{name}{response}{label}")
-    axes.main.plot(trace.time_s, kiss_series, style if label else ":", color="k",
-                   linewidth=1, label=f"{name}{kiss}{label}")
+def _clutch_rows(run: FigureRun, clutch: str, second_panel: Panel) -> list:
+    """A clutch's actuator panel (if it has an actuator model), its normal force and torque,
+    `second_panel`, and its state lanes."""
+    actuators = [_actuator_panel(marks) for marks in run.actuators if marks.clutch == clutch]
+    force = Panel(clutch, "normal force [N]", (Curve("applied_normal_force", "normal force"),),
+                  "clutch torque [N m]", (Curve("clutch_torque", "clutch torque"),))
+    return [*actuators, force, second_panel, *(Lane(clutch, state) for state in STATES)]
 
 
-def _finish_actuator(axes: _ActuatorAxes, trace: ActuatorTrace) -> None:
-    """The end of fill and the first torque marked, the axes labelled."""
-    for times_s, (what, color, line_style) in ((trace.fill_ends_s, FILL_END_STYLE),
-                                              (trace.first_torques_s, FIRST_TORQUE_STYLE)):
-        for time_s in times_s:
-            axes.main.axvline(time_s, color=color, linestyle=line_style, linewidth=1.2,
-                              label=f"{what} ({time_s:.3f} s)")
-    axes.main.set_ylabel("pressure [bar]" if axes.stroke is not None else "travel [mm]")
-    handles, labels = axes.main.get_legend_handles_labels()
-    if axes.stroke is not None:
-        axes.stroke.set_ylabel("piston stroke [mm]")
-        more_handles, more_labels = axes.stroke.get_legend_handles_labels()
-        handles, labels = handles + more_handles, labels + more_labels
-    axes.main.legend(handles, labels, loc="center right", fontsize="small")
-
-
-def _same_clutch(trace: ActuatorTrace, others: list[ActuatorTrace]) -> ActuatorTrace | None:
-    """The trace of the same clutch and actuator model among `others`, if any."""
-    return next((other for other in others if (other.clutch, other.model)
-                 == (trace.clutch, trace.model)), None)
-
-
-def _draw_actuators(axes: list[_ActuatorAxes], traces: list[ActuatorTrace],
-                    other: tuple[str, list[ActuatorTrace]] | None) -> None:
-    """Each trace into its axes, the other run's of the same clutch overlaid (dashed)."""
-    for trace_axes, trace in zip(axes, traces, strict=True):
-        _draw_actuator(trace_axes, trace, "", "-")
-        overlay = _same_clutch(trace, other[1]) if other else None
-        if overlay is not None:
-            _draw_actuator(trace_axes, overlay, f" ({other[0]})", "--")
-        _finish_actuator(trace_axes, trace)
-
-
-def review_figure(title: str, samples: list[Sample], summary: RunSummary,
-                  other: tuple[str, list[Sample]] | None = None,
-                  actuators: list[ActuatorTrace] = (),
-                  other_actuators: list[ActuatorTrace] = ()) -> Figure:
-    """The single clutch's figure; with an actuator model (`actuators`: its trace), its
-    panel after the speeds."""
-    actuators = list(actuators)
-    figure, figure_axes = plt.subplots(4 + len(actuators), 1, sharex=True,
-                                       figsize=(11, 11 + 2.75 * len(actuators)))
-    figure_axes = list(figure_axes)
-    actuator_axes = [_actuator_axes(figure_axes.pop(1), trace) for trace in actuators]
-    panels = _panels(figure_axes)
-    _draw_run(panels, samples, "", "-")
-    if other is not None:
-        _draw_run(panels, other[1], f" ({other[0]})", "--")
-    _draw_actuators(actuator_axes, actuators,
-                    (other[0], list(other_actuators)) if other is not None else None)
-    _mark_events(panels, summary)
-    panels.speeds.set_ylabel("speed [rad/s]")
-    panels.force.set_ylabel("normal force [N]")
-    panels.torque.set_ylabel("clutch torque [N m]")
-    panels.temperature.set_ylabel("temperature [K]")
-    panels.power.set_ylabel("dissipated power [kW]")
-    panels.states.set_yticks([0.5, 1.6, 2.7], [field for field, _ in STATE_FIELDS])
-    panels.states.set_xlabel("simulated time [s]")
-    for axis, corner in ((panels.speeds, "upper right"), (panels.force, "upper left"),
-                         (panels.torque, "upper right"), (panels.temperature, "upper left"),
-                         (panels.power, "upper right"), (panels.states, "upper right")):
-        axis.legend(loc=corner, fontsize="small")
-    panels.speeds.set_title(f"{title}   (dotted: engagement start, dashed green: lock, "
-                            "dash-dot red: fault)", fontsize="medium")
-    figure.tight_layout()
-    return figure
-
-
-def _save(figure: Figure, path: str | Path) -> Path:
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
-    return Path(path)
-
-
-def write_review_plot(path: str | Path, title: str, samples: list[Sample], summary: RunSummary,
-                      other: tuple[str, list[Sample]] | None = None,
-                      actuators: list[ActuatorTrace] = (),
-                      other_actuators: list[ActuatorTrace] = ()) -> Path:
-    """Write the figure to `path` (PNG, or any format matplotlib knows by its suffix)."""
-    return _save(review_figure(title, samples, summary, other, actuators, other_actuators),
-                 path)
-
-
-def driveline_review_figure(title: str, samples: list[DrivelineSample],
-                            summaries: DrivelineSummaryBuilder,
-                            other: tuple[str, list[DrivelineSample]] | None = None,
-                            actuators: list[ActuatorTrace] = (),
-                            other_actuators: list[ActuatorTrace] = ()) -> Figure:
-    """A driveline's figure: every shaft speed, then per clutch its actuator model (if it has
-    one: `actuators`, the traces by clutch name), its normal force and torque, and its slip
-    and temperature, with its engagement events."""
-    by_clutch = {trace.clutch: trace for trace in actuators}
-    clutch_actuators = [by_clutch.get(name) for name, _, _ in summaries.clutches]
-    rows = 1 + 2 * len(clutch_actuators) + len(by_clutch)
-    figure, axes = plt.subplots(rows, 1, sharex=True, figsize=(11, 2.6 * rows))
-    # Each clutch's rows: (its actuator's axes or None, force row, slip row).
-    clutch_axes, row = [], 1
-    for trace in clutch_actuators:
-        actuator_axes = None if trace is None else _actuator_axes(axes[row], trace)
-        row += trace is not None
-        clutch_axes.append((actuator_axes, axes[row], axes[row + 1]))
-        row += 2
-    runs = [(samples, "", "-")] + ([(other[1], f" ({other[0]})", "--")] if other else [])
-    twins = [(force_axis.twinx(), slip_axis.twinx()) for _, force_axis, slip_axis in clutch_axes]
-    for run_samples, label, style in runs:
-        time_s = [s.time_s for s in run_samples]
-        for i, name in enumerate(summaries.shaft_names):
-            axes[0].plot(time_s, [s.shafts[i].speed_rad_s for s in run_samples], style,
-                         color=f"C{i}", label=f"{name}{label}")
-        for k, (name, _, _) in enumerate(summaries.clutches):
-            def series(field: str, index: int = k, data=run_samples) -> list[float]:
-                return [float(getattr(s.clutches[index], field)) for s in data]
-            _, force_axis, slip_axis = clutch_axes[k]
-            torque_axis, temperature_axis = twins[k]
-            force_axis.plot(time_s, series("normal_force_n"), style, color="C3",
-                            label=f"{name} normal force{label}")
-            torque_axis.plot(time_s, series("clutch_torque_nm"), style, color="C4",
-                             label=f"{name} clutch torque{label}")
-            slip_axis.plot(time_s, series("slip_rad_s"), style, color="C2",
-                           label=f"{name} slip{label}")
-            temperature_axis.plot(time_s, series("temperature_k"), style, color="C5",
-                                  label=f"{name} temperature{label}")
-    drawn = [(trace_axes, trace) for (trace_axes, _, _), trace
-             in zip(clutch_axes, clutch_actuators, strict=True) if trace is not None]
-    _draw_actuators([trace_axes for trace_axes, _ in drawn], [trace for _, trace in drawn],
-                    (other[0], list(other_actuators)) if other is not None else None)
-    axes[0].set_ylabel("speed [rad/s]")
-    axes[0].legend(loc="upper right", fontsize="small")
-    for k, builder in enumerate(summaries.builders):
-        _, force_axis, slip_axis = clutch_axes[k]
-        _mark(builder.summary, (force_axis, slip_axis))
-        force_axis.set_ylabel("normal force [N]")
-        twins[k][0].set_ylabel("clutch torque [N m]")
-        slip_axis.set_ylabel("slip [rad/s]")
-        twins[k][1].set_ylabel("temperature [K]")
-        for axis, corner in ((force_axis, "upper left"), (twins[k][0], "upper right"),
-                             (slip_axis, "upper left"), (twins[k][1], "upper right")):
-            axis.legend(loc=corner, fontsize="small")
-    axes[-1].set_xlabel("simulated time [s]")
-    axes[0].set_title(f"{title}   (dotted: engagement start, dashed green: lock, dash-dot "
-                      "red: fault)", fontsize="medium")
-    figure.tight_layout()
-    return figure
-
-
-def write_driveline_review_plot(path: str | Path, title: str, samples: list[DrivelineSample],
-                                summaries: DrivelineSummaryBuilder,
-                                other: tuple[str, list[DrivelineSample]] | None = None,
-                                actuators: list[ActuatorTrace] = (),
-                                other_actuators: list[ActuatorTrace] = ()) -> Path:
-    """Write a driveline's figure to `path`."""
-    return _save(driveline_review_figure(title, samples, summaries, other, actuators,
-                                         other_actuators), path)
-
-
-def run_figure(title: str, run, result, other=None) -> Figure:
-    """The figure of a recorded run (`result` its Review) for either kind of plant, with
-    `other` (name, RecordedRun) overlaid when it is the same plant."""
+def _rows(run: FigureRun) -> list:
     driveline = run.params.driveline
-    if other is not None:
-        other_driveline = other[1].params.driveline
-        if (driveline is None) != (other_driveline is None) or (driveline is not None and (
-                [s.name for s in other_driveline.shafts] != [s.name for s in driveline.shafts]
-                or [c.name for c in other_driveline.clutches]
-                != [c.name for c in driveline.clutches])):
-            raise BagError(f"--compare {other[0]}: not the same plant as {title} (shafts and "
-                           "clutches differ), so it cannot be overlaid")
-    other_actuators = actuator_traces(other[1]) if other else []
     if driveline is None:
-        overlay = (other[0], other[1].samples()) if other else None
-        return review_figure(title, run.samples(), result.summary, overlay, result.actuators,
-                             other_actuators)
-    overlay = (other[0], other[1].driveline_samples()) if other else None
-    return driveline_review_figure(title, run.driveline_samples(), result.driveline, overlay,
-                                   result.actuators, other_actuators)
+        speeds = Panel("", "speed [rad/s]", (Curve("base_speed", "base speed"),
+                                             Curve("follower_speed", "follower speed"),
+                                             Curve("slip", "slip")))
+        heat = Panel("", "temperature [°C]", (Curve("temperature_c", "temperature"),),
+                     "dissipated power [kW]", (Curve("power", "dissipated power", KW_PER_W),))
+        return [speeds, *_clutch_rows(run, "", heat)]
+    rows = [Panel(None, "speed [rad/s]",
+                  tuple(Curve(f"{shaft.name}.speed", shaft.name) for shaft in driveline.shafts))]
+    for clutch in driveline.clutches:
+        slip = Panel(clutch.name, "slip [rad/s]", (Curve("slip", "slip"),),
+                     "temperature [°C]", (Curve("temperature_c", "temperature"),))
+        rows += _clutch_rows(run, clutch.name, slip)
+    return rows
 
 
-def write_run_plot(path: str | Path, title: str, run, result, other=None) -> Path:
-    """Write run_figure to `path`."""
-    return _save(run_figure(title, run, result, other), path)
+def _markers(run: FigureRun) -> list[Marker]:
+    """Every instant to mark, clutch by clutch, then the recorded requests."""
+    markers = []
+
+    def add(clutch: str, kind: str, times_s) -> None:
+        markers.extend(Marker(t, kind, clutch, _named(clutch, kind)) for t in times_s)
+
+    for clutch, summary in run.summaries.items():
+        add(clutch, "engagement start", [e.start_s for e in summary.engagements])
+        add(clutch, "lock", summary.lock_times_s)
+        add(clutch, "unlock", summary.unlock_times_s)
+        add(clutch, "fault", summary.fault_times_s)
+        add(clutch, "fault cleared", summary.fault_cleared_times_s)
+    for marks in run.actuators:
+        add(marks.clutch, "end of fill", marks.fill_ends_s)
+        add(marks.clutch, "first torque", marks.first_torques_s)
+    markers += [Marker(t, "request", None, action) for t, action in run.events_s]
+    return markers
+
+
+def _marker_lines(markers: list[Marker]) -> list[Marker]:
+    """The markers drawn as lines: kind by kind in MARKER_STYLES' order (faults and requests
+    before locks), a kind only if all of it fits within MAX_MARKER_LINES."""
+    by_kind = defaultdict(list)
+    for marker in markers:
+        by_kind[marker.kind].append(marker)
+    lines = []
+    for kind in MARKER_STYLES:
+        if len(lines) + len(by_kind[kind]) <= MAX_MARKER_LINES:
+            lines += by_kind[kind]
+    return lines
+
+
+def _same_plant(run: FigureRun, other: FigureRun) -> bool:
+    mine, theirs = run.params.driveline, other.params.driveline
+    if mine is None or theirs is None:
+        return mine is None and theirs is None
+    return ([s.name for s in mine.shafts] == [s.name for s in theirs.shafts]
+            and [c.name for c in mine.clutches] == [c.name for c in theirs.clutches])
+
+
+def _has_actuator(run: FigureRun, marks: ActuatorMarks) -> bool:
+    return any((a.clutch, a.model) == (marks.clutch, marks.model) for a in run.actuators)
+
+
+def _draw_panel(axis, panel: Panel, runs: list[FigureRun]) -> list:
+    """The panel's curves of every run that has them; the lines drawn, for the legend."""
+    right = axis.twinx() if panel.right else None
+    sides = [(curve, axis) for curve in panel.left] + [(curve, right) for curve in panel.right]
+    handles = []
+    for index, run in enumerate(runs):
+        if panel.actuator is not None and not _has_actuator(run, panel.actuator):
+            continue
+        for k, (curve, side) in enumerate(sides):
+            name = _prefix(panel.clutch) + curve.signal
+            if name not in run.series.names:
+                continue
+            time_s, value = run.series.series(name)
+            label = _named(panel.clutch, curve.label)
+            [line] = side.plot(time_s, value * curve.scale,
+                               color=CURVE_COLOURS[k % len(CURVE_COLOURS)],
+                               linestyle=CURVE_STYLES[k % len(CURVE_STYLES)],
+                               drawstyle="steps-post" if curve.step else "default",
+                               label=label + (f" ({run.label})" if len(runs) > 1 else ""),
+                               **RUN_STYLES[index])
+            handles.append(line)
+    axis.set_ylabel(panel.ylabel)
+    if right is not None:
+        right.set_ylabel(panel.right_ylabel)
+    return handles
+
+
+def _draw_marker_lines(axis, panel: Panel, lines: list[Marker]) -> None:
+    """The marker lines of the panel's clutch, and the requests."""
+    for marker in lines:
+        if marker.clutch is None or marker.clutch == panel.clutch:
+            colour, style = MARKER_STYLES[marker.kind]
+            axis.axvline(marker.time_s, color=colour, linestyle=style, linewidth=1.0,
+                         label=marker.kind)
+
+
+def _draw_lane(axis, lane: Lane, runs: list[FigureRun]) -> list:
+    """One state as steps between its false and true ticks, filled where true (runs[0])."""
+    colour, handles = STATES[lane.state], []
+    for index, run in enumerate(runs):
+        name = _prefix(lane.clutch) + lane.state
+        if name not in run.series.names:
+            continue
+        time_s, value = run.series.series(name)
+        [line] = axis.plot(time_s, value, drawstyle="steps-post", color=colour,
+                           label=run.label, **RUN_STYLES[index])
+        handles.append(line)
+        if index == 0:
+            axis.fill_between(time_s, value, step="post", color=colour, alpha=0.25,
+                              linewidth=0)
+    axis.set_yticks([0.0, 1.0], ["false", "true"])
+    axis.set_ylim(-0.25, 1.25)
+    axis.set_ylabel(_named(lane.clutch, lane.state), rotation=0, ha="right", va="center")
+    return handles
+
+
+def _draw_events(axis, markers: list[Marker], label: str) -> list:
+    """Every marker (of the run `label`, '' alone) as a tick on its row; the legend handles
+    of the kinds present."""
+    by_row = defaultdict(list)
+    for marker in markers:
+        by_row[marker.row].append(marker)
+    for row, of_row in enumerate(by_row.values()):
+        colour, _ = MARKER_STYLES[of_row[0].kind]
+        axis.vlines([m.time_s for m in of_row], row - 0.35, row + 0.35, colors=colour,
+                    linewidth=1.0)
+    axis.set_yticks(range(len(by_row)), list(by_row))
+    axis.set_ylim(len(by_row) - 0.5, -0.5)  # the first row on top
+    axis.set_ylabel(f"events ({label})" if label else "events")
+    kinds = dict.fromkeys(marker.kind for marker in markers)
+    return [Line2D([], [], color=MARKER_STYLES[kind][0], linestyle=MARKER_STYLES[kind][1],
+                   label=kind) for kind in MARKER_STYLES if kind in kinds]
+
+
+def _title(title: str, markers: list[Marker], lines: list[Marker]) -> str:
+    if len(lines) == len(markers):
+        return title
+    drawn = {marker.kind for marker in lines}
+    ticked = [kind for kind in MARKER_STYLES
+              if kind not in drawn and any(m.kind == kind for m in markers)]
+    return (f"{title}\n{len(lines)} of {len(markers)} markers drawn as lines; "
+            f"{', '.join(ticked)}: ticks on the events lane only")
+
+
+def _heights_in(rows: list, event_rows: int) -> list[float]:
+    heights = [PANEL_HEIGHT_IN if isinstance(row, Panel) else LANE_HEIGHT_IN for row in rows]
+    if event_rows:
+        heights.append(max(1.6, EVENT_ROW_HEIGHT_IN * event_rows))  # room for its legend
+    return heights
+
+
+def _check_comparable(runs: list[FigureRun]) -> None:
+    for other in runs[1:]:
+        if not _same_plant(runs[0], other):
+            raise BagError(f"--compare {other.label}: not the same plant as {runs[0].label} "
+                           "(shafts and clutches differ), so it cannot be overlaid")
+
+
+def _draw_rows(data_axes: list, rows: list, runs: list[FigureRun],
+               lines: list[Marker]) -> list[tuple[int, list]]:
+    """Every panel and lane into its axes; (row, legend handles) of those with a legend."""
+    legends = []
+    for i, (axis, row) in enumerate(zip(data_axes, rows, strict=True)):
+        if isinstance(row, Panel):
+            legends.append((i, _draw_panel(axis, row, runs)))
+            _draw_marker_lines(axis, row, lines)
+        else:
+            handles = _draw_lane(axis, row, runs)
+            if len(runs) > 1 and row.state == next(iter(STATES)):  # a clutch's first lane
+                legends.append((i, handles))
+    return legends
+
+
+def run_figure(runs: list[FigureRun], title: str) -> Figure:
+    """The figure of runs[0], runs[1] (if given) overlaid; raises BagError if runs[1] is
+    not the same plant (other shafts or clutches)."""
+    _check_comparable(runs)
+    run = runs[0]
+    rows, markers = _rows(run), _markers(run)
+    lines = _marker_lines(markers)
+    event_rows = len({marker.row for marker in markers})
+    heights = _heights_in(rows, event_rows)
+    figure = Figure(figsize=(WIDTH_IN, sum(heights) + 0.8), layout="constrained")
+    # The panels in the wide column, each one's legend beside it, off the data.
+    grid = figure.add_gridspec(len(heights), 2, width_ratios=(4.5, 1.0),
+                               height_ratios=heights)
+    first = figure.add_subplot(grid[0, 0])
+    data_axes = [first] + [figure.add_subplot(grid[i, 0], sharex=first)
+                           for i in range(1, len(heights))]
+    legends = _draw_rows(data_axes[:len(rows)], rows, runs, lines)
+    if event_rows:
+        compared = run.label if len(runs) > 1 else ""
+        legends.append((len(rows), _draw_events(data_axes[-1], markers, compared)))
+    for i, handles in legends:
+        if handles:
+            legend_axis = figure.add_subplot(grid[i, 1])
+            legend_axis.axis("off")
+            legend_axis.legend(handles=handles, loc="upper left", borderaxespad=0.0,
+                               fontsize="small")
+    for axis in data_axes[:-1]:
+        axis.tick_params(labelbottom=False)
+    start_s, end_s = min(r.series.start_s for r in runs), max(r.series.end_s for r in runs)
+    if end_s > start_s:  # (a one-sample run keeps matplotlib's margins)
+        first.set_xlim(start_s, end_s)
+    data_axes[-1].set_xlabel("simulated time [s]")
+    figure.suptitle(_title(title, markers, lines))
+    return figure
+
+
+def image_formats() -> list[str]:
+    """The image file extensions the figure can be written as (without the dot)."""
+    return sorted(FigureCanvasAgg.get_supported_filetypes())
+
+
+def check_image_path(path: str | Path) -> None:
+    """Raise ValueError (one line) if `path`'s extension is not an image format we write."""
+    formats = image_formats()
+    suffix = Path(path).suffix
+    if suffix.lower().lstrip(".") not in formats:
+        raise ValueError(f"{path}: unknown image extension {suffix or '(none)'} (supported: "
+                         f"{', '.join('.' + name for name in formats)})")
+
+
+def write_run_plot(path: str | Path, runs: list[FigureRun], title: str) -> Path:
+    """Write run_figure to `path`, in the format its extension names (check_image_path)."""
+    check_image_path(path)
+    run_figure(runs, title).savefig(path, dpi=DPI)
+    return Path(path)

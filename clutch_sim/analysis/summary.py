@@ -2,6 +2,8 @@
 
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 from clutch_sim.config.driveline import Driveline
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
@@ -46,14 +48,44 @@ class RunSummary:
         return result
 
 
+@dataclass
+class ClutchSeries:
+    """One clutch's samples of a block, as arrays of equal length."""
+
+    time_s: np.ndarray
+    locked: np.ndarray  # bool
+    engaged: np.ndarray  # bool
+    faulted: np.ndarray  # bool
+    temperature_k: np.ndarray
+    heat_j: np.ndarray
+    power_w: np.ndarray
+    base_speed_rad_s: np.ndarray
+    follower_speed_rad_s: np.ndarray
+
+    @classmethod
+    def of(cls, samples: list[Sample]) -> "ClutchSeries":
+        return cls(*(np.array([getattr(sample, name) for sample in samples])
+                     for name in cls.__dataclass_fields__))
+
+
 class SummaryBuilder:
-    """Feed every published sample in order; `summary` is up to date after each."""
+    """Feed the published samples in order, a block of arrays at a time (`add_block`) or one
+    by one (`add`, buffered into blocks); `summary` is up to date whenever it is read."""
+
+    BUFFERED_SAMPLES = 4096
 
     def __init__(self):
-        self.summary = RunSummary()
-        self._previous: Sample | None = None
-        self._open: Engagement | None = None
+        self._summary = RunSummary()
+        self._started = False
         self._start_time_s = 0.0
+        self._flags = {"locked": False, "faulted": False, "slipping": False}
+        self._open: Engagement | None = None
+        self._buffer: list[Sample] = []
+
+    @property
+    def summary(self) -> RunSummary:
+        self._flush()
+        return self._summary
 
     @property
     def duration_s(self) -> float:
@@ -63,49 +95,88 @@ class SummaryBuilder:
         return format_summary(self.summary)
 
     def add(self, sample: Sample) -> None:
-        summary, previous = self.summary, self._previous
-        if previous is None:
-            self._start_time_s = sample.time_s
-            summary.peak_temperature_k = sample.temperature_k
-        else:
-            self._note_transitions(previous, sample)
-        self._track_engagement(sample)
-        summary.duration_s = sample.time_s - self._start_time_s
-        summary.peak_temperature_k = max(summary.peak_temperature_k, sample.temperature_k)
-        summary.final_temperature_k = sample.temperature_k
-        summary.heat_j = sample.heat_j
-        summary.final_base_speed_rad_s = sample.base_speed_rad_s
-        summary.final_follower_speed_rad_s = sample.follower_speed_rad_s
-        self._previous = sample
+        self._buffer.append(sample)
+        if len(self._buffer) >= self.BUFFERED_SAMPLES:
+            self._flush()
 
-    def _note_transitions(self, previous: Sample, sample: Sample) -> None:
-        summary = self.summary
-        if sample.locked and not previous.locked:
-            summary.lock_times_s.append(sample.time_s)
-        if previous.locked and not sample.locked:
-            summary.unlock_times_s.append(sample.time_s)
-        if sample.faulted and not previous.faulted:
-            summary.fault_times_s.append(sample.time_s)
-        if previous.faulted and not sample.faulted:
-            summary.fault_cleared_times_s.append(sample.time_s)
+    def _flush(self) -> None:
+        if self._buffer:
+            samples, self._buffer = self._buffer, []
+            self.add_block(ClutchSeries.of(samples))
 
-    def _track_engagement(self, sample: Sample) -> None:
-        slipping_under_load = sample.engaged and not sample.locked
-        engagement = self._open
-        if engagement is None:
-            if slipping_under_load:
-                engagement = Engagement(start_s=sample.time_s, _start_heat_j=sample.heat_j)
-                self._open = engagement
-                self.summary.engagements.append(engagement)
+    def add_block(self, series: ClutchSeries) -> None:
+        if not len(series.time_s):
             return
-        engagement.slip_energy_j = sample.heat_j - engagement._start_heat_j
-        engagement.peak_slip_power_w = max(engagement.peak_slip_power_w, sample.power_w)
-        if sample.locked:
-            engagement.lock_s = engagement.end_s = sample.time_s
-            self._open = None
-        elif not sample.engaged:
-            engagement.end_s = sample.time_s
-            self._open = None
+        self._flush()
+        summary = self._summary
+        if not self._started:
+            self._started = True
+            self._start_time_s = float(series.time_s[0])
+            summary.peak_temperature_k = float(series.temperature_k[0])
+            self._flags["locked"] = bool(series.locked[0])
+            self._flags["faulted"] = bool(series.faulted[0])
+        time_s = series.time_s
+        summary.lock_times_s += self._rises("locked", series.locked, time_s)
+        summary.unlock_times_s += self._falls("locked", series.locked, time_s)
+        summary.fault_times_s += self._rises("faulted", series.faulted, time_s)
+        summary.fault_cleared_times_s += self._falls("faulted", series.faulted, time_s)
+        self._flags["locked"], self._flags["faulted"] = (bool(series.locked[-1]),
+                                                         bool(series.faulted[-1]))
+        self._track_engagements(series)
+        summary.duration_s = float(time_s[-1]) - self._start_time_s
+        summary.peak_temperature_k = max(summary.peak_temperature_k,
+                                         float(series.temperature_k.max()))
+        summary.final_temperature_k = float(series.temperature_k[-1])
+        summary.heat_j = float(series.heat_j[-1])
+        summary.final_base_speed_rad_s = float(series.base_speed_rad_s[-1])
+        summary.final_follower_speed_rad_s = float(series.follower_speed_rad_s[-1])
+
+    def _changes(self, flag: str, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Indices where `values` turns true and where it turns false, the flag's last value
+        before the block counted."""
+        values = values.astype(bool)
+        before = np.concatenate(([self._flags[flag]], values[:-1]))
+        return np.flatnonzero(values & ~before), np.flatnonzero(before & ~values)
+
+    def _rises(self, flag: str, values: np.ndarray, time_s: np.ndarray) -> list[float]:
+        return time_s[self._changes(flag, values)[0]].tolist()
+
+    def _falls(self, flag: str, values: np.ndarray, time_s: np.ndarray) -> list[float]:
+        return time_s[self._changes(flag, values)[1]].tolist()
+
+    def _track_engagements(self, series: ClutchSeries) -> None:
+        """An engagement is a run of samples slipping under load (engaged, not locked): it
+        starts at the run's first sample and ends at the first sample after it (locked
+        there: it locked; else released); its slip energy is the heat from its start on,
+        its peak slip power the largest power after its first sample."""
+        slipping = series.engaged.astype(bool) & ~series.locked.astype(bool)
+        starts, ends = self._changes("slipping", slipping)
+        self._flags["slipping"] = bool(slipping[-1])
+        ends = ends.tolist()
+        if self._open is not None:  # continues from the previous block
+            self._extend(self._open, series, 0, ends.pop(0) if ends else None)
+        for start, end in zip(starts.tolist(), ends + [None] * (len(starts) - len(ends)),
+                              strict=True):
+            engagement = Engagement(start_s=float(series.time_s[start]),
+                                    _start_heat_j=float(series.heat_j[start]))
+            self._summary.engagements.append(engagement)
+            self._extend(engagement, series, start + 1, end)
+
+    def _extend(self, engagement: Engagement, series: ClutchSeries, first: int,
+                end: int | None) -> None:
+        """Samples first..end (to the block's last if `end` is None) of an engagement."""
+        last = len(series.time_s) - 1 if end is None else end
+        if first <= last:
+            engagement.slip_energy_j = float(series.heat_j[last]) - engagement._start_heat_j
+            engagement.peak_slip_power_w = max(engagement.peak_slip_power_w,
+                                               float(series.power_w[first:last + 1].max()))
+        if end is None:
+            self._open = engagement
+            return
+        engagement.end_s = float(series.time_s[end])
+        if series.locked[end]:
+            engagement.lock_s = engagement.end_s
+        self._open = None
 
 
 def format_summary(summary: RunSummary) -> str:
@@ -157,6 +228,12 @@ class DrivelineSummaryBuilder:
         for k, (_, base, follower) in enumerate(self.clutches):
             self.builders[k].add(clutch_view(sample, k, base, follower))
         self.final_speeds_rad_s = [shaft.speed_rad_s for shaft in sample.shafts]
+
+    def add_block(self, clutches: list[ClutchSeries], final_speeds_rad_s: list[float]) -> None:
+        """A block of every clutch's series (as listed; speeds of its own shafts)."""
+        for builder, series in zip(self.builders, clutches, strict=True):
+            builder.add_block(series)
+        self.final_speeds_rad_s = final_speeds_rad_s
 
     @property
     def duration_s(self) -> float:

@@ -5,6 +5,8 @@ import argparse
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.resimulate import resimulate
 from clutch_sim.config.params_file import parameter_values, read_yaml
+from msg_adapters.cli.interrupt import StopBetweenTicks
+from msg_adapters.cli.progress import ProgressBar
 
 HELP = "re-run a recording's inputs through a fresh plant and compare"
 
@@ -19,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    recorded = load_run(args.bag)
+    recorded = load_run(args.bag, need_parameters="resimulate")
     params = recorded.params
     if args.params:
         params = params.replace(parameter_values(read_yaml(args.params, "parameters file"),
@@ -28,8 +30,18 @@ def run(args: argparse.Namespace) -> int:
     if args.record:
         recorder = _start_recorder(args, recorded, params)
         observers.append(recorder.headless_observer())
+    start_s, end_s = recorded.span_s
     try:
-        comparison = resimulate(recorded, params, *observers)
+        with ProgressBar(end_s - start_s, unit="s", quiet=args.quiet,
+                         description=f"resimulate {recorded.bag_dir.name}") as bar, \
+                StopBetweenTicks() as interrupt:
+            comparison = resimulate(recorded, params, *observers, interrupt.observe,
+                                    progress=lambda time_s: bar.advance_to(time_s - start_s))
+    except KeyboardInterrupt:
+        if recorder:  # closed below, before the line is printed
+            raise KeyboardInterrupt(f"the bag {recorder.bag_dir} holds the re-simulated run "
+                                    "up to there") from None
+        raise
     finally:
         if recorder:
             recorder.close()
@@ -51,7 +63,7 @@ def _start_recorder(args, recorded, params):
     from clutch_sim.run.recording_names import RUN_TIME_OFFSET_NS
     from msg_adapters.recorder import Recorder
 
-    info = {**recorded.info, "source": "resimulate", "resimulated_from": str(recorded.bag.path)}
+    info = {**recorded.info, "source": "resimulate", "resimulated_from": str(recorded.bag_dir)}
     for written_by_the_recorder in ("started_at", RUN_TIME_OFFSET_NS):
         info.pop(written_by_the_recorder, None)
     # On the recorded timeline, so the two bags line up.

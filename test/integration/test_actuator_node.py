@@ -11,7 +11,7 @@ import pytest
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.resimulate import resimulate
-from clutch_sim.analysis.review import actuator_traces
+from clutch_sim.analysis.review import review
 from support import CONFIG
 
 PERIOD_S = 0.001
@@ -93,9 +93,11 @@ def test_an_electromechanical_clutch_takes_its_travel_as_a_joint_position(clutch
     assert state.applied_normal_force_n == pytest.approx(1100.0, rel=1e-6)  # the curve at 4 mm
     plant.stop()
     # The review reads the travel back from the recorded joint_commands message.
-    (trace,) = actuator_traces(load_run(plant.bag))
-    assert trace.command_name == "position_command"
-    assert trace.command[0] == 0.0 and trace.command[-1] == 0.004
+    figure = review(load_run(plant.bag), figure=True).figure
+    (marks,) = figure.actuators
+    assert marks.command_name == "position_command"
+    _, held_m = figure.series.series("command")
+    assert held_m[0] == 0.0 and held_m[-1] == 0.004
 
 
 def test_diagnostics_report_the_actuator_phase_and_its_ground_truth(clutch_plant):
@@ -104,8 +106,8 @@ def test_diagnostics_report_the_actuator_phase_and_its_ground_truth(clutch_plant
     plant.step(200)  # filled and clamping by 0.2 s
     time.sleep(2.5)  # /diagnostics goes out once a second of wall time, whatever the stepping
     plant.stop()
-    statuses = [status for recorded in load_run(plant.bag).bag.messages("/diagnostics")
-                for status in recorded.message.status if status.name.endswith(": clutch")]
+    statuses = [status for _, message in load_run(plant.bag).messages("/diagnostics")
+                for status in message.status if status.name.endswith(": clutch")]
     assert statuses, "no diagnostics recorded"
     values = {pair.key: pair.value for pair in statuses[-1].values}
     assert values["actuator_phase"] == "in contact"

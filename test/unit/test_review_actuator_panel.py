@@ -1,17 +1,27 @@
 """The review figure's actuator panels, checked on the matplotlib objects the figure is built
 of: for a clutch with an actuator model, a panel with its command, its response and the kiss
-point as a line, and the end of fill and the first torque at the times the run's CSV gives
-(read here on its own); no panel for an ideal clutch, so an ideal run's figure is as before."""
+point as a line, and the end of fill and the first torque marked where the FigureRun says;
+no panel for an ideal clutch. Each FigureRun is filled from a short headless run of the
+shipped actuator examples, its samples fed to the decimator in blocks as a bag reader would,
+and its marks found from the samples here on their own."""
 
-import csv
+from collections import defaultdict
 
-import matplotlib.pyplot as plt
+import numpy as np
 import pytest
+from test_review_plot import by_ylabel, data_axes
 
-from clutch_sim.analysis.recorded_run import load_run
-from clutch_sim.analysis.review import review
+from clutch_sim.analysis.decimate import MinMaxDecimator
+from clutch_sim.analysis.figure_data import ActuatorMarks, FigureRun
 from clutch_sim.analysis.review_plot import run_figure, write_run_plot
-from msg_adapters.cli.main import main as clutch_sim
+from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder
+from clutch_sim.config.actuator_commands import actuator_command
+from clutch_sim.config.driveline import clutch_prefixes
+from clutch_sim.config.params_file import load_params
+from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.headless import run_scenario
+from clutch_sim.run.scenario import load_scenario, parse_scenario
+from clutch_sim.run.signals import signals
 from support import CONFIG
 
 HYDRAULIC = ("actuators/hydraulic_wet_clutch.yaml",
@@ -22,51 +32,93 @@ IDEAL = ("cone_clutch.yaml", "scenarios/engagement.yaml")
 # The DCT with c1 hydraulic and c2 ideal (its own actuator section overrides the top
 # level's): a launch on c1 alone, 0.4 s.
 C2 = "c2: {base: engine, follower: even, thermal: {mass: 60.0}"
-MIXED_LAUNCH = """duration: 0.4
-inputs:
-  c1/pressure_command: [[0.0, 0.0], [0.001, 8.0e+5], [0.05, 8.0e+5], [0.051, 2.0e+5],
-                        [0.08, 2.0e+5], [0.2, 2.6e+6]]
-  engine/torque: {step: {height: 120.0, start_time: 0.05}}
-"""
-IDEAL_PANEL_LABELS = ["speed [rad/s]", "normal force [N]", "temperature [K]", ""]
+MIXED_LAUNCH = {"duration": 0.4, "inputs": {
+    "c1/pressure_command": [[0.0, 0.0], [0.001, 8.0e+5], [0.05, 8.0e+5], [0.051, 2.0e+5],
+                            [0.08, 2.0e+5], [0.2, 2.6e+6]],
+    "engine/torque": {"step": {"height": 120.0, "start_time": 0.05}}}}
+BLOCK_SAMPLES = 128  # blocks that split the runs mid-column, as a bag's chunks do
+COLUMNS = 4000  # more than the samples: every sample is drawn as it is
 
 
-def record(folder, name: str, params, scenario) -> tuple[list[dict[str, str]], object, object]:
-    """`clutch-sim simulate --csv --record` in this process: the CSV rows, the figure of the
-    recorded run and the run."""
-    out, bag = folder / f"{name}.csv", folder / name
-    assert clutch_sim(["simulate", "--params", str(params), "--scenario", str(scenario),
-                       "--csv", str(out), "--record", str(bag)]) == 0
-    with out.open(newline="") as file:
-        rows = list(csv.DictReader(file))
-    run = load_run(bag)
-    return rows, run_figure(name, run, review(run)), run
+class Recorder:
+    """A tick observer keeping every published signal and, per actuated clutch, the command
+    the plant holds (the last accepted, the headless runner has no timeout)."""
+
+    def __init__(self, params):
+        self.params = params
+        self.held = command_defaults(params)
+        driveline = params.driveline
+        self.shafts = [s.name for s in driveline.shafts] if driveline else []
+        self.clutches = [c.name for c in driveline.clutches] if driveline else []
+        self.summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(
+            driveline)
+        self.time_s: list[float] = []
+        self.values: dict[str, list[float]] = defaultdict(list)
+
+    def __call__(self, tick) -> None:
+        self.held.update(tick.commands)
+        self.summary.add(tick.sample)
+        self.time_s.append(tick.time_s)
+        values = signals(tick.sample, self.shafts, self.clutches, tick.actuators)
+        for prefix, clutch in clutch_prefixes(self.params):
+            if actuator_command(clutch):
+                values[f"{prefix}command"] = self.held[prefix + actuator_command(clutch)]
+        for name, value in values.items():
+            self.values[name].append(value)
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array(self.values[name])
+
+    def figure_run(self, label: str) -> FigureRun:
+        time_s = np.array(self.time_s)
+        series = MinMaxDecimator(time_s[0], time_s[-1], COLUMNS)
+        for start in range(0, time_s.size, BLOCK_SAMPLES):
+            block = slice(start, start + BLOCK_SAMPLES)
+            series.add(time_s[block], {name: self.column(name)[block] for name in self.values})
+        return FigureRun(label, self.params, series, self.summaries(), self.actuator_marks())
+
+    def summaries(self) -> dict:
+        if self.params.driveline is None:
+            return {"": self.summary.summary}
+        return {name: builder.summary for name, builder
+                in zip(self.clutches, self.summary.builders, strict=True)}
+
+    def actuator_marks(self) -> list[ActuatorMarks]:
+        """The end of fill: the actuator reaching its kiss point; the first torque: the
+        clutch becoming engaged."""
+        return [ActuatorMarks(prefix.rstrip("/"), clutch["actuator.model"],
+                              actuator_command(clutch),
+                              self.rises(self.column(f"{prefix}actuator_position")
+                                         >= self.column(f"{prefix}kiss_point")),
+                              self.rises(self.column(f"{prefix}engaged") == 1.0))
+                for prefix, clutch in clutch_prefixes(self.params) if actuator_command(clutch)]
+
+    def rises(self, flags: np.ndarray) -> list[float]:
+        return [self.time_s[i] for i in np.flatnonzero(flags[1:] & ~flags[:-1]) + 1]
+
+
+def simulate(params, scenario) -> Recorder:
+    recorder = Recorder(params)
+    run_scenario(params, scenario, recorder)
+    return recorder
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("runs")
-    dct = (CONFIG / "drivelines/dct_hydraulic.yaml").read_text()
-    assert C2 in dct
-    (folder / "mixed.yaml").write_text(dct.replace(C2, C2 + ", actuator: {model: ideal}"))
-    (folder / "launch.yaml").write_text(MIXED_LAUNCH)
-    made = {name: record(folder, name, CONFIG / params, CONFIG / scenario) for name, (
-        params, scenario) in {"hydraulic": HYDRAULIC, "electromechanical": ELECTROMECHANICAL,
-                              "ideal": IDEAL}.items()}
-    made["mixed"] = record(folder, "mixed", folder / "mixed.yaml", folder / "launch.yaml")
-    yield made
-    for _, figure, _ in made.values():
-        plt.close(figure)
+def runs():
+    """name -> (its recorder, its figure)."""
+    made = {}
+    for name, (params, scenario) in {"hydraulic": HYDRAULIC, "electromechanical":
+                                     ELECTROMECHANICAL, "ideal": IDEAL}.items():
+        made[name] = simulate(load_params(CONFIG / params), load_scenario(CONFIG / scenario))
+    dct = load_params(CONFIG / "drivelines/dct_hydraulic.yaml",
+                      {"clutches.c2.actuator.model": "ideal"})
+    made["mixed"] = simulate(dct, parse_scenario(MIXED_LAUNCH))
+    return {name: (recorder, run_figure([recorder.figure_run(name)], name))
+            for name, recorder in made.items()}
 
 
-def first_time(rows, condition) -> float:
-    return next(float(row["time"]) for row in rows if condition(row))
-
-
-def panel(figure, ylabel: str):
-    """The panel whose left axis has `ylabel` (exactly one)."""
-    [axis] = [axis for axis in figure.axes if axis.get_ylabel() == ylabel]
-    return axis
+def panel_labels(figure) -> list[str]:
+    return [axis.get_ylabel() for axis in data_axes(figure)]
 
 
 def lines(axis, label: str) -> list:
@@ -74,39 +126,34 @@ def lines(axis, label: str) -> list:
 
 
 def marker_times(axis, what: str) -> list[float]:
-    """The times of the vertical marker lines labelled `what (<time> s)`."""
+    """The times of the vertical marker lines labelled `what`."""
     times = []
-    for line in lines(axis, f"{what} ("):
+    for line in lines(axis, what):
         start, end = line.get_xdata()
         assert start == end  # vertical
         times.append(float(start))
     return times
 
 
-def expected_markers(rows, prefix: str = "") -> tuple[float, float]:
-    """From the CSV: the first row in contact (the actuator at its kiss point) and the
-    first engaged row."""
-    return (first_time(rows, lambda r: float(r[f"{prefix}actuator_position"])
-                       >= float(r[f"{prefix}kiss_point"])),
-            first_time(rows, lambda r: r[f"{prefix}engaged"] == "1"))
-
-
 def test_a_hydraulic_run_has_its_panel_after_the_speeds_with_kiss_pressure_and_markers(runs):
-    rows, figure, _ = runs["hydraulic"]
-    axis = panel(figure, "pressure [bar]")
-    assert figure.axes[1] is axis  # right after the speeds, before the normal force
-    fill_end_s, first_torque_s = expected_markers(rows)
+    recorder, figure = runs["hydraulic"]
+    assert panel_labels(figure)[:4] == ["speed [rad/s]", "pressure [bar]", "normal force [N]",
+                                        "temperature [°C]"]
+    axis = by_ylabel(figure, "pressure [bar]")
+    [marks] = recorder.actuator_marks()
+    [fill_end_s], [first_torque_s] = marks.fill_ends_s, marks.first_torques_s
     assert 0.12 < fill_end_s <= first_torque_s < 0.2  # the scenario's fill, not t = 0
     assert marker_times(axis, "end of fill") == [fill_end_s]
     assert marker_times(axis, "first torque") == [first_torque_s]
     [kiss] = lines(axis, "kiss pressure")
-    assert list(kiss.get_ydata()) == pytest.approx([1.3] * len(rows), rel=1e-12)  # bar
+    assert list(kiss.get_ydata()) == pytest.approx([1.3] * len(recorder.time_s), rel=1e-12)
     [command] = lines(axis, "pressure command")
-    assert max(command.get_ydata()) == pytest.approx(16.0)  # the ramp's end
+    assert command.get_drawstyle() == "steps-post"  # held between commands
+    assert max(command.get_ydata()) == pytest.approx(16.0)  # the ramp's end, bar
     assert command.get_ydata()[60] == pytest.approx(8.0)  # the fill pulse, at 0.06 s
     [chamber] = lines(axis, "chamber pressure")
     assert list(chamber.get_ydata()) == pytest.approx(
-        [float(r["actuator_pressure"]) * 1e-5 for r in rows], rel=1e-12)
+        list(recorder.column("actuator_pressure") * 1e-5), rel=1e-12)
     # The piston stroke on the panel's right axis, in mm.
     [stroke_axis] = [a for a in figure.axes if a.get_ylabel() == "piston stroke [mm]"]
     [stroke] = lines(stroke_axis, "piston stroke")
@@ -114,48 +161,58 @@ def test_a_hydraulic_run_has_its_panel_after_the_speeds_with_kiss_pressure_and_m
 
 
 def test_an_electromechanical_run_has_a_travel_panel_with_the_kiss_point(runs):
-    rows, figure, _ = runs["electromechanical"]
-    axis = panel(figure, "travel [mm]")
-    assert figure.axes[1] is axis
-    assert not [a for a in figure.axes if a.get_ylabel() == "pressure [bar]"]
-    fill_end_s, first_torque_s = expected_markers(rows)
+    recorder, figure = runs["electromechanical"]
+    assert panel_labels(figure)[:2] == ["speed [rad/s]", "travel [mm]"]
+    assert "pressure [bar]" not in panel_labels(figure)
+    axis = by_ylabel(figure, "travel [mm]")
+    [marks] = recorder.actuator_marks()
+    [fill_end_s], [first_torque_s] = marks.fill_ends_s, marks.first_torques_s
     assert 0.2 < fill_end_s <= first_torque_s < 0.3
     assert marker_times(axis, "end of fill") == [fill_end_s]
     assert marker_times(axis, "first torque") == [first_torque_s]
     [kiss] = lines(axis, "kiss point")
-    assert list(kiss.get_ydata()) == pytest.approx([2.0] * len(rows), rel=1e-12)  # mm
+    assert list(kiss.get_ydata()) == pytest.approx([2.0] * len(recorder.time_s), rel=1e-12)
     [command] = lines(axis, "position command")
     assert max(command.get_ydata()) == pytest.approx(4.0)
 
 
-def test_an_ideal_run_has_no_actuator_panel_and_its_figure_as_before(runs):
-    _, figure, _ = runs["ideal"]
-    assert len(figure.axes) == 6  # four panels, two with a right axis
-    assert [axis.get_ylabel() for axis in figure.axes[:4]] == IDEAL_PANEL_LABELS
-    assert list(figure.get_size_inches()) == [11.0, 11.0]
+def test_an_ideal_run_has_no_actuator_panel(runs):
+    _, figure = runs["ideal"]
+    assert panel_labels(figure) == ["speed [rad/s]", "normal force [N]", "temperature [°C]",
+                                    "locked", "engaged", "faulted", "events"]
     for axis in figure.axes:
         assert not lines(axis, "end of fill") and not lines(axis, "kiss")
 
 
 def test_a_driveline_has_a_panel_for_its_actuated_clutch_only(runs):
-    rows, figure, _ = runs["mixed"]
-    axis = panel(figure, "pressure [bar]")  # c1's; c2 is ideal
-    # Speeds, then c1: actuator, force, slip; then c2: force, slip; then the right axes:
-    # c1's piston stroke, and each clutch's torque and temperature.
-    assert figure.axes[1] is axis and len(figure.axes) == 6 + 1 + 4
-    assert [a.get_ylabel() for a in figure.axes[:6]] == [
+    recorder, figure = runs["mixed"]
+    lanes = ["locked", "engaged", "faulted"]
+    assert panel_labels(figure) == [
         "speed [rad/s]", "pressure [bar]", "normal force [N]", "slip [rad/s]",
-        "normal force [N]", "slip [rad/s]"]
+        *(f"c1 {lane}" for lane in lanes), "normal force [N]", "slip [rad/s]",
+        *(f"c2 {lane}" for lane in lanes), "events"]
+    axis = by_ylabel(figure, "pressure [bar]")  # c1's; c2 is ideal
     assert lines(axis, "c1 pressure command") and lines(axis, "c1 kiss pressure")
     assert not any(lines(a, "c2 pressure") or lines(a, "c2 kiss") for a in figure.axes)
-    fill_end_s, first_torque_s = expected_markers(rows, "c1.")
+    [marks] = recorder.actuator_marks()
+    assert marks.clutch == "c1"
+    [fill_end_s], [first_torque_s] = marks.fill_ends_s, marks.first_torques_s
     assert 0.0 < fill_end_s <= first_torque_s < 0.15
     assert marker_times(axis, "end of fill") == [fill_end_s]
     assert marker_times(axis, "first torque") == [first_torque_s]
 
 
-def test_the_figure_is_written_as_built(runs, tmp_path):
-    """write_run_plot saves what run_figure builds (the PNG `review --plot` writes)."""
-    *_, run = runs["hydraulic"]
-    path = write_run_plot(tmp_path / "h.png", "h", run, review(run))
-    assert path.read_bytes()[:4] == b"\x89PNG"
+def test_a_compared_run_without_the_actuator_model_draws_none_on_its_panel(runs):
+    hydraulic, _ = runs["hydraulic"]
+    ideal, _ = runs["ideal"]
+    figure = run_figure([hydraulic.figure_run("wet"), ideal.figure_run("dry")], "wet")
+    axis = by_ylabel(figure, "pressure [bar]")
+    assert lines(axis, "pressure command (wet)") and not lines(axis, "pressure command (dry)")
+    speeds = by_ylabel(figure, "speed [rad/s]")  # both runs elsewhere
+    assert lines(speeds, "slip (wet)") and lines(speeds, "slip (dry)")
+
+
+def test_the_figure_is_written_as_a_png(runs, tmp_path):
+    recorder, _ = runs["hydraulic"]
+    path = write_run_plot(tmp_path / "h.png", [recorder.figure_run("h")], "h")
+    assert path == tmp_path / "h.png" and path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
