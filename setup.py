@@ -33,15 +33,18 @@ setup(
         ("share/" + package_name + "/config/ros2_control",
          glob("config/ros2_control/*.yaml") + glob("config/ros2_control/*.xacro")
          + glob("config/ros2_control/*.launch.py")),
+        ("share/" + package_name + "/config/foxglove", glob("config/foxglove/*.json")),
+        ("share/" + package_name + "/config/plotjuggler", glob("config/plotjuggler/*.xml")),
         ("share/" + package_name + "/launch", glob("launch/*.py")),
     ],
     python_requires=">=3.11",
     install_requires=["setuptools", "pyyaml", "mcap>=1.6", "mcap-ros2-support>=0.5",
                       "zstandard", "lz4", "matplotlib", "numpy",
+                      "tqdm>=4.66",  # the CLI's progress bars (stderr, terminals only)
                       "pytest"],  # the test kit's plugin (msg_adapters.pytest_plugin)
     extras_require={
         "ros": ROS_WHEELS,
-        "test": ["pytest", "pytest-timeout", "pytest-xdist", "scipy", "rosbags", "ruff",
+        "test": ["pytest", "pytest-timeout", "pytest-xdist", "scipy", "rosbags==0.11.9", "ruff",
                  "colcon-core", "colcon-ros", "colcon-python-setup-py"],
     },
     zip_safe=True,

@@ -6,7 +6,12 @@ The recorded CDR bytes are published as they are (no decoding). Every message is
 (``time.monotonic_ns``): an absolute schedule, so lateness never accumulates. The player
 sleeps until shortly before a message is due and spin-waits the rest, which keeps it within
 tens of microseconds of the schedule on an idle machine. Messages with the same log time go
-out back to back, in the order the topics first appear in the bag.
+out back to back, in the order they were recorded.
+
+The bag is streamed: a thread of its own reads it chunk by chunk (`BagStream`) a bounded
+number of messages ahead of playback, so memory does not grow with the bag's length and
+reading holds up no message. A progress bar over the bag's seconds shows on stderr when it
+is a terminal (not with ``--quiet``); a line at the end says what was published.
 
 Publishers are reliable with depth 1000: a subscriber stalled for up to a second (a loaded
 VM stops processes for tens of ms) loses nothing of a 1 kHz topic. Before playing, the
@@ -21,10 +26,16 @@ All times are integers in nanoseconds unless a name says otherwise (``_s``: seco
 
 import gc
 import importlib
+import itertools
+import operator
+import queue
 import signal
 import sys
+import threading
 import time
-from dataclasses import dataclass, field
+from collections.abc import Iterator
+from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import rclpy
@@ -38,8 +49,9 @@ from rosgraph_msgs.msg import Clock
 
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.bag import BagError
-from clutch_sim.bag.reader import read_bag
+from clutch_sim.bag.stream import BagStream
 from clutch_sim.sim_time import NS_PER_S, split_ns, to_ns, to_s
+from msg_adapters.cli.progress import ProgressBar
 
 NODE_NAME = "clutch_sim_replay"
 CLOCK_TOPIC = "/clock"
@@ -47,8 +59,16 @@ CLOCK_PERIOD_NS = 10_000_000
 """/clock is published every 10 ms of wall time (100 Hz), and at every message's log time."""
 SPIN_NS = 200_000
 """The last 200 µs before a message is due are spin-waited, not slept."""
-PROGRESS_PERIOD_NS = 250_000_000
-"""The progress line is redrawn at most every 250 ms (4 Hz)."""
+READ_AHEAD_MESSAGES = 65_536
+"""Messages read from the bag ahead of playback at most: more than a second's worth at
+the rate a player publishes (tens of thousands a second), a few MB."""
+READ_BLOCK_MESSAGES = 1024
+"""Messages handed from the read-ahead thread to the player at a time."""
+READ_AHEAD_POLL_S = 0.05
+"""While the read-ahead is full, its thread looks this often (s) whether playback ended."""
+SWITCH_INTERVAL_S = 100e-6
+"""During playback the read-ahead thread hands the interpreter back to the player within
+this (s; Python's default is 5 ms) when a message is due."""
 MATCH_POLL_S = 0.01
 """Poll period (s) while waiting for subscribers to match."""
 SETTLE_S = 0.1
@@ -71,20 +91,59 @@ REPLAY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 
 @dataclass
 class Schedule:
-    """What to play: the selected topics and their messages merged in playback order.
+    """What to play: the selected topics of a bag from a log time on. The messages are read
+    from the bag as they are played (`messages`), never held all at once."""
 
-    ``log_times[i]`` (ns, bag log time), ``topic_index[i]`` (into ``topics``) and ``data[i]``
-    (CDR bytes) describe message ``i``; only messages at or after ``start_ns`` are kept.
-    """
+    stream: BagStream
+    topics: list[tuple[str, str]]  # (topic name, "pkg/msg/Name"), in the bag's channel order
+    start_ns: int  # playback starts at this log time: the bag's start + the start offset
 
-    bag_dir: Path
-    topics: list[tuple[str, str]]  # (topic name, "pkg/msg/Name")
-    bag_start_ns: int  # log time of the bag's first message (all topics)
-    bag_end_ns: int  # log time of the bag's last message (all topics)
-    start_ns: int  # playback starts at this log time: bag_start_ns + start offset
-    log_times: list[int] = field(default_factory=list)
-    topic_index: list[int] = field(default_factory=list)
-    data: list[bytes] = field(default_factory=list)
+    @property
+    def bag_dir(self) -> Path:
+        return self.stream.bag_dir
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the whole bag (s of log time, all topics)."""
+        return to_s(self.stream.end_ns - self.stream.start_ns)
+
+    @property
+    def played_s(self) -> float:
+        """Log time (s) from the playback's start to the bag's end."""
+        return to_s(self.stream.end_ns - self.start_ns)
+
+    def position_s(self, log_time_ns: int) -> float:
+        """Where `log_time_ns` lies in the bag (s since its first message)."""
+        return to_s(log_time_ns - self.stream.start_ns)
+
+    @cached_property
+    def first_message(self) -> tuple[int, bytes] | None:
+        """(topic index, CDR bytes) of the first message played; None if there is none."""
+        first = next(self.messages(), None)
+        return None if first is None else first[1:]
+
+    def messages(self) -> Iterator[tuple[int, int, bytes]]:
+        """(log time, topic index into `topics`, CDR bytes) of every message played, in
+        log-time order, those with the same log time in the order they were recorded."""
+        index = {name: number for number, (name, _) in enumerate(self.topics)}
+        for topic, log_time, data in self.stream.raw_messages(index, self.start_ns):
+            yield log_time, index[topic], data
+
+
+@dataclass
+class PassSpan:
+    """The log times one pass played: the first, the last and how many distinct ones
+    (`add` them in order, each once)."""
+
+    first_ns: int = 0
+    last_ns: int = 0
+    distinct: int = 0
+
+    def add(self, log_time_ns: int) -> None:
+        if not self.distinct:
+            self.first_ns = log_time_ns
+        self.last_ns = log_time_ns
+        self.distinct += 1
 
     @property
     def loop_period_ns(self) -> int:
@@ -92,27 +151,15 @@ class Schedule:
         messages plus the mean interval between their distinct log times, so the first
         message follows the last as the messages follow each other; 1 s if they all share
         one log time."""
-        if not self.log_times:
+        if self.distinct < 2:
             return NS_PER_S
-        span = self.log_times[-1] - self.log_times[0]
-        distinct = len(set(self.log_times))
-        if distinct < 2:
-            return NS_PER_S
-        return span + round(span / (distinct - 1))
-
-    @property
-    def duration_s(self) -> float:
-        """Length of the whole bag (s of log time)."""
-        return to_s(self.bag_end_ns - self.bag_start_ns)
-
-    def position_s(self, log_time_ns: int) -> float:
-        """Where `log_time_ns` lies in the bag (s since its first message)."""
-        return to_s(log_time_ns - self.bag_start_ns)
+        span = self.last_ns - self.first_ns
+        return span + round(span / (self.distinct - 1))
 
 
 def load_schedule(bag_dir: str | Path, topics: list[str] | None = None,
                   start_offset_s: float = 0.0) -> Schedule:
-    """Read a bag into a playback schedule.
+    """Open a bag for playback (its summary and first message only).
 
     :param bag_dir: the rosbag2 directory.
     :param topics: only these topics (absolute names; a missing leading ``/`` is added);
@@ -121,35 +168,91 @@ def load_schedule(bag_dir: str | Path, topics: list[str] | None = None,
     :raises BagError: the bag is missing or damaged, has no messages, a topic in `topics`
         has no messages in it, or nothing is left to play after the offset.
     """
-    wanted = None if topics is None else list(dict.fromkeys(
-        name if name.startswith("/") else "/" + name for name in topics))
-    everything = read_bag(bag_dir, keep_raw=True)  # all topics: the bag's span and its names
-    if not everything.raw:
+    stream = BagStream(bag_dir)
+    recorded = [name for name in stream.topics if stream.message_counts[name]]
+    if not recorded:
         raise BagError(f"bag {bag_dir}: holds no messages")
-    missing = [name for name in wanted or () if name not in everything.raw]
+    wanted = recorded if topics is None else list(dict.fromkeys(
+        name if name.startswith("/") else "/" + name for name in topics))
+    missing = [name for name in wanted if name not in recorded]
     if missing:
         raise BagError(f"bag {bag_dir}: no messages on {', '.join(missing)} (topics in the "
-                       f"bag: {' '.join(sorted(everything.raw))})")
-    bag_start = min(log_time for messages in everything.raw.values() for log_time, _ in messages)
-    bag_end = max(log_time for messages in everything.raw.values() for log_time, _ in messages)
-    start = bag_start + to_ns(start_offset_s)
-    if start > bag_end:
+                       f"bag: {' '.join(sorted(recorded))})")
+    start = stream.start_ns + to_ns(start_offset_s)
+    if start > stream.end_ns:
         raise BagError(f"bag {bag_dir}: --start-offset {start_offset_s:g} s is beyond its end "
-                       f"({to_s(bag_end - bag_start):g} s)")
-    names = [name for name in everything.raw  # in the order the topics first appear
-             if wanted is None or name in wanted]
-    schedule = Schedule(Path(bag_dir), [(name, everything.types[name]) for name in names],
-                        bag_start, bag_end, start)
-    merged = [(log_time, index, data) for index, name in enumerate(names)
-              for log_time, data in everything.raw[name] if log_time >= start]
-    if not merged:
+                       f"({to_s(stream.end_ns - stream.start_ns):g} s)")
+    names = [name for name in recorded if name in wanted]
+    schedule = Schedule(stream, [(name, stream.topics[name]) for name in names], start)
+    if schedule.first_message is None:
         raise BagError(f"bag {bag_dir}: no messages on {', '.join(names)} from "
                        f"--start-offset {start_offset_s:g} s on")
-    merged.sort(key=lambda entry: (entry[0], entry[1]))  # stable: write order within a topic
-    schedule.log_times = [entry[0] for entry in merged]
-    schedule.topic_index = [entry[1] for entry in merged]
-    schedule.data = [entry[2] for entry in merged]
     return schedule
+
+
+class ReadAhead:
+    """The messages of one pass after another (`passes` of them), read from the bag in a
+    thread of its own up to `READ_AHEAD_MESSAGES` ahead of playback: the bag is read a
+    batch of chunks at a time, which holds up whoever reads it for a few hundred ms, and
+    that must not be the player (the parts of it that keep the interpreter, tens of ms a
+    batch, still delay a message due then). Errors in reading come out of
+    `pass_messages`."""
+
+    def __init__(self, schedule: Schedule, passes: int | None):
+        self._queue = queue.Queue(maxsize=READ_AHEAD_MESSAGES // READ_BLOCK_MESSAGES)
+        self._stopped = threading.Event()
+        self._full = threading.Event()  # set once read ahead as far as it goes
+        self._thread = threading.Thread(target=self._read, args=(schedule, passes),
+                                        name="replay read-ahead", daemon=True)
+        self._thread.start()
+
+    def wait_until_full(self) -> None:
+        """Until the thread has read as far ahead as it may (or to the end of a pass): from
+        then on it only tops up what the player takes."""
+        self._full.wait()
+
+    def pass_messages(self) -> Iterator[tuple[int, int, bytes]]:
+        """The next pass's messages, as `Schedule.messages`."""
+        while (block := self._queue.get()) is not _PASS_END:
+            if isinstance(block, BaseException):
+                raise block
+            yield from block
+
+    def close(self) -> None:
+        self._stopped.set()
+        self._thread.join()
+
+    def _read(self, schedule: Schedule, passes: int | None) -> None:
+        try:
+            for _ in itertools.repeat(None) if passes is None else range(passes):
+                messages = schedule.messages()
+                while block := list(itertools.islice(messages, READ_BLOCK_MESSAGES)):
+                    self._put(block)
+                self._put(_PASS_END)
+        except _ReadAheadStopped:
+            pass
+        except BaseException as error:  # handed to the player, which reports it
+            self._put(error)
+
+    def _put(self, item) -> None:
+        """Queue `item` once there is room; raise _ReadAheadStopped once closed."""
+        while not self._stopped.is_set():
+            try:
+                self._queue.put(item, timeout=READ_AHEAD_POLL_S)
+            except queue.Full:
+                continue
+            if item is _PASS_END or isinstance(item, BaseException) or self._queue.full():
+                self._full.set()
+            return
+        raise _ReadAheadStopped
+
+
+class _ReadAheadStopped(Exception):
+    """The read-ahead thread is to end: playback has."""
+
+
+_PASS_END = object()
+"""In the read-ahead queue: the end of a pass."""
 
 
 def message_class(type_name: str):
@@ -199,60 +302,11 @@ class StopSignals:
             raise Stop
 
 
-class Progress:
-    """A single updating line on stderr, ``[replay] 12.3 / 60.0 s  (20.5 %)``, redrawn at
-    most every `PROGRESS_PERIOD_NS` and only when stderr is a terminal; `finish` always
-    writes a final line. `schedule` is set once the bag is read."""
-
-    def __init__(self, loop: bool, stream=None):
-        self.stream = stream or sys.stderr
-        self.enabled = self.stream.isatty()
-        self.schedule: Schedule | None = None
-        self.loop = loop
-        self._next_draw_ns = 0
-        self._width = 0  # characters of the line drawn last (0: none open)
-
-    def note(self, text: str) -> None:
-        """Show `text` in the updating line (on a terminal only)."""
-        if self.enabled:
-            self.stream.write("\r" + text.ljust(self._width))
-            self.stream.flush()
-            self._width = len(text)
-
-    def end_line(self) -> None:
-        """Close an open updating line, so what is written next starts on its own line."""
-        if self._width:
-            self.stream.write("\n")
-            self.stream.flush()
-            self._width = 0
-
-    def update(self, log_time_ns: int, pass_number: int, now_ns: int) -> None:
-        """Redraw if due; `log_time_ns` is the last published message's log time."""
-        if self.enabled and now_ns >= self._next_draw_ns:
-            self._next_draw_ns = now_ns + PROGRESS_PERIOD_NS
-            self._draw(log_time_ns, pass_number)
-
-    def _draw(self, log_time_ns: int, pass_number: int) -> None:
-        position = self.schedule.position_s(log_time_ns)
-        total = self.schedule.duration_s
-        percent = 100.0 * position / total if total > 0 else 100.0
-        text = f"[replay] {position:.1f} / {total:.1f} s  ({percent:.1f} %)"
-        self.note(text + (f"  loop {pass_number}" if self.loop else ""))
-
-    def finish(self, line: str, log_time_ns: int | None = None, pass_number: int = 1) -> None:
-        """Draw the state at `log_time_ns` (on a terminal), then write `line`, always."""
-        if log_time_ns is not None and self.schedule is not None:
-            self._draw(log_time_ns, pass_number)
-        self.end_line()
-        self.stream.write(line + "\n")
-        self.stream.flush()
-
-
 class Player:
     """Publishes a `Schedule` on its topics (reliable, depth 1000) and optionally /clock."""
 
     def __init__(self, node: Node, schedule: Schedule, rate: float, clock: bool,
-                 progress: Progress):
+                 progress: ProgressBar):
         self.schedule = schedule
         self.rate = rate
         self.progress = progress
@@ -264,7 +318,8 @@ class Player:
                 raise BagError(f"bag {schedule.bag_dir}: cannot replay {name}: {error}") from None
             self.publishers.append(node.create_publisher(kind, name, REPLAY_QOS))
         self.clock = node.create_publisher(Clock, CLOCK_TOPIC, REPLAY_QOS) if clock else None
-        self._warm_up = node.create_publisher(self.publishers[schedule.topic_index[0]].msg_type,
+        first_topic, _ = schedule.first_message
+        self._warm_up = node.create_publisher(self.publishers[first_topic].msg_type,
                                               WARM_UP_TOPIC, REPLAY_QOS)
         self.published = 0  # messages, not counting /clock
         self.position_ns = schedule.start_ns  # log time of the last published message
@@ -297,31 +352,36 @@ class Player:
 
     def play(self, loop: bool) -> None:
         """Play the schedule once, or over and over with `loop` (until a `Stop`). A pass
-        starts `Schedule.loop_period_ns` (of log time) after the previous one started."""
-        schedule = self.schedule
+        starts `PassSpan.loop_period_ns` (of log time, that of the first pass) after the
+        previous one started."""
+        _, first_data = self.schedule.first_message
         for _ in range(3):
-            self._warm_up.publish(schedule.data[0])
+            self._warm_up.publish(first_data)
         if self.clock is not None:
             serialize_message(Clock())  # the typed path /clock messages take
-        period_wall = round(schedule.loop_period_ns / self.rate)
-        start_wall = time.monotonic_ns()
-        while True:
-            self._play_once(start_wall)
-            if not loop:
-                return
-            start_wall += period_wall
-            self.pass_number += 1
+        read_ahead = ReadAhead(self.schedule, None if loop else 1)
+        switch_interval_s = sys.getswitchinterval()
+        try:
+            read_ahead.wait_until_full()  # the clock starts with the reader at rest
+            sys.setswitchinterval(SWITCH_INTERVAL_S)
+            start_wall = time.monotonic_ns()
+            span = self._play_once(start_wall, read_ahead.pass_messages())
+            period_wall = round(span.loop_period_ns / self.rate)
+            while loop:
+                start_wall += period_wall
+                self.pass_number += 1
+                self.progress.restart(f"replay, pass {self.pass_number}")
+                self._play_once(start_wall, read_ahead.pass_messages())
+        finally:
+            sys.setswitchinterval(switch_interval_s)
+            read_ahead.close()
 
-    def _play_once(self, start_wall: int) -> None:
-        """One pass; message i is due at start_wall + (log_time - start_ns) / rate."""
-        schedule, rate = self.schedule, self.rate
-        log_times, topic_index, data = schedule.log_times, schedule.topic_index, schedule.data
-        publishers, start_log = self.publishers, schedule.start_ns
+    def _play_once(self, start_wall: int, messages: Iterator[tuple[int, int, bytes]]) -> PassSpan:
+        """One pass; a message is due at start_wall + (log_time - start_ns) / rate."""
+        rate, publishers, start_log = self.rate, self.publishers, self.schedule.start_ns
         next_tick = start_wall  # wall time of the next 100 Hz /clock tick
-        count = len(log_times)
-        i = 0
-        while i < count:
-            log_time = log_times[i]
+        span = PassSpan()
+        for log_time, same_time in itertools.groupby(messages, key=operator.itemgetter(0)):
             due = start_wall + round((log_time - start_log) / rate)
             if self.clock is not None:
                 while next_tick < due:  # ticks in the gap before this message
@@ -335,22 +395,20 @@ class Player:
                     next_tick += CLOCK_PERIOD_NS
             else:
                 self._wait_until(due)
-            while i < count and log_times[i] == log_time:  # same log time: back to back
-                publishers[topic_index[i]].publish(data[i])
-                i += 1
+            for _, topic_index, data in same_time:  # same log time: back to back
+                publishers[topic_index].publish(data)
                 self.published += 1
             self.position_ns = log_time
-            self.progress.update(log_time, self.pass_number, time.monotonic_ns())
+            span.add(log_time)
+            self.progress.advance_to(to_s(log_time - start_log))
+        return span
 
-    def _wait_until(self, due_ns: int) -> None:
+    @staticmethod
+    def _wait_until(due_ns: int) -> None:
         """Sleep until `SPIN_NS` before `due_ns` (steady clock), then spin-wait to it."""
-        while True:
-            remaining = due_ns - time.monotonic_ns()
-            if remaining <= 0:
-                return
+        while (remaining := due_ns - time.monotonic_ns()) > 0:
             if remaining > SPIN_NS:
-                time.sleep(min(remaining - SPIN_NS, PROGRESS_PERIOD_NS) / 1e9)
-                self.progress.update(self.position_ns, self.pass_number, time.monotonic_ns())
+                time.sleep((remaining - SPIN_NS) / 1e9)
 
     def _publish_clock(self, log_time_ns: int) -> None:
         seconds, nanoseconds = split_ns(log_time_ns)
@@ -358,48 +416,47 @@ class Player:
 
 
 def play_bag(bag_dir: str, *, rate: float, loop: bool, topics: list[str] | None,
-             clock: bool, start_offset_s: float, wait_for_subscribers_s: float) -> int:
-    """Play a bag back onto its topics (`clutch-sim replay`); returns the exit code (0 also
-    when stopped by a signal)."""
-    progress = Progress(loop)
+             clock: bool, start_offset_s: float, wait_for_subscribers_s: float,
+             quiet: bool) -> int:
+    """Play a bag back onto its topics (`clutch-sim replay`), with a progress bar over the
+    bag's seconds unless `quiet`; returns the exit code (0 also when stopped by a signal)."""
     with StopSignals() as signals:
         node = player = None
         finished = False
         context = rclpy.Context()
         try:
-            progress.note(f"[replay] reading {bag_dir} ...")
             schedule = load_schedule(bag_dir, topics, start_offset_s)
-            progress.schedule = schedule
             gc.collect()
-            gc.freeze()  # the schedule is long-lived: keep collections during playback short
+            gc.freeze()  # what is loaded by now lives to the end: keep collections short
             rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
             node = Node(NODE_NAME, context=context, start_parameter_services=False)
-            player = Player(node, schedule, rate, clock, progress)
-            player.wait_for_subscribers(wait_for_subscribers_s)
-            started = time.monotonic()
-            player.play(loop)
-            elapsed = time.monotonic() - started
+            with ProgressBar(schedule.played_s, unit="s", description="replay",
+                             quiet=quiet) as progress:
+                player = Player(node, schedule, rate, clock, progress)
+                player.wait_for_subscribers(wait_for_subscribers_s)
+                started = time.monotonic()
+                player.play(loop)
+                elapsed = time.monotonic() - started
             player.flush(FLUSH_TIMEOUT_S)
             finished = True
         except Stop:
             pass
-        except BaseException:
-            progress.end_line()  # the CLI prints an error on a line of its own
-            raise
         finally:
             signals.disarm()
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown(context=context)
     if finished:
-        progress.finish(f"[replay] finished: {player.published} messages published on "
-                        f"{len(schedule.topics)} topics, {schedule.duration_s:.3f} s of bag "
-                        f"in {elapsed:.3f} s", player.position_ns, player.pass_number)
+        _report(f"finished: {player.published} messages published on {len(schedule.topics)} "
+                f"topics, {schedule.duration_s:.3f} s of bag in {elapsed:.3f} s")
     elif player is None:
-        progress.finish(f"[replay] stopped by {signals.signal_name} before playback started")
+        _report(f"stopped by {signals.signal_name} before playback started")
     else:
-        progress.finish(f"[replay] stopped by {signals.signal_name} at "
-                        f"{schedule.position_s(player.position_ns):.3f} / "
-                        f"{schedule.duration_s:.3f} s: {player.published} messages published",
-                        player.position_ns, player.pass_number)
+        _report(f"stopped by {signals.signal_name} at "
+                f"{schedule.position_s(player.position_ns):.3f} / {schedule.duration_s:.3f} s: "
+                f"{player.published} messages published")
     return 0
+
+
+def _report(line: str) -> None:
+    print(f"[replay] {line}", file=sys.stderr)

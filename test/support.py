@@ -1,11 +1,17 @@
 """Paths and processes shared by the tests: the repository, its config folder, a ROS domain
 id per test, and the project's commands run as real processes with hard timeouts."""
 
+import fcntl
 import itertools
 import os
+import pty
+import re
+import select
 import signal
+import struct
 import subprocess
 import sys
+import termios
 import time
 from pathlib import Path
 
@@ -14,10 +20,26 @@ CONFIG = ROOT / "config"
 _domain_counter = itertools.count()
 
 
-def unique_domain_id() -> int:
-    """Distinct per xdist worker and per call: 100-159 for worker 0, 160-219 for gw1."""
+def worker_domain_ids() -> range:
+    """The ROS domain ids of this xdist worker's tests: 100-159 for gw0, 160-219 for gw1."""
     worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0")[2:] or 0)
-    return 100 + 60 * (worker % 2) + next(_domain_counter) % 60
+    first_id = 100 + 60 * (worker % 2)
+    return range(first_id, first_id + 60)
+
+
+def unique_domain_id() -> int:
+    """The worker's next id, round its range, that no DDS participant on this machine uses:
+    another program's would cross-talk with the test. Call it before starting the test's
+    own participants on it: they would count."""
+    # The test kit's package imports rclpy: only tests that start ROS processes pay for it.
+    from msg_adapters.testing.foreign_participants import domain_in_use
+
+    ids = worker_domain_ids()
+    for _ in ids:
+        domain_id = ids[next(_domain_counter) % len(ids)]
+        if not domain_in_use(domain_id):
+            return domain_id
+    raise RuntimeError(f"every ROS domain id {ids[0]}-{ids[-1]} has a DDS participant on it")
 
 
 def child_env(domain_id: int | None = None, **extra: str) -> dict[str, str]:
@@ -28,6 +50,26 @@ def child_env(domain_id: int | None = None, **extra: str) -> dict[str, str]:
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(domain_id)
     return env
+
+
+SHORT_ENGAGEMENT = """\
+duration: 0.5
+initial: {base_speed: 200.0, follower_speed: 0.0, locked: false}
+inputs:
+  normal_force: [[0.0, 0.0], [0.1, 0.0], [0.3, 1500.0]]
+"""
+"""A 0.5 s engagement: a short bag with a command topic that changes, for CLI tests."""
+
+
+def record_scenario(directory: Path, scenario_text: str = SHORT_ENGAGEMENT) -> tuple[Path, Path]:
+    """The scenario file written in `directory` and the bag `clutch-sim simulate` recorded
+    from it there."""
+    scenario = directory / "short.yaml"
+    scenario.write_text(scenario_text)
+    result = run_cli("simulate", "--scenario", str(scenario), "--record",
+                     str(directory / "bag"), timeout_s=60)
+    assert result.returncode == 0, result.stderr
+    return scenario, directory / "bag"
 
 
 def cli_command(*args: str) -> list[str]:
@@ -101,3 +143,53 @@ class NodeProcess(ChildProcess):
         if file_size_limit_bytes is not None:
             command = ["prlimit", f"--fsize={file_size_limit_bytes}", "--", *command]
         super().__init__(command, domain_id)
+
+
+class TerminalRun:
+    """`clutch-sim ARGS` with stderr on a pseudo-terminal 100 columns wide (tqdm draws
+    nothing on one without a width) and stdout piped; every wait ends in a kill."""
+
+    def __init__(self, *args: str, domain_id: int | None = None):
+        terminal, child_side = pty.openpty()
+        fcntl.ioctl(child_side, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+        self.process = subprocess.Popen(cli_command(*args), cwd=ROOT, env=child_env(domain_id),
+                                        stdout=subprocess.PIPE, stderr=child_side, text=True)
+        os.close(child_side)
+        self._terminal = terminal
+        self.shown = ""  # everything written to the terminal so far
+
+    def read_until(self, pattern: str, timeout_s: float = 60.0) -> None:
+        """Read the terminal until `pattern` has shown on it."""
+        deadline = time.monotonic() + timeout_s
+        while not re.search(pattern, self.shown):
+            if not self._read_some(deadline):
+                self._fail(f"no {pattern!r} on the terminal")
+
+    def finish(self, timeout_s: float = 60.0) -> tuple[int, str]:
+        """Read the terminal to its end (the process has exited); its exit code and stdout."""
+        deadline = time.monotonic() + timeout_s
+        while self._read_some(deadline):
+            pass
+        if time.monotonic() > deadline:
+            self._fail("the process did not exit")
+        os.close(self._terminal)
+        stdout, _ = self.process.communicate(timeout=timeout_s)
+        return self.process.returncode, stdout
+
+    def _read_some(self, deadline: float) -> bool:
+        """Wait for output until `deadline` and take it; False at the terminal's end (every
+        writer has exited) or at the deadline."""
+        while time.monotonic() < deadline:
+            if select.select([self._terminal], [], [], 0.5)[0]:
+                try:
+                    chunk = os.read(self._terminal, 4096)
+                except OSError:  # EIO: the other side is closed
+                    return False
+                self.shown += chunk.decode(errors="replace")
+                return bool(chunk)
+        return False
+
+    def _fail(self, what: str) -> None:
+        self.process.kill()
+        self.process.communicate(timeout=10)
+        raise AssertionError(f"{what}: {self.shown!r}")

@@ -23,7 +23,7 @@ import io
 import os
 import shutil
 import struct
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,6 +57,9 @@ _CORRUPT_DATA_ERRORS = (
 )
 """What reading a truncated or corrupt MCAP file raises."""
 
+ReadProgress = Callable[[int, int], None]
+"""Called with (bytes read, file size) as a file is read front to back."""
+
 
 @dataclass(frozen=True)
 class RecoveryReport:
@@ -85,8 +88,9 @@ class RecoveryReport:
         return line
 
 
-def recover(bag_dir: str | os.PathLike) -> RecoveryReport:
+def recover(bag_dir: str | os.PathLike, progress: ReadProgress | None = None) -> RecoveryReport:
     """Make the bag in ``bag_dir`` complete and readable again; see the module docstring.
+    ``progress`` follows the reading of a file that is rebuilt (a complete one is not read).
 
     :raises BagError: when ``bag_dir`` or its MCAP file is missing, the file is not an
         MCAP file, or the new files cannot be written.
@@ -99,7 +103,7 @@ def recover(bag_dir: str | os.PathLike) -> RecoveryReport:
         summary = _complete_summary(source)
         if summary is not None:
             return _report_complete(bag_dir, source, summary)
-        return _rebuild(bag_dir, source)
+        return _rebuild(bag_dir, source, progress)
     except OSError as error:
         raise BagError(f"cannot recover {source}: {error.strerror or error}") from None
 
@@ -153,12 +157,12 @@ def _topic_count(channel: Channel, type_name: str, message_count: int) -> TopicC
     )
 
 
-def _rebuild(bag_dir: Path, source: Path) -> RecoveryReport:
+def _rebuild(bag_dir: Path, source: Path, progress: ReadProgress | None) -> RecoveryReport:
     """Copy the readable records of ``source`` into a new complete file that replaces it."""
     rebuilt_path = source.with_name(source.name + RECOVERING_SUFFIX)
     rebuilt = McapBagFile(rebuilt_path, "zstd", file_name=source.name)
     try:
-        _copy_readable_records(source, rebuilt)
+        _copy_readable_records(source, rebuilt, progress)
     except BaseException:
         rebuilt.abandon()
         rebuilt_path.unlink(missing_ok=True)
@@ -172,25 +176,27 @@ def _rebuild(bag_dir: Path, source: Path) -> RecoveryReport:
     return RecoveryReport(bag_dir, counts, already_complete=False, incomplete_copy=backup)
 
 
-def _copy_readable_records(source: Path, rebuilt: McapBagFile) -> None:
+def _copy_readable_records(source: Path, rebuilt: McapBagFile,
+                           progress: ReadProgress | None) -> None:
     """Write the schemas, channels, messages and metadata of ``source`` into ``rebuilt``.
 
     rosbag2's own metadata record is not copied; ``rebuilt.finish()`` writes a new one.
     """
     schemas: dict[int, Schema] = {}
     channel_ids: dict[int, int] = {}
-    for record in _readable_records(source):
+    for record in _readable_records(source, progress):
         _copy_record(record, schemas, channel_ids, rebuilt)
 
 
-def _readable_records(source: Path) -> Iterator[McapRecord]:
+def _readable_records(source: Path, progress: ReadProgress | None) -> Iterator[McapRecord]:
     """Yield the data-section records of ``source`` up to the first truncated or corrupt one.
 
     Records inside a chunk come out only when the whole chunk decoded and passed its CRC.
     """
     with open(source, "rb") as raw:
         size = os.fstat(raw.fileno()).st_size
-        reader = StreamReader(_ExactReader(raw), validate_crcs=True, record_size_limit=size)
+        reader = StreamReader(_ExactReader(raw, size, progress), validate_crcs=True,
+                              record_size_limit=size)
         records = reader.records  # one generator: the property makes a new one on each access
         while True:  # not a for loop: the errors to stop at come out of next()
             try:
@@ -247,13 +253,19 @@ class _ExactReader:
     a crash could otherwise be decoded from partial bytes.
     """
 
-    def __init__(self, raw: io.BufferedReader) -> None:
-        """Wrap ``raw``, which must be positioned at the start of the file."""
+    def __init__(self, raw: io.BufferedReader, size: int, progress: ReadProgress | None):
+        """Wrap ``raw`` (``size`` bytes), which must be positioned at the start of the file."""
         self._raw = raw
+        self._size = size
+        self._progress = progress
+        self._read = 0  # bytes
 
     def read(self, size: int) -> bytes:
         """Return exactly ``size`` bytes."""
         data = self._raw.read(size)
         if len(data) != size:
             raise EOFError(f"file ends {size - len(data)} bytes before the end of a record")
+        self._read += size
+        if self._progress is not None:
+            self._progress(self._read, self._size)
         return data

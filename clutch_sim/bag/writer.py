@@ -248,7 +248,8 @@ def _create_bag_directory(bag_dir: Path, overwrite: bool) -> None:
     if bag_dir.exists() or bag_dir.is_symlink():
         if not overwrite:
             raise BagError(
-                f"bag directory {bag_dir} already exists; pass overwrite=True to replace it"
+                f"bag directory {bag_dir} already exists; pass overwrite to replace it "
+                "(clutch-sim: --overwrite, the node: -p record.overwrite:=true)"
             )
         _remove_old_bag(bag_dir)
     if not bag_dir.parent.is_dir():

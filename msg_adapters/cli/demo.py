@@ -13,15 +13,18 @@ from pathlib import Path
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.review import review
+from clutch_sim.bag.metadata import METADATA_FILE_NAME
 from clutch_sim.config.params_file import ConfigFileError, load_params
 from clutch_sim.run.headless import scenario_params
 from clutch_sim.run.scenario import load_scenario
+from msg_adapters.cli.simulate import params_file
 from msg_adapters.package_files import config_file
 from msg_adapters.ros_parameters import override_argument
 
 NAMESPACE = "/clutch"
 LOCKED_FOR_S = 0.5  # the controller in the loop: how long the demo runs on after the lock
 CONTROLLER_TIMEOUT_S = 60.0
+DEMO_FOLDER = Path("clutch_sim_demo")  # the default output's folder, in .gitignore
 # The shipped drivelines and the scenario each is demonstrated with.
 DRIVELINE_SCENARIOS = {"launch": "launch.yaml", "dct": "dct_upshift.yaml",
                        "dct_hydraulic": "dct_hydraulic_upshift.yaml",
@@ -37,6 +40,24 @@ def _stop(node: subprocess.Popen) -> None:
     except subprocess.TimeoutExpired:
         node.kill()
         node.wait()
+
+
+def _default_output() -> Path:
+    """DEMO_FOLDER/<date>-<time>, the folder created if need be."""
+    DEMO_FOLDER.mkdir(exist_ok=True)
+    return DEMO_FOLDER / datetime.now().strftime("%Y_%m_%d-%H_%M_%S")
+
+
+def _run_node(node_args: list[str], player: str, scenario_path: Path, duration_s: float) -> str:
+    """The node in its own process, driven by `player` until the demo's end, then stopped
+    (its bag closed); what went wrong ('' if nothing)."""
+    node = subprocess.Popen(node_args)
+    try:
+        if player == "controller":
+            return _run_controller(scenario_path, node)
+        return _play_scenario(scenario_path, duration_s)
+    finally:
+        _stop(node)
 
 
 def _play_scenario(scenario_path: Path, duration_s: float) -> str:
@@ -112,7 +133,8 @@ HELP = "node + controller in the loop + recording + review, end to end"
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", help="scenario (default: the shipped engagement)")
-    parser.add_argument("--params", help="parameters file for the node (default: defaults)")
+    parser.add_argument("--params", help="parameters file for the node (default: the one the "
+                                         "scenario names, else the defaults)")
     parser.add_argument("--driveline", choices=sorted(DRIVELINE_SCENARIOS),
                         help="a shipped driveline (config/drivelines/) with its scenario, in "
                              "place of --params and the default scenario")
@@ -121,7 +143,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "default for the single clutch) or the scenario player (the "
                              "default with --scenario or --driveline)")
     parser.add_argument("--output", metavar="DIR",
-                        help="bag directory (default: clutch_sim_demo_<date>-<time>)")
+                        help=f"bag directory, the figure beside it as DIR.png (default: "
+                             f"{DEMO_FOLDER}/<date>-<time> in the working directory)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing DIR")
 
 
@@ -138,10 +161,11 @@ def run(args: argparse.Namespace) -> int:
                               "--player scenario with --driveline")
     scenario_path = Path(args.scenario or config_file(default_scenario))
     scenario = load_scenario(scenario_path)
+    args.params = params_file(args.params, scenario, "demo")
     # A scenario the node would refuse (an initial state or inputs beyond the limits of its
     # parameters) is refused here, before the node starts.
     scenario_params(load_params(args.params), scenario)
-    bag = Path(args.output or datetime.now().strftime("clutch_sim_demo_%Y_%m_%d-%H_%M_%S"))
+    bag = Path(args.output) if args.output else _default_output()
     plot = bag.with_name(bag.name + ".png")
     node_args = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
                  f"__ns:={NAMESPACE}", "-p", "sim.mode:=realtime", "-p", "record.enabled:=true",
@@ -152,22 +176,19 @@ def run(args: argparse.Namespace) -> int:
     if args.params:
         node_args[4:4] = ["--params-file", str(args.params)]
     print(f"[demo] starting the clutch_sim node in {NAMESPACE} (realtime, recording to {bag})")
-    node = subprocess.Popen(node_args)
     try:
-        if player == "controller":
-            problem = _run_controller(scenario_path, node)
-        else:
-            problem = _play_scenario(scenario_path, scenario.duration_s)
-    finally:
-        _stop(node)
+        problem = _run_node(node_args, player, scenario_path, scenario.duration_s)
+    except KeyboardInterrupt:  # the terminal's SIGINT reached the node too: it closed the bag
+        raise KeyboardInterrupt(f"the bag {bag} holds the run up to there"
+                                if (bag / METADATA_FILE_NAME).exists()
+                                else "nothing was recorded") from None
     if problem:
         print(f"[demo] {problem}", file=sys.stderr)
         return 1
     from clutch_sim.analysis.review_plot import write_run_plot  # matplotlib: 0.6 s
 
-    recorded = load_run(bag)
-    result = review(recorded)
+    result = review(load_run(bag), figure=True)
     print(result.format(str(bag)))
-    write_run_plot(plot, str(bag), recorded, result)
+    write_run_plot(plot, [result.figure], bag.name)
     print(f"plot                {plot}")
     return 0

@@ -1,8 +1,14 @@
 """`clutch-sim`: the command-line front end. Each subcommand is a module of this package
 with its HELP, its add_arguments(parser) and its run(args); a module imports ROS only
-inside run, so the subcommands that need no ROS never load it."""
+inside run, so the subcommands that need no ROS never load it. Every subcommand has
+`--quiet` (no progress bar), which its run reads as `args.quiet`.
+
+What the user gets wrong is one line on stderr, `clutch-sim COMMAND: error: ...`, and exit
+2. Ctrl-C is one line too, and exit 130: a subcommand that keeps something (rows, a bag)
+says what by raising `KeyboardInterrupt("the bag DIR holds the run up to there")`."""
 
 import argparse
+import os
 import sys
 
 import msg_adapters.ros_env  # noqa: F401  (before anything loads ROS)
@@ -11,33 +17,69 @@ from clutch_sim.config.parameters import ParameterError
 from clutch_sim.config.params_file import ConfigFileError
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.scenario import ScenarioError
-from msg_adapters.cli import demo, drive, recover, replay, resimulate, review, simulate
+from msg_adapters.cli import demo, drive, layout, recover, replay, resimulate, review, simulate
+from msg_adapters.cli.progress import add_quiet_argument
 
 SUBCOMMANDS = {"simulate": simulate, "replay": replay, "resimulate": resimulate,
-               "review": review, "drive": drive, "demo": demo, "recover": recover}
+               "review": review, "drive": drive, "demo": demo, "recover": recover,
+               "layout": layout}
 
 # Errors that are the user's input, reported as one line without a traceback.
 USER_ERRORS = (ConfigFileError, ParameterError, ScenarioError, PlantStop, BagError,
                OSError)
+INTERRUPTED_EXIT = 130  # 128 + SIGINT, what a shell reports for a command stopped by Ctrl-C
+
+
+class CliParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line naming the subcommand, with exit 2
+    (argparse's own prints the usage first)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="clutch-sim",
-                                     description="the cone clutch plant's tools")
+    parser = CliParser(prog="clutch-sim", description="the cone clutch plant's tools")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, module in SUBCOMMANDS.items():
         subcommand = commands.add_parser(name, help=module.HELP)
         module.add_arguments(subcommand)
-        subcommand.set_defaults(run=module.run)
+        add_quiet_argument(subcommand)
+        subcommand.set_defaults(run=module.run, command_parser=subcommand)
     return parser
 
 
+def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
+    """The parsed command line; an unknown option is reported by its subcommand's parser
+    (argparse leaves it to the top level, which would name no subcommand)."""
+    args, unknown = build_parser().parse_known_args(argv)
+    if unknown:
+        args.command_parser.error(f"unrecognized arguments: {' '.join(unknown)}")
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    args = parse_arguments(argv)
     try:
-        return args.run(args)
+        code = args.run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:  # `clutch-sim ... | head`: silent, as Unix tools are
+        _discard_stdout()
+        return 2
     except USER_ERRORS as error:
         print(f"clutch-sim {args.command}: error: {error}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return 130
+    except KeyboardInterrupt as interrupt:
+        # A subcommand says what it kept by raising KeyboardInterrupt("what was kept").
+        kept = f"; {interrupt}" if interrupt.args else ""
+        print(f"clutch-sim {args.command}: interrupted (Ctrl-C){kept}", file=sys.stderr)
+        return INTERRUPTED_EXIT
+
+
+def _discard_stdout() -> None:
+    """Point stdout at /dev/null, so flushing what is still buffered at exit cannot fail
+    on the closed pipe again."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)

@@ -3,6 +3,7 @@
 import argparse
 
 from clutch_sim.bag import recover
+from msg_adapters.cli.progress import ProgressBar
 
 HELP = "rebuild a complete bag from what a killed recording left on disk"
 
@@ -12,5 +13,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    print(recover(args.bag).describe())
+    try:
+        with ProgressBar(0, unit="B", description="recover", quiet=args.quiet) as bar:
+            report = recover(args.bag, progress=bar.advance_to)
+    except KeyboardInterrupt:  # recover() replaces the original only with a complete file
+        raise KeyboardInterrupt(f"nothing of {args.bag} is lost: run the command again "
+                                "to recover it") from None
+    print(report.describe())
     return 0

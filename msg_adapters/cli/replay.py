@@ -42,4 +42,4 @@ def run(args: argparse.Namespace) -> int:
 
     return play_bag(args.bag, rate=args.rate, loop=args.loop, topics=args.topics,
                     clock=args.clock, start_offset_s=args.start_offset,
-                    wait_for_subscribers_s=args.wait_for_subscribers)
+                    wait_for_subscribers_s=args.wait_for_subscribers, quiet=args.quiet)

@@ -18,6 +18,7 @@ from rosbags.highlevel import AnyReader
 
 from clutch_sim.bag import BagError, BagWriter, qos_profile, recover
 from msg_adapters.cli.main import main
+from msg_adapters.cli.progress import ProgressBar
 from msg_adapters.messages.definitions import message_definition, type_description_hash
 from support import child_env
 
@@ -217,3 +218,25 @@ def test_cli_errors_are_one_line_and_exit_2(tmp_path, capsys, layout):
     assert captured.err.startswith("clutch-sim recover: error: ")
     assert str(bag_dir) in captured.err
     assert "Traceback" not in captured.err
+
+
+def test_ctrl_c_in_the_middle_of_a_recovery_loses_nothing_and_says_so(tmp_path, capsys,
+                                                                       monkeypatch):
+    bag_dir = tmp_path / "bag"
+    source = write_float_bag(bag_dir, 400)
+    source.write_bytes(source.read_bytes()[:-300])  # no summary: it is rebuilt
+    before = {path.name: path.read_bytes() for path in bag_dir.iterdir()}
+
+    def ctrl_c_half_way(bar, done, total=None):  # KeyboardInterrupt, as from the terminal
+        if total and done > total / 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(ProgressBar, "advance_to", ctrl_c_half_way)
+    assert main(["recover", str(bag_dir)]) == 130
+    assert capsys.readouterr().err == (
+        f"clutch-sim recover: interrupted (Ctrl-C); nothing of {bag_dir} is lost: run the "
+        "command again to recover it\n")
+    assert {path.name: path.read_bytes() for path in bag_dir.iterdir()} == before
+    monkeypatch.undo()
+    assert main(["recover", str(bag_dir)]) == 0
+    assert [value for _, _, value in read_bag(bag_dir)] == [float(i) for i in range(400)]

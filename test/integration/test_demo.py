@@ -1,10 +1,23 @@
 """The README's first command end to end: node, stand-in controller, recording, review."""
 
 import json
+import os
+import signal
+import subprocess
+import time
 
 import pytest
 
-from support import run_cli, unique_domain_id
+from clutch_sim.bag.stream import BagStream
+from support import (
+    CONFIG,
+    ROOT,
+    NodeProcess,
+    child_env,
+    cli_command,
+    run_cli,
+    unique_domain_id,
+)
 
 pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 
@@ -77,3 +90,70 @@ def test_drive_refuses_an_input_no_plant_has(tmp_path):
     result = run_cli("drive", "--scenario", str(scenario), "--wait", "1")
     assert result.returncode == 2 and "inputs.c1/normal_forces" in result.stderr
     assert "<clutch>/normal_force" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_demo_with_the_scenario_player_writes_under_clutch_sim_demo(tmp_path):
+    env = {"ROS_DOMAIN_ID": str(unique_domain_id())}
+    result = run_cli("demo", "--player", "scenario", timeout_s=120.0, cwd=tmp_path, env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    [bag] = [path for path in (tmp_path / "clutch_sim_demo").iterdir() if path.is_dir()]
+    assert f"recording to clutch_sim_demo/{bag.name})" in result.stdout
+    assert bag.with_name(bag.name + ".png").read_bytes()[:4] == b"\x89PNG"
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["clutch_sim_demo"]
+    assert "clutch-sim drive: played" in result.stdout
+    assert "initial state is the node's to set" not in result.stdout  # the demo set it
+
+
+def test_drive_names_the_initial_state_the_node_does_not_have(tmp_path):
+    domain_id = unique_domain_id()
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("duration: 0.1\ninitial: {base_speed: 200.0, follower_speed: 0.0}\n"
+                        "inputs: {normal_force: [[0.0, 10.0]]}\n")
+    node = NodeProcess(domain_id, ["-r", "__ns:=/clutch"])  # its defaults: both at rest
+    try:
+        result = run_cli("drive", "--scenario", str(scenario),
+                         env={"ROS_DOMAIN_ID": str(domain_id)})
+    finally:
+        node.stop(signal.SIGINT)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[0] == ("clutch-sim drive: the scenario's initial state "
+                                             "is the node's to set: -p initial.base_speed:=200.0")
+
+
+def test_ctrl_c_stops_the_demo_and_keeps_its_bag(tmp_path):
+    scenario = tmp_path / "long.yaml"
+    scenario.write_text("duration: 60.0\ninitial: {base_speed: 200.0}\n"
+                        "inputs: {normal_force: [[0.0, 0.0], [0.1, 0.0], [0.3, 1500.0]]}\n")
+    bag = tmp_path / "bag"
+    demo = subprocess.Popen(cli_command("demo", "--scenario", str(scenario), "--output",
+                                        str(bag)),
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, env=child_env(unique_domain_id()),
+                            start_new_session=True)  # a group of its own, as in a terminal
+    try:
+        deadline = time.monotonic() + 60.0
+        while not list(bag.glob("*.mcap")):  # the node records
+            assert time.monotonic() < deadline and demo.poll() is None, "no recording"
+            time.sleep(0.05)
+        os.killpg(demo.pid, signal.SIGINT)  # Ctrl-C: every process of the terminal's group
+        _, stderr = demo.communicate(timeout=60)
+    finally:
+        if demo.poll() is None:
+            os.killpg(demo.pid, signal.SIGKILL)
+            demo.wait()
+    assert demo.returncode == 130, stderr
+    assert stderr.strip().splitlines()[-1] == (f"clutch-sim demo: interrupted (Ctrl-C); the bag "
+                                               f"{bag} holds the run up to there")
+    assert BagStream(bag).message_counts["/clutch/joint_states"] > 0  # closed: it has a summary
+
+
+def test_demo_runs_a_scenario_with_the_parameters_file_it_names(tmp_path):
+    # shift_force.yaml names config/conserving_port.yaml: without it the demo would refuse
+    # its shift_force input as inert (physical_signal mode).
+    bag = tmp_path / "shift"
+    env = {"ROS_DOMAIN_ID": str(unique_domain_id())}
+    result = run_cli("demo", "--scenario", str(CONFIG / "scenarios" / "shift_force.yaml"),
+                     "--output", str(bag), timeout_s=120.0, cwd=tmp_path, env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    review = json.loads(run_cli("review", str(bag), "--json").stdout)
+    assert review["lock_times_s"] and review["heat_j"] > 0.0

@@ -23,8 +23,8 @@ from rosgraph_msgs.msg import Clock
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.bag import BagError
 from clutch_sim.bag.reader import read_bag
-from msg_adapters.bag_player import load_schedule, message_class
-from support import CONFIG, ChildProcess, cli_command, run_cli, unique_domain_id
+from msg_adapters.bag_player import PassSpan, load_schedule, message_class
+from support import CONFIG, ChildProcess, cli_command, record_scenario, run_cli, unique_domain_id
 
 pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 
@@ -33,12 +33,6 @@ try:  # the C++ executor: a callback runs ~0.1 ms sooner, so arrival times are s
 except ImportError:  # pragma: no cover - an rclpy without it
     from rclpy.executors import SingleThreadedExecutor as _Executor
 
-SCENARIO = """\
-duration: 0.5
-initial: {base_speed: 200.0, follower_speed: 0.0, locked: false}
-inputs:
-  normal_force: [[0.0, 0.0], [0.1, 0.0], [0.3, 1500.0]]
-"""
 JOINTS = "/clutch/joint_states"
 TORQUE = "/clutch/clutch_torque"
 FORCE = "/clutch/normal_force"  # t = 0, then every 1 ms from 0.101 s to 0.3 s
@@ -53,13 +47,8 @@ PROCESS_TIMEOUT_S = 20.0
 @pytest.fixture(scope="module")
 def bag(tmp_path_factory):
     """A 0.5 s engagement recorded at 1 kHz, and its contents (raw CDR per topic)."""
-    directory = tmp_path_factory.mktemp("replay")
-    scenario = directory / "short.yaml"
-    scenario.write_text(SCENARIO)
-    result = run_cli("simulate", "--scenario", str(scenario), "--record",
-                     str(directory / "bag"), timeout_s=60)
-    assert result.returncode == 0, result.stderr
-    return read_bag(directory / "bag", keep_raw=True)
+    _, recorded = record_scenario(tmp_path_factory.mktemp("replay"))
+    return read_bag(recorded, keep_raw=True)
 
 
 class Listener:
@@ -306,15 +295,29 @@ def test_schedule_merges_topics_in_log_time_order_from_the_offset(bag):
     schedule = load_schedule(bag.path, ["clutch/normal_force", JOINTS], start_offset_s=0.2995)
     assert [name for name, _ in schedule.topics] == [FORCE, JOINTS]  # as first in the bag
     assert schedule.start_ns == 299_500_000 and schedule.duration_s == 0.5
-    assert schedule.log_times == sorted(schedule.log_times)
-    assert schedule.log_times[:4] == [300_000_000] * 2 + [301_000_000, 302_000_000]
-    assert schedule.topic_index[:3] == [0, 1, 1]  # same log time: in topic order
-    assert len(schedule.data) == 1 + 201  # normal_force at 0.3 s, joints 0.3 ... 0.5 s
-    assert schedule.loop_period_ns == 200_000_000 + 1_000_000  # span + mean interval
+    messages = list(schedule.messages())
+    log_times = [log_time for log_time, _, _ in messages]
+    assert log_times == sorted(log_times)
+    assert log_times[:4] == [300_000_000] * 2 + [301_000_000, 302_000_000]
+    assert [topic for _, topic, _ in messages[:3]] == [0, 1, 1]  # same log time: as recorded
+    assert len(messages) == 1 + 201  # normal_force at 0.3 s, joints 0.3 ... 0.5 s
+    assert [data for _, topic, data in messages if topic == 1] == \
+        [data for log_time, data in bag.raw[JOINTS] if log_time >= 299_500_000]
+    assert schedule.first_message == messages[0][1:]
+    assert pass_span(log_times).loop_period_ns == 200_000_000 + 1_000_000  # span + interval
     single = load_schedule(bag.path, ["/clutch/shift_force"])
-    assert single.log_times == [0] and single.loop_period_ns == 1_000_000_000
+    assert [log_time for log_time, _, _ in single.messages()] == [0]
+    assert pass_span([0]).loop_period_ns == 1_000_000_000
     with pytest.raises(BagError, match="no messages on /clutch/shift_force from"):
         load_schedule(bag.path, ["/clutch/shift_force"], start_offset_s=0.1)
+
+
+def pass_span(log_times: list[int]) -> PassSpan:
+    """The span of a pass that played messages at `log_times` (in order)."""
+    span = PassSpan()
+    for log_time in dict.fromkeys(log_times):  # each distinct log time once, as the player
+        span.add(log_time)
+    return span
 
 
 def test_a_hydraulic_clutchs_bag_replays_its_actuator_and_ground_truth_topics(tmp_path, listen):

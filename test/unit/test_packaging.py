@@ -13,7 +13,8 @@ from support import ROOT
 PACKAGE_XML_KEY = {"yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
                    "numpy": "python3-numpy", "pytest": "python3-pytest",
                    "mcap": "mcap-ros2-support", "mcap_ros2": "mcap-ros2-support",
-                   "zstandard": "mcap-ros2-support", "lz4": "mcap-ros2-support"}
+                   "zstandard": "mcap-ros2-support", "lz4": "mcap-ros2-support",
+                   "tqdm": "python3-tqdm"}
 # Import name -> its name on PyPI, for setup.py.
 PYPI_NAME = {"yaml": "pyyaml", "mcap_ros2": "mcap-ros2-support"}
 ROS_IMPORTS = {"rclpy", "rcl_interfaces", "builtin_interfaces", "std_msgs", "sensor_msgs",
