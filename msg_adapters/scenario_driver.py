@@ -1,6 +1,11 @@
 """A stand-in controller that plays a scenario's inputs to a running node in real time:
-commands on its topics, events through its services (`clutch-sim drive`)."""
+commands on its topics, events through its services (`clutch-sim drive`).
 
+It does not read the node's parameters, so it cannot tell an input they make inert; the
+node answers an event it refuses (a fault trigger with faults disabled), and the driver
+says so on stderr."""
+
+import sys
 import time
 
 import rclpy
@@ -52,13 +57,17 @@ class ScenarioDriver:
                 break
             time_s = tick * period_ns * 1e-9
             for event in pop_due_events(pending, time_s, period_ns * 1e-9):
-                calls.append(self.clients[event.action].call_async(Trigger.Request()))
+                calls.append((event, self.clients[event.action].call_async(Trigger.Request())))
             for name, publisher in self.publishers.items():
                 publisher.publish(Float64(data=self.scenario.profiles[name](time_s)))
             rclpy.spin_once(self.node, timeout_sec=0.0)  # service answers
             delay_ns = start_ns + (tick + 1) * period_ns - time.monotonic_ns()
             if delay_ns > 0:
                 time.sleep(delay_ns * 1e-9)
-        for call in calls:  # the node answers every event before the driver leaves
+        for event, call in calls:  # the node answers every event before the driver leaves
             rclpy.spin_until_future_complete(self.node, call, timeout_sec=2.0)
+            answer = call.result()
+            if answer is not None and not answer.success:
+                print(f"clutch-sim drive: the node refused {event.action} at "
+                      f"{event.time_s:g} s: {answer.message}", file=sys.stderr)
         return (time.monotonic_ns() - start_ns) * 1e-9

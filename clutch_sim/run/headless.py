@@ -8,6 +8,8 @@ from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.scenario import (
     Scenario,
     ScenarioError,
+    check_duration,
+    check_effects,
     check_inputs,
     check_limits,
     pop_due_events,
@@ -25,7 +27,8 @@ def settle_heap() -> None:
 
 def scenario_params(params: Params, scenario: Scenario) -> Params:
     """The parameters with the scenario's initial-state overrides applied (validated), once
-    the scenario's inputs are checked against the plant's inputs and their limits."""
+    the scenario is checked against them: its inputs against the plant's inputs and their
+    limits, its inputs and events for an effect, its duration against the bound."""
     if scenario.initial_overrides and params.driveline is not None:
         raise ScenarioError(f"{scenario.source}: initial: is not used with a driveline (the "
                             "initial speeds and locks are shafts.*.initial_speed and "
@@ -33,6 +36,8 @@ def scenario_params(params: Params, scenario: Scenario) -> Params:
     params = params.replace(scenario.initial_overrides) if scenario.initial_overrides else params
     check_inputs(scenario, list(command_defaults(params)))
     check_limits(scenario, params)
+    check_effects(scenario, params)
+    check_duration(scenario, params["sim.publish_rate"])
     return params
 
 

@@ -1,9 +1,14 @@
-"""Scenario files: a duration, optional initial state, input signals and events.
+"""Scenario files: a duration, optional initial state, input signals and events, and the
+parameters file they are written for.
 
 An input is a profile of [time, value] points, linear in between and held before the first
 and after the last point, or a generator: a sine or a step from a start time. Input names
 are the plant's to check (check_inputs): a parse does not know which plant will run it.
-Events fire at the first publish instant at or after their time.
+Events fire at the first publish instant at or after their time. `params:` names the
+parameters file the scenario needs, relative to the scenario file; a run uses it unless it
+is given another.
+
+A run may have at most MAX_PUBLISH_PERIODS publish periods (check_duration).
 """
 
 import bisect
@@ -12,6 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.params_file import read_yaml
 from clutch_sim.run.commands import command_limits, command_refusal, command_refusals
 
@@ -22,6 +28,15 @@ INITIAL_KEYS = {"base_speed": "initial.base_speed", "follower_speed": "initial.f
 SINE_KEYS = {"amplitude": 1.0, "frequency": 0.0, "phase": 0.0, "offset": 0.0,
              "start_time": 0.0}
 STEP_KEYS = {"height": 1.0, "offset": 0.0, "start_time": 0.0}
+FAULT_ACTIONS = ("trigger_fault", "reset_fault")
+# The bound on a run's length. Counted in publish periods, not seconds, because that is what
+# a run costs: each period is a CSV row, a message per recorded topic and its plant steps.
+# 1e7 periods is a 1 kHz run of 10000 s (2.8 h) of simulated time, which `clutch-sim
+# simulate` finishes in about 7 minutes (12 with --record; measured at 25000 and 14000
+# periods/s of a slipping clutch on one core), writing a CSV of about 1.1 GB or a bag of
+# about 2.5 GB. Longer runs would take hours and fill a disk: split them, or publish less
+# often (sim.publish_rate).
+MAX_PUBLISH_PERIODS = 10_000_000
 
 
 class ScenarioError(ValueError):
@@ -110,6 +125,7 @@ class Scenario:
     events: list[Event] = field(default_factory=list)
     document: dict = field(default_factory=dict)  # as read, for recording
     source: str = "scenario"  # how errors name it, e.g. "scenario 'engagement.yaml'"
+    params_path: Path | None = None  # the parameters file it names (None: the defaults)
 
     def inputs_at(self, time_s: float, defaults: Mapping[str, float]) -> dict[str, float]:
         """Every command of `defaults` (in its order) at `time_s`: the scenario's signal for
@@ -147,6 +163,68 @@ def check_limits(scenario: Scenario, params: Mapping[str, object]) -> None:
                                 f"{value:g} is {refusal}")
 
 
+def check_duration(scenario: Scenario, publish_rate_hz: float) -> None:
+    """Refuse (ScenarioError) a run of more than MAX_PUBLISH_PERIODS periods."""
+    periods = round(scenario.duration_s * publish_rate_hz)
+    if periods > MAX_PUBLISH_PERIODS:
+        raise ScenarioError(
+            f"{scenario.source}: duration {scenario.duration_s:g} s is {periods:g} publish "
+            f"periods at {publish_rate_hz:g} Hz, more than the {MAX_PUBLISH_PERIODS:g} a run "
+            f"may have (at most {MAX_PUBLISH_PERIODS / publish_rate_hz:g} s at this rate)")
+
+
+def check_effects(scenario: Scenario, params: Mapping[str, object]) -> None:
+    """Refuse (ScenarioError) an input or event that cannot change anything under `params`:
+    a force command of a clutch whose shift linkage mode takes the other one, a fault event
+    when no clutch models a fault."""
+    inert = _inert_commands(params)
+    for name in scenario.profiles:
+        if name in inert:
+            raise ScenarioError(f"{scenario.source}: inputs.{name} has no effect: {inert[name]}")
+    fault_refusal = _fault_events_refusal(params)
+    for index, event in enumerate(scenario.events):
+        if fault_refusal and event.action in FAULT_ACTIONS:
+            raise ScenarioError(f"{scenario.source}: events[{index}] ({event.action} at "
+                                f"{event.time_s:g} s) has no effect: {fault_refusal}")
+
+
+def _inert_commands(params: Mapping[str, object]) -> dict[str, str]:
+    """The force commands of each clutch that its geometry.shift_linkage_control ignores,
+    with why: physical_signal takes the normal force, conserving_port the shift force."""
+    inert = {}
+    for prefix, clutch_params in clutch_prefixes(params):
+        mode_name = _clutch_parameter(prefix, "geometry.shift_linkage_control")
+        if clutch_params["geometry.shift_linkage_control"] == "conserving_port":
+            inert[f"{prefix}normal_force"] = (
+                f"{mode_name} is 'conserving_port': {prefix}shift_force drives the linkage "
+                "and the ring stop makes the normal force")
+        else:
+            hint = "" if prefix else ", e.g. with config/conserving_port.yaml"
+            inert[f"{prefix}shift_force"] = (
+                f"{mode_name} is 'physical_signal' (set it to 'conserving_port'{hint})")
+    return inert
+
+
+def _fault_events_refusal(params: Mapping[str, object]) -> str:
+    """Why fault events do nothing: '' when some clutch models a fault."""
+    clutches = clutch_prefixes(params)
+    if any(clutch_params["faults.enabled"] for _, clutch_params in clutches):
+        return ""
+    prefixes = [prefix for prefix, _ in clutches]
+    if prefixes == [""]:
+        return ("faults.enabled is false (set it to true, e.g. with "
+                "config/faults_enabled.yaml)")
+    return ("faults.enabled is false for every clutch ("
+            + ", ".join(_clutch_parameter(prefix, "faults.enabled") for prefix in prefixes)
+            + ")")
+
+
+def _clutch_parameter(prefix: str, name: str) -> str:
+    """A clutch's parameter as a file sets it: `name` for the single clutch, the
+    `clutches.<clutch>.` one for a driveline's (it may also come from the top level)."""
+    return f"clutches.{prefix[:-1]}.{name}" if prefix else name
+
+
 def pop_due_events(pending: list[Event], time_s: float, period_s: float) -> list[Event]:
     """Take from the time-sorted `pending` the events due at the tick at `time_s`: those at
     or before it (within rounding of the tick times)."""
@@ -162,11 +240,13 @@ def _number(where: str, value: object) -> float:
     return float(value)
 
 
-def parse_scenario(document: object, source: str = "scenario") -> Scenario:
-    """Check a parsed scenario document and build a Scenario (raises ScenarioError)."""
+def parse_scenario(document: object, source: str = "scenario",
+                   directory: Path = Path()) -> Scenario:
+    """Check a parsed scenario document and build a Scenario (raises ScenarioError);
+    `directory`: where the file is, which its `params:` is relative to."""
     if not isinstance(document, dict):
         raise ScenarioError(f"{source}: expected a mapping with 'duration', 'inputs', 'events'")
-    unknown = set(document) - {"duration", "initial", "inputs", "events"}
+    unknown = set(document) - {"duration", "initial", "inputs", "events", "params"}
     if unknown:
         raise ScenarioError(f"{source}: unknown key '{min(unknown)}'")
     if "duration" not in document:
@@ -176,7 +256,17 @@ def parse_scenario(document: object, source: str = "scenario") -> Scenario:
         raise ScenarioError(f"{source}: duration must be greater than 0, got {duration_s:g}")
     return Scenario(duration_s, _parse_initial(document.get("initial") or {}, source),
                     _parse_inputs(document.get("inputs") or {}, source),
-                    _parse_events(document.get("events") or [], source), document, source)
+                    _parse_events(document.get("events") or [], source), document, source,
+                    _parse_params_path(document.get("params"), source, directory))
+
+
+def _parse_params_path(params: object, source: str, directory: Path) -> Path | None:
+    if params is None:
+        return None
+    if not isinstance(params, str) or not params:
+        raise ScenarioError(f"{source}: params: expected the path of a parameters file, "
+                            f"got {params!r}")
+    return directory / params
 
 
 def _parse_initial(initial: object, source: str) -> dict[str, object]:
@@ -271,4 +361,9 @@ def _parse_events(events: object, source: str) -> list[Event]:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    return parse_scenario(read_yaml(path, "scenario"), f"scenario '{path}'")
+    """The scenario file at `path`; the parameters file it names must exist."""
+    scenario = parse_scenario(read_yaml(path, "scenario"), f"scenario '{path}'",
+                              Path(path).parent)
+    if scenario.params_path is not None and not scenario.params_path.is_file():
+        raise ScenarioError(f"{scenario.source}: params: no file {scenario.params_path}")
+    return scenario

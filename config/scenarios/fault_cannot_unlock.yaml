@@ -1,5 +1,6 @@
-# Run with faults.enabled: true, faults.behavior: cannot_unlock, faults.trigger: external.
-# The fault fires while locked; releasing the force no longer unlocks until the reset.
+# The fault (cannot_unlock, on the external trigger: config/faults_enabled.yaml) fires while
+# locked; releasing the force no longer unlocks until the reset.
+params: ../faults_enabled.yaml
 duration: 2.0
 initial: {base_speed: 100.0, follower_speed: 0.0, locked: false}
 inputs:

@@ -1,5 +1,6 @@
-# For config/conserving_port.yaml: the shift force closes the clearance, presses the ring and
-# is released.
+# The shift force closes the clearance, presses the ring and is released (the shift linkage
+# of config/conserving_port.yaml).
+params: ../conserving_port.yaml
 duration: 1.0
 initial: {base_speed: 200.0, follower_speed: 0.0, locked: false}
 inputs:

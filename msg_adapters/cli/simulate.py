@@ -1,20 +1,30 @@
 """`clutch-sim simulate`: a headless scenario run with CSV output, a bag and a summary."""
 
 import argparse
+import itertools
+import sys
+from pathlib import Path
 
 from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder
 from clutch_sim.config.params_file import load_params
 from clutch_sim.run.csv_output import CsvSink, write_parameters_beside
 from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
-from clutch_sim.run.scenario import load_scenario
+from clutch_sim.run.scenario import Scenario, load_scenario
+from clutch_sim.run.session import Tick, TickObserver
+from msg_adapters.cli.interrupt import StopBetweenTicks
+from msg_adapters.cli.progress import ProgressBar
 
 SIMULATE_NAMESPACE = "/clutch"  # the shipped launch file's, so a replay reaches its topics
 NODE_NAME = "clutch_sim"
 HELP = "run a scenario headless, as fast as possible in simulated time"
+# Ticks between progress bar updates: 0.5 s of a 1 kHz run, so the bar costs nothing
+# measurable of simulate's speed (it redraws at most every 0.25 s of wall time anyway).
+PROGRESS_EVERY_TICKS = 500
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--params", help="ROS 2 parameters file (default: built-in defaults)")
+    parser.add_argument("--params", help="ROS 2 parameters file (default: the one the "
+                                         "scenario names in 'params:', else built-in defaults)")
     parser.add_argument("--scenario", required=True, help="scenario YAML file")
     parser.add_argument("--csv", help="write one row per publish period to this CSV file")
     parser.add_argument("--record", metavar="DIR", help="record the run as a rosbag2 bag")
@@ -23,8 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    params = load_params(args.params)
     scenario = load_scenario(args.scenario)
+    params = load_params(params_file(args.params, scenario))
     run_params = scenario_params(params, scenario)  # a bad scenario: refused before any file
     driveline = run_params.driveline
     summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(driveline)
@@ -38,30 +48,62 @@ def run(args: argparse.Namespace) -> int:
         observers.append(recorder.headless_observer())
     settle_heap()
     try:
-        run_scenario(params, scenario, *observers)
-    except BaseException:
+        with ProgressBar(scenario.duration_s, unit="s", quiet=args.quiet,
+                         description=f"simulate {Path(args.scenario).name}") as bar, \
+                StopBetweenTicks() as interrupt:
+            run_scenario(params, scenario, *observers, progress_observer(bar), interrupt.observe)
+    except BaseException as error:
+        kept = []
         if csv_sink:
             csv_sink.abandon()
-            print(f"clutch-sim simulate: run stopped at t = {summary.duration_s:.4f} s; "
-                  f"rows so far kept in {csv_sink.partial_path}")
+            kept.append(f"run stopped at t = {summary.duration_s:.4f} s; rows so far kept in "
+                        f"{csv_sink.partial_path}")
         if recorder:
             recorder.close()
-            print(f"clutch-sim simulate: the bag {recorder.bag_dir} holds the run up to there")
+            kept.append(f"the bag {recorder.bag_dir} holds the run up to there")
+        if isinstance(error, KeyboardInterrupt):
+            raise KeyboardInterrupt("; ".join(kept)) from None  # main says it in one line
+        for line in kept:
+            print(f"clutch-sim simulate: {line}", file=sys.stderr)
         raise
     if csv_sink:
         csv_sink.finish()
+    if recorder:
+        recorder.close()  # before any output: a closed pipe must not leave it open
     print(summary.format())
     if csv_sink:
         print(f"csv                 {csv_sink.path}")
         if driveline is not None:
             print(f"parameters          {write_parameters_beside(csv_sink.path, run_params)}")
     if recorder:
-        recorder.close()
         if recorder.error:
             print(f"clutch-sim simulate: error: {recorder.error}")
             return 1
         print(f"bag                 {recorder.bag_dir}")
     return 0
+
+
+def params_file(given: str | None, scenario: Scenario,
+                command: str = "simulate") -> str | Path | None:
+    """The parameters file to run with: --params if given (saying so on stderr when it
+    replaces another one the scenario names), else the scenario's, else None (the
+    defaults)."""
+    named = scenario.params_path
+    if given and named and Path(given).resolve() != Path(named).resolve():
+        print(f"clutch-sim {command}: using --params {given}, not {named} "
+              f"that {scenario.source} names", file=sys.stderr)
+    return given or named
+
+
+def progress_observer(bar: ProgressBar) -> TickObserver:
+    """Moves the bar to each PROGRESS_EVERY_TICKS-th tick's simulated time."""
+    ticks = itertools.count()
+
+    def observe(tick: Tick) -> None:
+        if next(ticks) % PROGRESS_EVERY_TICKS == 0:
+            bar.advance_to(tick.time_s)
+
+    return observe
 
 
 def start_recorder(args, params, scenario):

@@ -32,12 +32,9 @@ def test_engagement_scenario_writes_one_row_per_publish_period(cli, tmp_path):
 
 
 def test_events_trigger_and_reset_a_fault(cli, tmp_path):
-    params = tmp_path / "faults.yaml"
-    params.write_text("clutch_sim:\n  ros__parameters:\n    faults: {enabled: true, "
-                      "behavior: cannot_unlock, trigger: external}\n")
-    out = tmp_path / "fault.csv"
-    result = cli("simulate", "--params", str(params), "--scenario",
-                 str(CONFIG / "scenarios/fault_cannot_unlock.yaml"), "--csv", str(out))
+    out = tmp_path / "fault.csv"  # with the file the scenario names: config/faults_enabled.yaml
+    result = cli("simulate", "--scenario", str(CONFIG / "scenarios/fault_cannot_unlock.yaml"),
+                 "--csv", str(out))
     assert result.returncode == 0, result.stderr
     rows = {round(float(r["time"]), 3): r for r in csv.DictReader(out.open())}
     assert rows[0.499]["faulted"] == "0" and rows[0.5]["faulted"] == "1"
@@ -55,6 +52,7 @@ def test_events_trigger_and_reset_a_fault(cli, tmp_path):
     ("duration: 1\nevents: [{time: 1, action: explode}]\n", "'explode' is not one of"),
     ("duration: 1\ninitial: {speed: 1}\n", "initial.speed is not one of"),
     ("duration: 1\nwhatever: 1\n", "unknown key 'whatever'"),
+    ("duration: 1\nparams: nope.yaml\n", "params: no file "),
 ])
 def test_malformed_scenario_is_refused_with_a_clear_message(cli, tmp_path, text, message):
     scenario = tmp_path / "bad.yaml"

@@ -1,4 +1,6 @@
-"""Scenario inputs: profiles, sine and step generators, their refusals and their limits."""
+"""Scenario inputs: profiles, sine and step generators, their refusals and their limits;
+the parameters file a scenario names, the inputs and events its parameters make inert, and
+the bound on its duration."""
 
 import math
 
@@ -7,14 +9,19 @@ import pytest
 from clutch_sim.config.parameters import validate
 from clutch_sim.run.commands import COMMAND_NAMES
 from clutch_sim.run.scenario import (
+    MAX_PUBLISH_PERIODS,
     Profile,
     ScenarioError,
     Sine,
     Step,
+    check_duration,
+    check_effects,
     check_inputs,
     check_limits,
+    load_scenario,
     parse_scenario,
 )
+from support import CONFIG
 
 SOURCE = "scenario 'x.yaml'"
 DEFAULTS = {"normal_force": 0.0, "shift_force": 0.0, "drive_torque": 1.0, "load_torque": 2.0}
@@ -201,3 +208,97 @@ def test_check_limits_accepts_every_signal_within_the_limits():
 def test_check_limits_refuses_an_input_it_has_no_limit_for():
     with pytest.raises(ScenarioError, match=r"inputs\.torque: not one of normal_force"):
         check_limits(scenario_with(torque={"step": {}}), validate({}))
+
+
+def test_params_is_relative_to_the_scenario_file_and_must_exist(tmp_path):
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "faults.yaml").write_text("/**:\n  ros__parameters: {}\n")
+    path = tmp_path / "scenarios" / "s.yaml"
+    path.write_text("params: ../faults.yaml\nduration: 1.0\n")
+    assert load_scenario(path).params_path.resolve() == tmp_path / "faults.yaml"
+    assert load_scenario(CONFIG / "scenarios" / "engagement.yaml").params_path is None
+    path.write_text("params: ../nope.yaml\nduration: 1.0\n")
+    with pytest.raises(ScenarioError) as error:
+        load_scenario(path)
+    assert str(error.value) == (f"scenario '{path}': params: no file "
+                                f"{tmp_path / 'scenarios' / '..' / 'nope.yaml'}")
+
+
+@pytest.mark.parametrize("params", ["", 3, ["a.yaml"]])
+def test_params_must_be_a_path(params):
+    with pytest.raises(ScenarioError, match=r"^scenario 'x.yaml': params: expected the path "
+                                            r"of a parameters file, got "):
+        parse_scenario({"duration": 1.0, "params": params}, SOURCE)
+
+
+def effect_refusal(params, **scenario) -> str:
+    with pytest.raises(ScenarioError) as error:
+        check_effects(parse_scenario({"duration": 1.0, **scenario}, SOURCE), params)
+    return str(error.value)
+
+
+def test_a_force_command_the_shift_linkage_mode_ignores_is_refused_by_name():
+    physical = validate({})
+    conserving = validate({"geometry.shift_linkage_control": "conserving_port"})
+    assert effect_refusal(physical, inputs={"shift_force": [[0.1, 5.0]]}) == (
+        f"{SOURCE}: inputs.shift_force has no effect: geometry.shift_linkage_control is "
+        "'physical_signal' (set it to 'conserving_port', e.g. with config/conserving_port.yaml)")
+    assert effect_refusal(conserving, inputs={"normal_force": {"step": {}}}) == (
+        f"{SOURCE}: inputs.normal_force has no effect: geometry.shift_linkage_control is "
+        "'conserving_port': shift_force drives the linkage and the ring stop makes the normal "
+        "force")
+    both_torques = {"drive_torque": [[0.0, 1.0]], "load_torque": [[0.0, 1.0]]}
+    check_effects(scenario_with(normal_force=[[0.0, 1.0]], **both_torques), physical)
+    check_effects(scenario_with(shift_force=[[0.0, 1.0]], **both_torques), conserving)
+
+
+def test_fault_events_without_a_modelled_fault_are_refused_naming_the_event():
+    events = [{"time": 0.2, "action": "reset"}, {"time": 0.5, "action": "trigger_fault"}]
+    assert effect_refusal(validate({}), events=events) == (
+        f"{SOURCE}: events[1] (trigger_fault at 0.5 s) has no effect: faults.enabled is false "
+        "(set it to true, e.g. with config/faults_enabled.yaml)")
+    assert "events[0] (reset_fault at 0.1 s) has no effect" in effect_refusal(
+        validate({}), events=[{"time": 0.1, "action": "reset_fault"}])
+    check_effects(parse_scenario({"duration": 1.0, "events": events}),
+                  validate({"faults.enabled": True}))
+    check_effects(parse_scenario({"duration": 1.0, "events": events[:1]}), validate({}))
+
+
+def two_clutch_driveline(**values):
+    return validate({"driveline.shafts": ["engine", "odd", "even"],
+                     "driveline.clutches": ["c1", "c2"], "shafts.engine.inertia": 0.2,
+                     "shafts.odd.inertia": 0.02, "shafts.even.inertia": 0.02,
+                     "clutches.c1.base": "engine", "clutches.c1.follower": "odd",
+                     "clutches.c2.base": "engine", "clutches.c2.follower": "even", **values})
+
+
+def test_a_driveline_clutch_is_checked_by_its_own_parameters():
+    params = two_clutch_driveline(**{
+        "clutches.c2.geometry.shift_linkage_control": "conserving_port"})
+    check_effects(scenario_with(**{"c1/normal_force": [[0.0, 1.0]],
+                                   "c2/shift_force": [[0.0, 1.0]]}), params)
+    assert effect_refusal(params, inputs={"c1/shift_force": [[0.0, 1.0]]}) == (
+        f"{SOURCE}: inputs.c1/shift_force has no effect: "
+        "clutches.c1.geometry.shift_linkage_control is 'physical_signal' (set it to "
+        "'conserving_port')")
+    assert "inputs.c2/normal_force has no effect: clutches.c2.geometry.shift_linkage_control " \
+           "is 'conserving_port': c2/shift_force drives" in effect_refusal(
+               params, inputs={"c2/normal_force": [[0.0, 1.0]]})
+    trigger = [{"time": 0.0, "action": "trigger_fault"}]
+    assert effect_refusal(params, events=trigger).endswith(
+        "has no effect: faults.enabled is false for every clutch "
+        "(clutches.c1.faults.enabled, clutches.c2.faults.enabled)")
+    check_effects(parse_scenario({"duration": 1.0, "events": trigger}),
+                  two_clutch_driveline(**{"clutches.c2.faults.enabled": True}))
+
+
+def test_a_run_of_more_publish_periods_than_the_bound_is_refused():
+    at_bound = parse_scenario({"duration": MAX_PUBLISH_PERIODS / 1000.0}, SOURCE)
+    check_duration(at_bound, 1000.0)
+    with pytest.raises(ScenarioError) as error:
+        check_duration(at_bound, 1001.0)
+    assert str(error.value) == (
+        f"{SOURCE}: duration 10000 s is 1.001e+07 publish periods at 1001 Hz, more than the "
+        "1e+07 a run may have (at most 9990.01 s at this rate)")
+    with pytest.raises(ScenarioError, match=r"duration 1e\+12 s is 1e\+15 publish periods"):
+        check_duration(parse_scenario({"duration": 1e12}, SOURCE), 1000.0)

@@ -149,7 +149,8 @@ def test_shipped_config_is_written_from_the_schema():
 
 
 @pytest.mark.parametrize("name", ["cone_clutch", "friction_velocity", "friction_temperature",
-                                  "friction_temperature_velocity", "conserving_port"])
+                                  "friction_temperature_velocity", "conserving_port",
+                                  "faults_enabled"])
 def test_every_shipped_config_loads(name):
     load_params(CONFIG / f"{name}.yaml")
 

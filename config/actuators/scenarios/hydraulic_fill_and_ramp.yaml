@@ -3,6 +3,7 @@
 # piston most of the way to the pack; a hold at 2 bar, just above the kiss pressure (1.3 bar),
 # completes the fill without a torque spike (the kiss point is reached at about 0.134 s). The
 # command then ramps to 16 bar (about 1470 N): the clutch slips, heats up and locks.
+params: ../hydraulic_wet_clutch.yaml
 duration: 1.0
 initial: {base_speed: 200.0, follower_speed: 0.0, locked: false}
 inputs:

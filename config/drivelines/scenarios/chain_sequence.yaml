@@ -1,5 +1,6 @@
 # For config/drivelines/chain.yaml: the clutches close one after another under engine
 # torque, then c2 opens again and the engine runs the first two shafts alone.
+params: ../chain.yaml
 duration: 2.0
 inputs:
   engine/torque: [[0.0, 40.0]]

@@ -3,6 +3,7 @@
 # kiss pressure (1.3 bar) that completes the fill, then its pressure ramps to 26 bar (about
 # 2500 N). Power-on upshift to second: c2 is filled ahead of the shift and pressed to 26 bar
 # as c1 is vented; for a moment both fight (a tie-up), then c2 holds to the end.
+params: ../dct_hydraulic.yaml
 duration: 1.5
 inputs:
   c1/pressure_command: [[0.0, 0.0], [0.001, 8.0e+5], [0.05, 8.0e+5], [0.051, 2.0e+5],

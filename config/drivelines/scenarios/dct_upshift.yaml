@@ -1,6 +1,7 @@
 # For config/drivelines/dct.yaml: launch from rest in first (c1, odd gear), then a power-on
 # upshift: the engine torque is handed over to c2 (even gear) while the output load resists;
 # c1 releases as c2 closes, and for a moment both fight (a tie-up).
+params: ../dct.yaml
 duration: 1.5
 inputs:
   c1/normal_force: [[0.0, 0.0], [0.1, 2500.0], [0.8, 2500.0], [0.9, 0.0]]
