@@ -55,7 +55,13 @@ from clutch_sim.control.hydraulic_model import HydraulicModelSettings
 from clutch_sim.control.kiss_point import LearningSettings
 from clutch_sim.control.servo_model import ServoModelSettings
 from clutch_sim.sim_time import NS_PER_S, to_s
-from msg_adapters.ros_program import EXIT_BAD_START, create_node, shut_down, start_ros
+from msg_adapters.ros_program import (
+    EXIT_BAD_START,
+    answer_own_arguments,
+    create_node,
+    shut_down,
+    start_ros,
+)
 
 NODE_NAME = "engagement_controller"
 PROGRAM = "clutch-sim-controller"
@@ -261,8 +267,37 @@ def _number(name: str, value: object) -> float:
     return float(value)
 
 
+USAGE = """\
+usage: clutch-sim-controller [-h] [--ros-args ROS_ARGUMENTS ...]
+
+The example engagement controller as the ROS 2 node engagement_controller, all names
+relative: run it in the plant's namespace. It answers every joint_states with one command
+that engages the clutch along a smooth slip profile, from the first state on. On a ROS 2
+Jazzy install: ros2 run clutch_sim clutch-sim-controller [--ros-args ...]. Everything after
+--ros-args is ROS's:
+
+  clutch-sim-controller --ros-args -r __ns:=/clutch
+  clutch-sim-controller --ros-args -r __ns:=/clutch -p actuator:=hydraulic
+
+  -r __ns:=/clutch    the plant's namespace
+  -p NAME:=VALUE      a setting, read-only, named as its field in
+                      clutch_sim/control/engagement.py (and the actuator laws' settings
+                      classes), e.g. engagement_time_s:=0.5; ros2 param dump lists them
+  -p actuator:=hydraulic  command pressure_command (Pa) instead of normal_force (N);
+                      electromechanical: position_command (m)
+  --params-file FILE  settings from a parameters file (engagement_controller: or /**:)
+
+Subscribes joint_states (sensor_msgs/JointState; joints base_joint, follower_joint).
+Publishes normal_force, pressure_command or position_command (std_msgs/Float64).
+Services (std_srvs/Trigger): ~/engage re-arms for a new engagement, ~/release commands 0
+  until ~/engage. Reference: docs/engagement_controller.md."""
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
+    answered = answer_own_arguments(PROGRAM, USAGE, argv)
+    if answered is not None:
+        return answered
     stop = start_ros(PROGRAM, argv)
     node = stop is not None and create_node(PROGRAM, EngagementControllerNode, (ValueError,))
     if not node:

@@ -43,10 +43,40 @@ from msg_adapters.ros_parameters import (
     declare_driveline,
     plain_value,
 )
-from msg_adapters.ros_program import EXIT_BAD_START, create_node, shut_down, start_ros
+from msg_adapters.ros_program import (
+    EXIT_BAD_START,
+    answer_own_arguments,
+    create_node,
+    shut_down,
+    start_ros,
+)
 from msg_adapters.scheduling import keep_heap_resident, set_fifo_priority, set_timer_slack
 
 NODE_NAME = "clutch_sim"
+PROGRAM = "clutch_sim_node"
+USAGE = """\
+usage: clutch_sim_node [-h] [--ros-args ROS_ARGUMENTS ...]
+
+The cone clutch plant as the ROS 2 node clutch_sim. On a ROS 2 Jazzy install: ros2 run
+clutch_sim clutch_sim_node [--ros-args ...], or ros2 launch clutch_sim clutch_sim.launch.py
+(namespace /clutch). Everything after --ros-args is ROS's:
+
+  clutch_sim_node --ros-args --params-file config/cone_clutch.yaml -r __ns:=/clutch
+  clutch_sim_node --ros-args -r __ns:=/clutch -p sim.mode:=lockstep
+
+  --params-file FILE  the parameters: config/cone_clutch.yaml, generated from the schema,
+                      lists each with its default, unit, range and meaning (installed in
+                      share/clutch_sim/config)
+  -p NAME:=VALUE      one parameter, e.g. sim.mode: realtime (default), lockstep, triggered
+  -r __ns:=/clutch    the namespace of every topic and service (all names are relative)
+
+Subscribes (std_msgs/Float64) normal_force, shift_force, drive_torque, load_torque, and
+  joint_commands (sensor_msgs/JointState, ros2_control's).
+Publishes joint_states, clutch_torque, slip, applied_normal_force, power, shift_position,
+  locked, engaged, faulted, temperature, /diagnostics; /clock with sim.publish_clock.
+Services (std_srvs/Trigger): ~/step (lockstep), ~/reset, ~/reset_fault, ~/trigger_fault.
+A driveline's or an actuator's parameters add topics of their own. SIGINT or SIGTERM stops
+the node, closing its recording (record.enabled). Reference: docs/node.md."""
 
 
 class ClutchSimNode(Node):
@@ -64,7 +94,6 @@ class ClutchSimNode(Node):
         # start, like a bad parameter (TableRangeError), before any bag is created.
         self.session = Session(self.params)
         self.loop_health = LoopHealth(to_ns(self.session.period_s))
-        self._recording_error = ""
         self.time_offset_ns = 0  # set by start()
         self._state_encoder: StateEncoder | None = None
         self.recorder: Recorder | None = None
@@ -107,11 +136,12 @@ class ClutchSimNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def start(self) -> None:
-        """Just before the loop runs: the time base, the recording and the state at t = 0."""
+        """Just before the loop runs: the time base, the recording and the state at t = 0.
+        Raises BagError when the recording asked for cannot be started."""
         # Realtime without /clock, the node stamps with its own ROS clock: its time now (the
         # loop's first period starts right after) plus the simulated time, so the run lines
         # up with the rest of the system. With /clock, and in lockstep, stamps are the
-        # simulated time (README: Time).
+        # simulated time (docs/node.md: Time).
         if self.mode == "realtime" and not self.params["sim.publish_clock"]:
             self.time_offset_ns = self.get_clock().now().nanoseconds
         self._state_encoder = StateEncoder(self.params, self.get_name(),
@@ -269,7 +299,7 @@ class ClutchSimNode(Node):
 
     # Diagnostics --------------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:
-        recording_error = self.recorder.error if self.recorder else self._recording_error
+        recording_error = self.recorder.error if self.recorder else ""
         message = diagnostics_message(self, self.session.last_sample,
                                       self.session.commands.health,
                                       self.loop_health, self.mode, self.stopped_reason,
@@ -279,9 +309,9 @@ class ClutchSimNode(Node):
             self.recorder.record_message("diagnostics", message, self.session.time_s)
 
     # Recording ----------------------------------------------------------------------------
-    def _start_recorder(self):
-        """A Recorder for every topic this node uses; on failure, run without recording and
-        report it in the log and in diagnostics (ERROR)."""
+    def _start_recorder(self) -> Recorder:
+        """A Recorder for every topic this node uses (BagError if it cannot start: the node
+        does not start either)."""
         path = self.params["record.path"] or datetime.now().strftime(
             "clutch_sim_%Y_%m_%d-%H_%M_%S")
         topics = {name: self.resolve_topic_name(name)
@@ -291,20 +321,15 @@ class ClutchSimNode(Node):
         topics[EVENTS_TOPIC] = f"{self.get_fully_qualified_name()}/{EVENTS_TOPIC}"
         topics["diagnostics"] = "/diagnostics"
         extra_types = {"diagnostics": DiagnosticArray, "clock": ClockMessage}
-        try:
-            recorder = Recorder(path, overwrite=self.params["record.overwrite"],
-                                topic_names=topics, extra_types=extra_types, params=self.params,
-                                time_offset_ns=self.time_offset_ns,
-                                state_qos=qos_profile(durability="transient_local",
-                                                      depth=self._state_qos.depth),
-                                run_info={"source": "node", "mode": self.mode,
-                                          "command_timeout": "applies",
-                                          "namespace": self.get_namespace(),
-                                          "node": self.get_name()})
-        except (BagError, OSError) as error:
-            self._recording_error = f"not recording: {error}"
-            self.get_logger().error(self._recording_error)
-            return None
+        recorder = Recorder(path, overwrite=self.params["record.overwrite"],
+                            topic_names=topics, extra_types=extra_types, params=self.params,
+                            time_offset_ns=self.time_offset_ns,
+                            state_qos=qos_profile(durability="transient_local",
+                                                  depth=self._state_qos.depth),
+                            run_info={"source": "node", "mode": self.mode,
+                                      "command_timeout": "applies",
+                                      "namespace": self.get_namespace(),
+                                      "node": self.get_name()})
         self.get_logger().info(f"recording to {recorder.bag_dir}")
         return recorder
 
@@ -324,30 +349,30 @@ class ClutchSimNode(Node):
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
+    answered = answer_own_arguments(PROGRAM, USAGE, argv)
+    if answered is not None:
+        return answered
     set_timer_slack(1)  # before rclpy.init, so the middleware's threads inherit it
     keep_heap_resident()  # before rclpy.init, so the middleware's buffers follow it too
-    stop = start_ros("clutch_sim_node", argv)
-    node = stop is not None and create_node("clutch_sim_node", ClutchSimNode,
+    stop = start_ros(PROGRAM, argv)
+    node = stop is not None and create_node(PROGRAM, ClutchSimNode,
                                             (ParameterError, PlantStop))
     if not node:
         return EXIT_BAD_START
     executor = EventsExecutor()
     executor.add_node(node)
-    scheduling = ""
-    if node.mode == "realtime" and node.params["sim.realtime_priority"]:
-        priority = node.params["sim.realtime_priority"]
-        if set_fifo_priority(priority):
-            scheduling = f", SCHED_FIFO priority {priority}"
-        else:
-            node.get_logger().warning(
-                f"sim.realtime_priority {priority}: SCHED_FIFO not permitted (needs root or "
-                "CAP_SYS_NICE); running with normal scheduling")
+    scheduling = _realtime_scheduling(node)
     settle_heap()  # shorter collection pauses
+    loop = (RealtimeLoop if node.mode == "realtime" else LockstepLoop)(node, executor)
+    try:
+        node.start()
+    except BagError as error:  # a rig that asked for a recording never runs without one
+        print(f"{PROGRAM}: cannot record: {error}", file=sys.stderr)
+        shut_down(executor, node)
+        return EXIT_BAD_START
     node.get_logger().info(
         f"running in {node.mode} mode: step {node.params['sim.step_rate']:g} Hz, publish "
         f"{node.params['sim.publish_rate']:g} Hz{scheduling}")
-    loop = (RealtimeLoop if node.mode == "realtime" else LockstepLoop)(node, executor)
-    node.start()
     try:
         loop.run(lambda: not stop)
     finally:
@@ -357,6 +382,20 @@ def main(argv: list[str] | None = None) -> int:
         node.close_recording()
         shut_down(executor, node)
     return 0
+
+
+def _realtime_scheduling(node: ClutchSimNode) -> str:
+    """SCHED_FIFO for a realtime node that asks for it (sim.realtime_priority), or a
+    warning that it runs without; the scheduling as the start-up line tells it."""
+    priority = node.params["sim.realtime_priority"]
+    if node.mode != "realtime" or not priority:
+        return ""
+    if set_fifo_priority(priority):
+        return f", SCHED_FIFO priority {priority}"
+    node.get_logger().warning(
+        f"sim.realtime_priority {priority}: SCHED_FIFO not permitted (needs root or "
+        "CAP_SYS_NICE); running with normal scheduling")
+    return ""
 
 
 if __name__ == "__main__":

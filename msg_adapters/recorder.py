@@ -6,6 +6,7 @@ writing never delays a tick; headless runs write at once. A failing disk stops t
 recording (`error` says why) but never the plant.
 """
 
+import contextlib
 import json
 import shutil
 from datetime import UTC, datetime
@@ -56,7 +57,9 @@ class Recorder:
         headless_observer). Messages are logged at the simulated time plus `time_offset_ns`
         (a realtime node's ROS time at start), which the run's metadata keeps. `state_qos`
         (clutch_sim.bag.qos_profile) is what the state topics were offered with, recorded
-        for players (default: reliable, volatile, depth 10, as every other topic)."""
+        for players (default: reliable, volatile, depth 10, as every other topic). Raises
+        BagError when the bag cannot be created or its first records written (a bag it
+        created is removed again)."""
         self._params, self._frame_id = params, frame_id
         self.time_offset_ns = time_offset_ns
         self.writer = BagWriter(bag_dir, overwrite=overwrite)
@@ -65,10 +68,19 @@ class Recorder:
         try:
             self._start(topic_names, extra_types or {}, params, run_info, scenario_document,
                         state_qos or qos_profile(depth=10))
+        except OSError as error:  # e.g. a full disk: said with the bag it is about
+            self._discard()
+            raise BagError(f"cannot write bag {self.bag_dir}: {error.strerror}") from None
         except BaseException:
-            self.writer.close()
-            shutil.rmtree(self.writer.bag_dir, ignore_errors=True)  # ours, just created
+            self._discard()
             raise
+
+    def _discard(self) -> None:
+        """Remove the bag this recorder has just created, of no use once its start failed;
+        closing it fails too when its writes do, which must not hide the first error."""
+        with contextlib.suppress(BagError, OSError):
+            self.writer.close()
+        shutil.rmtree(self.bag_dir, ignore_errors=True)
 
     def _start(self, topic_names, extra_types, params, run_info, scenario_document,
                state_qos) -> None:
