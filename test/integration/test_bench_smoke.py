@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from support import ROOT, child_env, unique_domain_id
+from support import ROOT, child_env, unique_domain_id, worker_domain_ids
 
 pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 
@@ -117,6 +117,15 @@ RUNS = [
       r"(PASS|MISS); vs one Float64 back and forth: [\d.]+$",
       r"^\(d\) triggered loop, nobody observing, vs its floor: [\d.]+ \(target >= 0\.80\): "
       r"(PASS|MISS); vs one Float64 back and forth: [\d.]+$"], 90),
+    # review_bag.py makes a 1 s bag and reads it back every way it compares; replay on
+    # ROS_DOMAIN_ID. About 25 s.
+    (["review_bag.py", "--durations", "1", "--repeats", "1", "--replay"],
+     [r"^single_1s: [\d,]+ messages, \d+ MB; median of 1",
+      r"^rosbags: iterate and deserialize +[\d.]+ +\d+$",
+      r"^review --plot +[\d.]+ +\d+$",
+      r"^replay \(as fast as it goes\) +[\d.]+ +\d+$",
+      r"^rosbags / review: [\d.]+ x \(target >= 5\); resimulate / simulate --record: [\d.]+ x "
+      r"\(target <= 1\.5\)$"], 90),
     # soak.py takes its domain id from ROS_DOMAIN_ID; about 5 s (node, controller, bag read).
     (["soak.py", "--duration", "3", "--warmup", "1"],
      [r"^memory \(VmRSS, every 1 s\): [\d.]+ MB at the end of the warm-up \(1 s\), [\d.]+ MB at "
@@ -138,9 +147,11 @@ def consecutive_domain_ids(count: int) -> list[int]:
     """`count` consecutive ids, all handed out by unique_domain_id() to this worker, so no
     other test uses them meanwhile (drawn on where the worker's range wraps around)."""
     ids = [unique_domain_id() for _ in range(count)]
-    while ids[-1] - ids[0] != count - 1:
+    for _ in worker_domain_ids():  # once round the range: ids in use may leave no run
+        if ids[-1] - ids[0] == count - 1:
+            return ids
         ids = [*ids[1:], unique_domain_id()]
-    return ids
+    raise RuntimeError(f"no {count} consecutive free ROS domain ids in this worker's range")
 
 
 def run_script(command: list[str], domain_id: int, timeout_s: float) -> tuple[str, str]:
