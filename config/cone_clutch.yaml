@@ -191,8 +191,8 @@
       publish_rate: 1000.0
       # realtime: advance with the wall clock; lockstep: advance sim.periods_per_step publish
       # periods per ~/step call; triggered: advance one publish period per message on
-      # sim.trigger_topic (README: Triggered lockstep) (realtime | lockstep | triggered); applies
-      # at_start
+      # sim.trigger_topic (docs/node.md: Triggered lockstep) (realtime | lockstep | triggered);
+      # applies at_start
       mode: realtime
       # triggered mode: the command topic whose every message applies the commands of the coming
       # period and advances the plant one publish period (a command topic of the plant, or

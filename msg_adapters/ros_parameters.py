@@ -96,7 +96,7 @@ def declare_driveline(node, overrides: dict[str, object]) -> list[str]:
         node.declare_parameter(name, overrides.get(name), ParameterDescriptor(
             name=name, dynamic_typing=True, read_only=graph,
             description="driveline graph: read-only while running" if graph else
-            "driveline section (README: Drivelines); unset: the top-level value. Takes "
+            "driveline section (docs/drivelines.md); unset: the top-level value. Takes "
             "effect at the next step."))
     return declared
 

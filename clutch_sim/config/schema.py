@@ -271,7 +271,7 @@ PARAMETERS: tuple[ParamSpec, ...] = (
     _enum("sim.mode", ("realtime", "lockstep", "triggered"),
           "realtime: advance with the wall clock; lockstep: advance sim.periods_per_step "
           "publish periods per ~/step call; triggered: advance one publish period per message "
-          "on sim.trigger_topic (README: Triggered lockstep)", applies=AT_START),
+          "on sim.trigger_topic (docs/node.md: Triggered lockstep)", applies=AT_START),
     ParamSpec("sim.trigger_topic", STRING, "normal_force", "",
               "triggered mode: the command topic whose every message applies the commands "
               "of the coming period and advances the plant one publish period (a command "

@@ -7,7 +7,7 @@ ros2 launch clutch_sim clutch_sim_ros2_control.launch.py [actuator:=hydraulic|el
 actuator (the node's actuator.model, default ideal): an ideal or hydraulic actuator joint
 takes an effort (normal force N, pressure Pa), an electromechanical one a position (its
 travel, m). Needs ros2_control, ros2_controllers, joint_state_topic_hardware_interface, xacro
-and robot_state_publisher (README: ros2_control: the plant as hardware).
+and robot_state_publisher (docs/ros2_control.md).
 """
 
 import os

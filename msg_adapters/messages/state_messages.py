@@ -68,7 +68,7 @@ class StateEncoder:
                  stamp_offset_ns: int = 0):
         """Joint names from `params` (a driveline's: its shaft names); `frame_id` is the
         Temperature header's frame (a driveline clutch's: `<frame_id>/<clutch>`; JointState's
-        stays empty). Stamps are the simulated time plus `stamp_offset_ns` (README: Time)."""
+        stays empty). Stamps are the simulated time plus `stamp_offset_ns` (docs/node.md: Time)."""
         self._stamp_offset_ns = stamp_offset_ns
         driveline = params.driveline
         if driveline is None:

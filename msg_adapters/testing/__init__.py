@@ -1,6 +1,6 @@
 """A test kit for controller teams: the clutch_sim node as a plant under test, started as
 its own process on a ROS domain of its own, driven and read through topics and services
-(README: Testing a controller). The pytest plugin msg_adapters.pytest_plugin gives it as
+(docs/test_kit.md). The pytest plugin msg_adapters.pytest_plugin gives it as
 the fixture `clutch_plant`.
 
     from msg_adapters.testing import SimulatedPlant

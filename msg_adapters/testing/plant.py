@@ -155,9 +155,9 @@ class SimulatedPlant:
 
     def publish_joint_commands(self, names: list[str], efforts: list[float],
                                positions: list[float] = ()) -> None:
-        """A sensor_msgs/JointState on joint_commands, in ros2_control's layout (README:
-        ros2_control; `positions`: those of joints.position_command_joints), acknowledged
-        like publish()."""
+        """A sensor_msgs/JointState on joint_commands, in ros2_control's layout
+        (docs/ros2_control.md; `positions`: those of joints.position_command_joints),
+        acknowledged like publish()."""
         self._publish(JOINT_COMMANDS_TOPIC, JointState(
             name=list(names), position=[float(p) for p in positions],
             effort=[float(e) for e in efforts]))

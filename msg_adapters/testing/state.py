@@ -122,7 +122,7 @@ class PlantState(SingleClutchView):
 class History(SingleClutchView):
     """Every period received, in order: `time_s[i]` is the time of row i of every array.
     `missed_periods`: periods published between the first row and the last that have no row
-    (a message of theirs never arrived; README: Triggered lockstep)."""
+    (a message of theirs never arrived; docs/node.md: Triggered lockstep)."""
 
     time_s: np.ndarray
     shafts: Mapping[str, ShaftHistory]

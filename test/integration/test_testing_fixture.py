@@ -33,7 +33,7 @@ SLIP_TIME_S = 200.0 / (KINETIC_NM * (1 / BASE_KG_M2 + 1 / FOLLOWER_KG_M2))
 PERIOD_S = 0.001
 DCT = CONFIG / "drivelines" / "dct.yaml"
 # A controller process: one normal_force of 1500 N per joint_states, like a team's would be,
-# publishing only once its publisher has matched the node's subscription (README).
+# publishing only once its publisher has matched the node's subscription (docs/test_kit.md).
 CONTROLLER = """
 import time
 import rclpy

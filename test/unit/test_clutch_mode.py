@@ -1,6 +1,6 @@
 """The lock / unlock decision (clutch_sim/model/clutch_mode.py) as tables of named cases.
 
-Rules (model notes and README, "Lock and unlock"):
+Rules (model notes and docs/model.md):
 - can hold: engaged and |tau_c| <= tau_S (the limit itself holds), or the "cannot unlock"
   fault, which holds whatever the torque or the force;
 - locked: stays locked while it can hold; otherwise unlocks with slip starting where the

@@ -31,7 +31,7 @@ LAUNCH = FOLDER / "clutch_sim_ros2_control.launch.py"
 PLUGIN = "joint_state_topic_hardware_interface/JointStateTopicSystem"
 FORWARD = "forward_command_controller/ForwardCommandController"
 XACRO_NS = "{http://www.ros.org/wiki/xacro}"
-# Hardware parameter -> the node's relative topic name (README, The node).
+# Hardware parameter -> the node's relative topic name (docs/node.md).
 NODE_TOPICS = {"joint_commands_topic": "joint_commands", "joint_states_topic": "joint_states"}
 JOINT_PARAMETERS = ("joints.base_name", "joints.follower_name", "joints.actuator_name")
 COMMAND_INTERFACES = ("effort", "position")  # the order the checks list them in
