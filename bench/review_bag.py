@@ -91,7 +91,7 @@ def measured(command: list[str], env: dict | None = None) -> tuple[float, float]
     _, status, usage = os.wait4(process.pid, 0)
     wall_s = time.perf_counter() - start
     process.returncode = os.waitstatus_to_exitcode(status)
-    if process.returncode not in (0, 1):  # resimulate exits 1 on a deviation: reported
+    if process.returncode != 0:  # resimulate too: a deviation is a failure here
         raise SystemExit(f"{' '.join(command)} failed: {process.stderr.read().decode()}")
     return wall_s, usage.ru_maxrss / 1024
 

@@ -109,10 +109,11 @@ def decode_columns(type_name: str, rows: np.ndarray) -> dict[str, np.ndarray] | 
         walker = _layout(type_name, rows[todo[0]].tobytes())
         if walker is None:
             return None
-        fixed = np.ones(rows.shape[1], bool)
+        fixed = np.full(rows.shape[1], 0xFF, np.uint8)  # a mask of the bytes to compare
         for start, end in walker.free:
-            fixed[start:end] = False
-        same = (rows[np.ix_(todo, fixed)] == rows[todo[0], fixed]).all(axis=1)
+            fixed[start:end] = 0
+        candidates = rows if len(todo) == len(rows) else rows[todo]
+        same = ~((candidates ^ candidates[0]) & fixed).any(axis=1)
         members, todo = todo[same], todo[~same]
         for column, offset in walker.numbers.items():
             if column not in columns:

@@ -8,6 +8,7 @@ What the user gets wrong is one line on stderr, `clutch-sim COMMAND: error: ...`
 says what by raising `KeyboardInterrupt("the bag DIR holds the run up to there")`."""
 
 import argparse
+import importlib
 import os
 import sys
 
@@ -17,12 +18,12 @@ from clutch_sim.config.parameters import ParameterError
 from clutch_sim.config.params_file import ConfigFileError
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.scenario import ScenarioError
-from msg_adapters.cli import demo, drive, layout, recover, replay, resimulate, review, simulate
 from msg_adapters.cli.progress import add_quiet_argument
 
-SUBCOMMANDS = {"simulate": simulate, "replay": replay, "resimulate": resimulate,
-               "review": review, "drive": drive, "demo": demo, "recover": recover,
-               "layout": layout}
+# Each the name of its module in this package, imported when it runs (or for the overall
+# help): a command then loads only what it needs, which is most of a short review's time.
+SUBCOMMANDS = ("simulate", "replay", "resimulate", "review", "drive", "demo", "recover",
+               "layout")
 
 # Errors that are the user's input, reported as one line without a traceback.
 USER_ERRORS = (ConfigFileError, ParameterError, ScenarioError, PlantStop, BagError,
@@ -38,10 +39,12 @@ class CliParser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(chosen: str | None = None) -> argparse.ArgumentParser:
+    """The parser of the `chosen` subcommand alone, or of all of them."""
     parser = CliParser(prog="clutch-sim", description="the cone clutch plant's tools")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, module in SUBCOMMANDS.items():
+    for name in [chosen] if chosen in SUBCOMMANDS else SUBCOMMANDS:
+        module = importlib.import_module(f"msg_adapters.cli.{name}")
         subcommand = commands.add_parser(name, help=module.HELP)
         module.add_arguments(subcommand)
         add_quiet_argument(subcommand)
@@ -52,7 +55,9 @@ def build_parser() -> argparse.ArgumentParser:
 def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     """The parsed command line; an unknown option is reported by its subcommand's parser
     (argparse leaves it to the top level, which would name no subcommand)."""
-    args, unknown = build_parser().parse_known_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    chosen = next((argument for argument in argv if not argument.startswith("-")), None)
+    args, unknown = build_parser(chosen).parse_known_args(argv)
     if unknown:
         args.command_parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     return args
