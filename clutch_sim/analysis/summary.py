@@ -124,8 +124,9 @@ class SummaryBuilder:
                                                          bool(series.faulted[-1]))
         self._track_engagements(series)
         summary.duration_s = float(time_s[-1]) - self._start_time_s
+        # fmax: a NaN sample is passed over, as a comparison one sample at a time does
         summary.peak_temperature_k = max(summary.peak_temperature_k,
-                                         float(series.temperature_k.max()))
+                                         float(np.fmax.reduce(series.temperature_k)))
         summary.final_temperature_k = float(series.temperature_k[-1])
         summary.heat_j = float(series.heat_j[-1])
         summary.final_base_speed_rad_s = float(series.base_speed_rad_s[-1])
@@ -168,8 +169,8 @@ class SummaryBuilder:
         last = len(series.time_s) - 1 if end is None else end
         if first <= last:
             engagement.slip_energy_j = float(series.heat_j[last]) - engagement._start_heat_j
-            engagement.peak_slip_power_w = max(engagement.peak_slip_power_w,
-                                               float(series.power_w[first:last + 1].max()))
+            engagement.peak_slip_power_w = max(
+                engagement.peak_slip_power_w, float(np.fmax.reduce(series.power_w[first:last + 1])))
         if end is None:
             self._open = engagement
             return

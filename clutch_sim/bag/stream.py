@@ -39,7 +39,8 @@ _MESSAGE_DATA_START = 1 + 8 + 2 + 4 + 8 + 8
 _MESSAGE_FIELDS_SIZE = 2 + 4 + 8 + 8
 """Bytes of a Message record's content before its data."""
 _ORDER_SHIFT = 32
-"""A message's file order is (chunk number << 32) + its offset in the chunk."""
+"""A message's file order is (its chunk's place in the file << 32) + its offset in the
+chunk: chunks are read in time order, which another writer's file order need not be."""
 BATCH_MESSAGES = 200_000
 """Messages gathered before a batch is handed on: per-batch array work is amortised over
 many ticks, and a batch of our recordings stays near 10 MB."""
@@ -135,7 +136,10 @@ class BagStream:
         self._decoders: dict[str, object] = {}
         statistics = summary.statistics
         counts = statistics.channel_message_counts if statistics else {}
-        self.message_counts = {c.topic: counts.get(cid, 0) for cid, c in self._channels.items()}
+        self.message_counts: dict[str, int] = {}  # a topic may have several channels
+        for cid, channel in self._channels.items():
+            self.message_counts[channel.topic] = (self.message_counts.get(channel.topic, 0)
+                                                  + counts.get(cid, 0))
         self.start_ns = statistics.message_start_time if statistics else 0
         self.end_ns = statistics.message_end_time if statistics else 0
         self._chunks = sorted(summary.chunk_indexes,
@@ -161,12 +165,16 @@ class BagStream:
                   if topics is None or c.topic in set(topics)}
         chunks = [c for c in self._chunks if c.message_end_time >= start_ns
                   and (not c.message_index_offsets or wanted & set(c.message_index_offsets))]
-        pending: dict[int, list[_Piece]] = {}
+        in_file = {offset: rank for rank, offset in
+                   enumerate(sorted(c.chunk_start_offset for c in chunks))}
+        pending: dict[str, list[_Piece]] = {}  # by topic: all its channels' messages
         held = 0
         with open(self.path, "rb") as stream:
             for number, chunk in enumerate(chunks):
-                for channel_id, piece in self._read_chunk(stream, chunk, number, wanted):
-                    pending.setdefault(channel_id, []).append(piece)
+                for channel_id, piece in self._read_chunk(stream, chunk,
+                                                          in_file[chunk.chunk_start_offset],
+                                                          wanted):
+                    pending.setdefault(self._channels[channel_id].topic, []).append(piece)
                     held += len(piece.log_time_ns)
                 horizon_ns = (chunks[number + 1].message_start_time
                               if number + 1 < len(chunks) else _ALL_TIME)
@@ -194,12 +202,12 @@ class BagStream:
                                           if messages.rows is not None
                                           else messages.payloads[i])
 
-    def _hand_on(self, pending: dict[int, list[_Piece]], horizon_ns: int,
+    def _hand_on(self, pending: dict[str, list[_Piece]], horizon_ns: int,
                  start_ns: int) -> tuple[dict[str, TopicMessages], int]:
         """The pending messages before `horizon_ns`, by topic; what stays pending (in
         place) and how many messages that is."""
         batch, held = {}, 0
-        for channel_id, pieces in pending.items():
+        for topic, pieces in pending.items():
             ready, later = [], []
             for piece in pieces:
                 rest = piece.split(horizon_ns)
@@ -210,11 +218,12 @@ class BagStream:
             pieces[:] = later
             messages = _merge([p for p in ready if len(p.log_time_ns)], start_ns)
             if messages is not None:
-                batch[self._channels[channel_id].topic] = messages
+                batch[topic] = messages
         return batch, held
 
-    def _read_chunk(self, stream, chunk, number: int, wanted: set[int]):
-        """(channel id, _Piece) of the wanted channels' messages in one chunk."""
+    def _read_chunk(self, stream, chunk, rank_in_file: int, wanted: set[int]):
+        """(channel id, _Piece) of the wanted channels' messages in one chunk, the
+        `rank_in_file`-th of the file."""
         stream.seek(chunk.chunk_start_offset)
         raw = stream.read(chunk.chunk_length + chunk.message_index_length)
         if len(raw) < chunk.chunk_length:
@@ -228,7 +237,7 @@ class BagStream:
         for channel_id, (log_time_ns, start) in located.items():
             record_length = _u64_at(data, start + 1)
             yield channel_id, _Piece(data, log_time_ns,
-                                     (number << _ORDER_SHIFT) + start,
+                                     (rank_in_file << _ORDER_SHIFT) + start,
                                      start + _MESSAGE_DATA_START,
                                      record_length - _MESSAGE_FIELDS_SIZE)
 

@@ -82,3 +82,13 @@ def test_an_engagement_open_at_the_end_has_no_end():
     (open_one,) = builder.summary.engagements
     assert open_one.end_s is None and open_one.lock_s is None
     assert open_one.slip_energy_j == 2.0 * (24 - 10) and open_one.peak_slip_power_w == SPIKE_W
+
+
+def test_a_nan_sample_does_not_hide_the_peaks_of_its_block():
+    series = known_run()
+    series.power_w[15] = float("nan")  # during the first engagement, before its spike
+    series.temperature_k[5] = float("nan")
+    builder = SummaryBuilder()
+    builder.add_block(series)
+    assert builder.summary.engagements[0].peak_slip_power_w == SPIKE_W
+    assert builder.summary.peak_temperature_k == 364.0
