@@ -4,6 +4,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from clutch_sim.run.commands import CommandHealth
 from clutch_sim.run.loop_health import LoopHealth
+from clutch_sim.run.recording_names import clutch_status_name
 
 # The loop goes WARN when a diagnostics window lost more than this share of its periods. A
 # shared VM stops every process for 1-34 ms now and then (bench/stall_probe.py): one such
@@ -58,14 +59,15 @@ def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth,
                         stopped_reason: str, recording_error: str,
                         actuators: tuple = ()) -> DiagnosticArray:
     """`actuators`: each clutch's ActuatorSample (None: ideal), as listed; () for none."""
-    prefix = f"{node.get_fully_qualified_name()}: "
+    node_path = node.get_fully_qualified_name()
+    prefix = f"{node_path}: "
     ok, warn = DiagnosticStatus.OK, DiagnosticStatus.WARN
-    # One status per clutch: the single clutch's "clutch", a driveline's "clutch <name>".
-    clutches = ([("clutch", sample)] if not node.clutch_names else
-                [(f"clutch {name}", clutch)
-                 for name, clutch in zip(node.clutch_names, sample.clutches, strict=True)])
+    # One status per clutch: the single clutch's (no name), each driveline clutch's.
+    clutches = ([("", sample)] if not node.clutch_names else
+                list(zip(node.clutch_names, sample.clutches, strict=True)))
     actuators = actuators or (None,) * len(clutches)
-    statuses = [_clutch_status(prefix + name, sample.time_s, clutch, stopped_reason, actuator)
+    statuses = [_clutch_status(clutch_status_name(node_path, name), sample.time_s, clutch,
+                               stopped_reason, actuator)
                 for (name, clutch), actuator in zip(clutches, actuators, strict=True)]
     rejected = sum(commands.rejected.values())
     if commands.timed_out_now:

@@ -58,3 +58,9 @@ def run_topic_names(namespace: str, node_name: str, params=None) -> dict[str, st
     names = {name: f"{prefix}/{node_name}/{name}" if is_node_role(name) else f"{prefix}/{name}"
              for name in (*commands, *state_roles(params), EVENTS_TOPIC)}
     return names
+
+
+def clutch_status_name(node_path: str, clutch_name: str = "") -> str:
+    """The /diagnostics status of a clutch, as the node sends it and a layout selects it:
+    `<node>: clutch`, a driveline clutch's `<node>: clutch <name>`."""
+    return f"{node_path}: clutch" + (f" {clutch_name}" if clutch_name else "")

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from xml.etree import ElementTree
 
 from clutch_sim.config.joints import shaft_joints
-from clutch_sim.run.recording_names import run_topic_names
+from clutch_sim.run.recording_names import clutch_status_name, run_topic_names
 
 DEFAULT_NAMESPACE = "/clutch"  # the shipped launch file's
 DEFAULT_NODE = "clutch_sim"
@@ -61,12 +61,6 @@ class Tab:
     key: str  # unique in the layout: the prefix of its panels' keys
     plots: tuple[Panel, ...]
     status_name: str = ""  # the clutch's /diagnostics status; '' for the shafts tab
-
-
-def clutch_status_name(node_path: str, clutch_name: str = "") -> str:
-    """The /diagnostics status of a clutch as the node names it (msg_adapters.diagnostics):
-    `<node>: clutch`, a driveline's `<node>: clutch <name>`."""
-    return f"{node_path}: clutch" + (f" {clutch_name}" if clutch_name else "")
 
 
 def _joint_series(topics: dict[str, str], joints: tuple[str, ...], joint: str, field: str,
