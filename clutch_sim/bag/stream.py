@@ -28,22 +28,27 @@ from mcap_ros2.decoder import DecoderFactory
 
 from clutch_sim.bag.errors import BagError
 from clutch_sim.bag.layout import find_mcap_file
+from clutch_sim.bag.mcap_records import (  # the records' layouts, as the writer has them
+    _CHUNK_FIELDS,
+    _FOOTER_CONTENT_SIZE,
+    _MESSAGE_FIELDS_SIZE,
+    _MESSAGE_PREFIX,
+    _OP_MESSAGE,
+    _OP_MESSAGE_INDEX,
+    _RECORD_PREFIX,
+    MAGIC,
+)
 
-_OP_MESSAGE = 0x05
-_OP_MESSAGE_INDEX = 0x07
-_RECORD_PREFIX = struct.Struct("<BQ")
-_CHUNK_FIELDS = struct.Struct("<QQQI")
-"""A Chunk's message start and end time, uncompressed size and uncompressed CRC."""
-_MESSAGE_DATA_START = 1 + 8 + 2 + 4 + 8 + 8
+_MESSAGE_DATA_START = _MESSAGE_PREFIX.size
 """Bytes from a Message record's opcode to its data."""
-_MESSAGE_FIELDS_SIZE = 2 + 4 + 8 + 8
-"""Bytes of a Message record's content before its data."""
 _ORDER_SHIFT = 32
 """A message's file order is (its chunk's place in the file << 32) + its offset in the
 chunk: chunks are read in time order, which another writer's file order need not be."""
 BATCH_MESSAGES = 200_000
 """Messages gathered before a batch is handed on: per-batch array work is amortised over
 many ticks, and a batch of our recordings stays near 10 MB."""
+WINDOW_BYTES = 4 << 20
+"""Bytes of an unchunked data section read at a time."""
 _ALL_TIME = 1 << 64
 
 
@@ -144,9 +149,8 @@ class BagStream:
         self.end_ns = statistics.message_end_time if statistics else 0
         self._chunks = sorted(summary.chunk_indexes,
                               key=lambda c: (c.message_start_time, c.chunk_start_offset))
-        if not self._chunks and statistics and statistics.message_count:
-            raise BagError(f"bag {bag_dir}: {self.path.name} keeps its messages outside "
-                           "chunks, which clutch_sim does not read")
+        # Messages outside chunks (a writer without chunking) are read from the data section.
+        self._unchunked = not self._chunks and bool(statistics and statistics.message_count)
 
     def decode(self, topic: str, payload: bytes):
         """One message of `topic` decoded from its CDR bytes (attributes as in the ROS
@@ -163,27 +167,67 @@ class BagStream:
         each chunk with how far the bag has been read."""
         wanted = {cid for cid, c in self._channels.items()
                   if topics is None or c.topic in set(topics)}
-        chunks = [c for c in self._chunks if c.message_end_time >= start_ns
-                  and (not c.message_index_offsets or wanted & set(c.message_index_offsets))]
-        in_file = {offset: rank for rank, offset in
-                   enumerate(sorted(c.chunk_start_offset for c in chunks))}
         pending: dict[str, list[_Piece]] = {}  # by topic: all its channels' messages
-        held = 0
+        held, handed_on_ns = 0, -1
         with open(self.path, "rb") as stream:
-            for number, chunk in enumerate(chunks):
-                for channel_id, piece in self._read_chunk(stream, chunk,
-                                                          in_file[chunk.chunk_start_offset],
-                                                          wanted):
+            sources = (self._windows(stream, wanted) if self._unchunked
+                       else self._chunk_sources(stream, wanted, start_ns))
+            source = next(sources, None)
+            while source is not None:
+                _, pieces = source
+                source = next(sources, None)  # its first log time bounds what is complete
+                horizon_ns = _ALL_TIME if source is None else source[0]
+                for channel_id, piece in pieces:
+                    if len(piece.log_time_ns) and piece.log_time_ns[0] < handed_on_ns:
+                        raise BagError(f"bag {self.bag_dir}: {self.path.name} has messages "
+                                       "out of time order beyond a window of its data section")
                     pending.setdefault(self._channels[channel_id].topic, []).append(piece)
                     held += len(piece.log_time_ns)
-                horizon_ns = (chunks[number + 1].message_start_time
-                              if number + 1 < len(chunks) else _ALL_TIME)
                 if progress is not None:
                     progress(min(horizon_ns, self.end_ns))
                 if held >= BATCH_MESSAGES or horizon_ns == _ALL_TIME:
                     batch, held = self._hand_on(pending, horizon_ns, start_ns)
+                    handed_on_ns = horizon_ns
                     if batch:
                         yield batch
+
+    def _chunk_sources(self, stream, wanted: set[int], start_ns: int) -> Iterator[tuple]:
+        """(first log time, [(channel id, _Piece)]) of each chunk holding wanted messages at
+        or after start_ns, in time order."""
+        chunks = [c for c in self._chunks if c.message_end_time >= start_ns
+                  and (not c.message_index_offsets or wanted & set(c.message_index_offsets))]
+        in_file = {offset: rank for rank, offset in
+                   enumerate(sorted(c.chunk_start_offset for c in chunks))}
+        for chunk in chunks:
+            yield chunk.message_start_time, list(self._read_chunk(
+                stream, chunk, in_file[chunk.chunk_start_offset], wanted))
+
+    def _windows(self, stream, wanted: set[int]) -> Iterator[tuple]:
+        """Like _chunk_sources, for messages outside chunks: the data section read
+        WINDOW_BYTES at a time, a window of whole records each (in file order)."""
+        stream.seek(0, 2)
+        size = stream.tell()
+        stream.seek(size - len(MAGIC) - _FOOTER_CONTENT_SIZE)
+        (summary_start,) = struct.unpack("<Q", stream.read(8))
+        stream.seek(len(MAGIC))
+        _, header_length = _RECORD_PREFIX.unpack(stream.read(_RECORD_PREFIX.size))
+        at = len(MAGIC) + _RECORD_PREFIX.size + header_length
+        end = summary_start or size - len(MAGIC) - _RECORD_PREFIX.size - _FOOTER_CONTENT_SIZE
+        stream.seek(at)
+        carried, rank = b"", 0
+        while at < end:
+            block = stream.read(min(WINDOW_BYTES, end - at))
+            at += len(block)
+            records = carried + block
+            located, whole = _walked_messages(records, wanted)
+            carried = records[whole:]
+            data = np.frombuffer(records, np.uint8)[:whole]
+            pieces = list(_pieces(data, located, rank))
+            rank += 1
+            if pieces:
+                yield min(int(piece.log_time_ns[0]) for _, piece in pieces), pieces
+        if carried:
+            raise BagError(f"bag {self.bag_dir}: {self.path.name} ends inside a record")
 
     def raw_messages(self, topics: Iterable[str] | None = None,
                      start_ns: int = 0) -> Iterator[tuple[str, int, bytes]]:
@@ -233,13 +277,18 @@ class BagStream:
         if chunk.message_index_offsets:
             located = _indexed_messages(raw, chunk, wanted)
         else:
-            located = _walked_messages(records, wanted)
-        for channel_id, (log_time_ns, start) in located.items():
-            record_length = _u64_at(data, start + 1)
-            yield channel_id, _Piece(data, log_time_ns,
-                                     (rank_in_file << _ORDER_SHIFT) + start,
-                                     start + _MESSAGE_DATA_START,
-                                     record_length - _MESSAGE_FIELDS_SIZE)
+            located, _ = _walked_messages(records, wanted)
+        yield from _pieces(data, located, rank_in_file)
+
+
+def _pieces(data: np.ndarray, located: dict[int, tuple], rank_in_file: int) -> Iterator[tuple]:
+    """(channel id, _Piece) of the located messages (log times, record offsets) in `data`,
+    the `rank_in_file`-th chunk or window of the file."""
+    for channel_id, (log_time_ns, start) in located.items():
+        record_length = _u64_at(data, start + 1)
+        yield channel_id, _Piece(data, log_time_ns, (rank_in_file << _ORDER_SHIFT) + start,
+                                 start + _MESSAGE_DATA_START,
+                                 record_length - _MESSAGE_FIELDS_SIZE)
 
 
 def _merge(pieces: list[_Piece], start_ns: int) -> TopicMessages | None:
@@ -306,12 +355,15 @@ def _indexed_messages(raw: bytes, chunk, wanted: set[int]) -> dict[int, tuple]:
     return located
 
 
-def _walked_messages(records: bytes, wanted: set[int]) -> dict[int, tuple]:
-    """Like _indexed_messages, for a chunk written without message indexes."""
+def _walked_messages(records: bytes, wanted: set[int]) -> tuple[dict[int, tuple], int]:
+    """Like _indexed_messages, for records without message indexes (a chunk's, or a window
+    of a data section); and where the last whole record ends."""
     found: dict[int, tuple[list[int], list[int]]] = {}
     at, end = 0, len(records)
-    while at < end:
+    while at + _RECORD_PREFIX.size <= end:
         opcode, length = _RECORD_PREFIX.unpack_from(records, at)
+        if at + _RECORD_PREFIX.size + length > end:
+            break  # continued in the next window
         if opcode == _OP_MESSAGE:
             channel_id, _, log_time_ns = struct.unpack_from("<HIQ", records, at + 9)
             if channel_id in wanted:
@@ -320,7 +372,7 @@ def _walked_messages(records: bytes, wanted: set[int]) -> dict[int, tuple]:
                 starts.append(at)
         at += _RECORD_PREFIX.size + length
     return {cid: (np.array(times, np.int64), np.array(starts, np.int64))
-            for cid, (times, starts) in found.items()}
+            for cid, (times, starts) in found.items()}, at
 
 
 def _rows_at(data: np.ndarray, start: np.ndarray, width: int) -> np.ndarray:

@@ -40,13 +40,14 @@ def read_everything(bag: Path):
 
 
 def rewrite(bag: Path, out_dir: Path, order, *, chunk_size: int, compression=CompressionType.LZ4,
-            index_types=IndexType.ALL, keep_metadata=True, drop_topics=()) -> Path:
+            index_types=IndexType.ALL, keep_metadata=True, drop_topics=(),
+            use_chunking=True) -> Path:
     """The bag's messages written again by the mcap library's writer, in `order(messages)`."""
     summary, metadata, messages = read_everything(bag)
     out_dir.mkdir()
     with open(out_dir / f"{out_dir.name}_0.mcap", "wb") as stream:
         writer = Writer(stream, chunk_size=chunk_size, compression=compression,
-                        index_types=index_types)
+                        index_types=index_types, use_chunking=use_chunking)
         writer.start(profile="ros2", library="test")
         schema_ids = {sid: writer.register_schema(s.name, s.encoding, s.data)
                       for sid, s in summary.schemas.items()}

@@ -7,15 +7,19 @@ import pytest
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
+import clutch_sim.bag.stream
+from clutch_sim.bag import BagError
 from clutch_sim.bag.stream import BagStream
 
 
-def write_bag(directory: Path, messages, *, chunk_size: int, channels_of=None) -> Path:
+def write_bag(directory: Path, messages, *, chunk_size: int = 1 << 20, channels_of=None,
+              use_chunking: bool = True) -> Path:
     """A bag directory of (topic, log time, data) messages in this file order; each topic
     on its own channel, or spread over `channels_of[topic]` channels in turn."""
     directory.mkdir()
     with open(directory / f"{directory.name}_0.mcap", "wb") as stream:
-        writer = Writer(stream, chunk_size=chunk_size, compression=CompressionType.LZ4)
+        writer = Writer(stream, chunk_size=chunk_size, compression=CompressionType.LZ4,
+                        use_chunking=use_chunking)
         writer.start(profile="ros2", library="test")
         schema = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
         channels, turns = {}, {}
@@ -59,3 +63,27 @@ def test_a_topic_on_two_channels_loses_nothing(tmp_path, chunk_size):
     assert stream.message_counts == {"/x": 50, "/y": 50}
     assert list(stream.raw_messages()) == reference(bag)
     assert [t for _, t, _ in stream.raw_messages(["/x"])] == list(range(50))
+
+
+@pytest.mark.parametrize("window_bytes", [64, 1000, 4 << 20])
+def test_messages_outside_chunks_are_read_window_by_window(tmp_path, monkeypatch,
+                                                          window_bytes):
+    # Windows of 64 bytes end inside nearly every record: each is carried to the next.
+    monkeypatch.setattr(clutch_sim.bag.stream, "WINDOW_BYTES", window_bytes)
+    messages = [(topic, t // 2, f"{topic}{t}".encode() * (1 + t % 3))
+                for t in range(200) for topic in ("/x", "/y")]
+    bag = write_bag(tmp_path / "bag", messages, use_chunking=False)
+    stream = BagStream(bag)
+    assert list(stream.raw_messages()) == reference(bag)
+    assert [t for _, t, _ in stream.raw_messages(["/y"], start_ns=50)] == [
+        t // 2 for t in range(100, 200)]
+
+
+def test_messages_outside_chunks_far_out_of_time_order_are_refused(tmp_path, monkeypatch):
+    # Handed on 10 messages at a time: the late one comes after its time has been handed on.
+    monkeypatch.setattr(clutch_sim.bag.stream, "WINDOW_BYTES", 64)
+    monkeypatch.setattr(clutch_sim.bag.stream, "BATCH_MESSAGES", 10)
+    messages = [("/x", t, b"x") for t in range(100, 200)] + [("/x", 5, b"late")]
+    with pytest.raises(BagError, match="out of time order"):
+        list(BagStream(write_bag(tmp_path / "bag", messages, use_chunking=False))
+             .raw_messages())
