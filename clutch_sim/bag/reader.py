@@ -1,6 +1,8 @@
-"""Reading a recorded run back: decoded messages per topic and the MCAP metadata records.
+"""A whole bag in memory: every message decoded, per topic, and the MCAP metadata records.
 
-Uses mcap's reader with mcap_ros2's CDR decoders (pure Python, no ROS install needed).
+Uses mcap's reader with mcap_ros2's CDR decoders (pure Python, no ROS install needed), and
+none of clutch_sim's own reading: the tests and the soak bench check bags with it. The
+tools (review, resimulate, replay) stream bags with clutch_sim.bag.stream instead.
 """
 
 import struct
