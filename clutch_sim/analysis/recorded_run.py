@@ -19,7 +19,6 @@ from clutch_sim.bag.columns import decode_columns, decodes
 from clutch_sim.bag.stream import BagStream, TopicMessages
 from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import ParameterError, Params, validate
-from clutch_sim.model.driveline import ClutchSample, DrivelineSample, ShaftSample
 from clutch_sim.model.plant import Sample
 from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, read_joint_commands
@@ -38,7 +37,6 @@ from clutch_sim.run.recording_names import (
 from clutch_sim.run.session import Event
 from clutch_sim.run.signals import (
     BOOL_TOPICS,
-    CLUTCH_SIGNALS,
     FLOAT_TOPICS,
     KELVIN_AT_ZERO_CELSIUS,
     actuator_role,
@@ -108,11 +106,6 @@ class RecordedRun:
         return self.stream.bag_dir
 
     @property
-    def is_clutch_sim_run(self) -> bool:
-        """Whether clutch_sim recorded it (its parameters are in the bag)."""
-        return METADATA_PARAMETERS in self.stream.metadata
-
-    @property
     def time_offset_ns(self) -> int:
         """What the run added to the simulated time to log and stamp its messages."""
         return int(self.info.get(RUN_TIME_OFFSET_NS, "0"))
@@ -167,35 +160,6 @@ class RecordedRun:
                     temperature_k=float(temperature_k[i]), heat_j=float(heats[i]),
                     **{f: float(values[t][i]) for t, f in FLOAT_TOPICS.items()},
                     **{f: bool(values[t][i]) for t, f in BOOL_TOPICS.items()}))
-        return samples
-
-    def driveline_samples(self) -> list[DrivelineSample]:
-        """The recorded states of a driveline run, shafts and clutches as listed (whole
-        run in memory)."""
-        driveline = self.params.driveline
-        heats = [HeatTrack(clutch.params) for clutch in driveline.clutches]
-        samples = []
-        for block in self.blocks():
-            values = block.signals
-            clutch_heats = [heat.add(block.time_ns, values[f"{c.name}/power"],
-                                     values[f"{c.name}/temperature_c"] + KELVIN_AT_ZERO_CELSIUS,
-                                     block.complete)
-                            for c, heat in zip(driveline.clutches, heats, strict=True)]
-            for i in np.flatnonzero(block.complete).tolist():
-                shafts = tuple(ShaftSample(*(float(values[f"{s.name}.{what}"][i])
-                                             for what in ("angle", "speed", "effort")))
-                               for s in driveline.shafts)
-                clutches = []
-                for clutch, heat_j in zip(driveline.clutches, clutch_heats, strict=True):
-                    own = {name: float(values[f"{clutch.name}/{name}"][i])
-                           for name in CLUTCH_SIGNALS}
-                    clutches.append(ClutchSample(
-                        temperature_k=own["temperature_c"] + KELVIN_AT_ZERO_CELSIUS,
-                        heat_j=float(heat_j[i]),
-                        **{f: own[t] for t, f in FLOAT_TOPICS.items()},
-                        **{f: bool(own[t]) for t, f in BOOL_TOPICS.items()}))
-                samples.append(DrivelineSample(float(block.time_s[i]), shafts,
-                                               tuple(clutches)))
         return samples
 
     @property
