@@ -7,6 +7,7 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from clutch_sim.config.driveline import (
     CLUTCH_PARAMETERS,
     SHAFT_FIELDS,
+    SPRING_FIELDS,
     is_driveline_name,
     is_graph_name,
     is_replaced_name,
@@ -80,16 +81,19 @@ def plain_value(value: object) -> object:
 
 def declare_driveline(node, overrides: dict[str, object]) -> list[str]:
     """Declare a driveline's parameters: those a parameters file or `-p` gives (their names
-    are the driveline's own), and, not set, every other shaft field and clutch parameter of
-    the listed shafts and clutches, so `ros2 param set` can give one live. All dynamically
-    typed, the graph read-only. Returns every name declared."""
+    are the driveline's own), and, not set, every other shaft field, clutch parameter and
+    live spring field of the listed shafts, clutches and springs, so `ros2 param set` can
+    give one live. All dynamically typed, the graph read-only. Returns every name
+    declared."""
     given = [name for name in overrides if is_driveline_name(name)]
     listed = {section: overrides.get(f"driveline.{section}", [])
-              for section in ("shafts", "clutches")}
+              for section in ("shafts", "clutches", "springs")}
     settable = [f"shafts.{shaft}.{field}" for shaft in _names(listed["shafts"])
                 for field in SHAFT_FIELDS]
     settable += [f"clutches.{clutch}.{name}" for clutch in _names(listed["clutches"])
                  for name in CLUTCH_PARAMETERS]
+    settable += [f"springs.{spring}.{field}" for spring in _names(listed["springs"])
+                 for field, spec in SPRING_FIELDS.items() if spec.applies != AT_START]
     declared = given + [name for name in settable if name not in overrides]
     for name in declared:
         graph = is_graph_name(name)

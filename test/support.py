@@ -61,6 +61,57 @@ inputs:
 """A 0.5 s engagement: a short bag with a command topic that changes, for CLI tests."""
 
 
+# The transmission example of docs/drivelines.md (issue 23's configuration, verbatim): its
+# `ros__parameters` body, for a parameters file.
+TRANSMISSION_EXAMPLE = """\
+driveline:
+  shafts: [sun, ring, carrier, wheel]      # sun: the engine side
+  clutches: [c_high, b_low]
+  gears: []
+  planetaries: [p1]
+  springs: [halfshaft]
+shafts:
+  sun: {inertia: 0.3, torque: 50.0}
+  ring: {inertia: 0.02}
+  carrier: {inertia: 0.05}
+  wheel: {inertia: 1.5, quadratic_drag: 0.02}
+planetaries:
+  p1: {sun: sun, ring: ring, carrier: carrier, ratio: 1.5}   # ratio = ring teeth / sun teeth
+clutches:
+  b_low: {base: ring, follower: ground}                      # a brake
+  c_high: {base: sun, follower: ring}
+springs:
+  halfshaft: {base: carrier, follower: wheel, stiffness: 8000.0, damping: 5.0, initial_twist: 0.0}
+"""
+
+
+def parameters_file_text(body: str) -> str:
+    """A ROS parameters file for any node name of `body` (a `ros__parameters` mapping)."""
+    return "/**:\n  ros__parameters:\n" + "".join(f"    {line}\n" for line in body.splitlines())
+
+
+class StubNode:
+    """What diagnostics_message and the layouts ask of the node: the shipped namespace and
+    name, a zero clock."""
+
+    def __init__(self, clutch_names=()):
+        self.clutch_names = list(clutch_names)  # none: the single clutch
+
+    def get_fully_qualified_name(self) -> str:
+        return "/clutch/clutch_sim"
+
+    def get_clock(self):
+        return self
+
+    def now(self):
+        return self
+
+    def to_msg(self):
+        from builtin_interfaces.msg import Time
+
+        return Time()
+
+
 def record_scenario(directory: Path, scenario_text: str = SHORT_ENGAGEMENT) -> tuple[Path, Path]:
     """The scenario file written in `directory` and the bag `clutch-sim simulate` recorded
     from it there."""

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from clutch_sim.config.actuator_commands import COMMANDS
 from clutch_sim.config.driveline import (
     Driveline,
+    graph_value,
     is_driveline_name,
     is_graph_name,
     is_replaced_name,
@@ -62,10 +63,17 @@ class Params(Mapping):
         (raises ParameterError). A driveline's graph is fixed: changing it is refused."""
         if self.driveline is not None:
             for name, value in changes.items():
-                if is_graph_name(name) and self._values.get(name) != value:
+                if is_graph_name(name) and graph_value(self._values, name) != value:
                     raise ParameterError(name, value, "the driveline's graph (driveline.*, "
-                                                      "base, follower, ratio) is fixed at start")
+                                                      "what an element joins, ratios, one_way, "
+                                                      "initial_twist) is fixed at start")
         changed = validate({**self._given, **changes})
+        if (self.driveline is not None and not self.driveline.needs_general_solver
+                and changed.driveline.needs_general_solver):
+            name = next(n for n in changes if n.endswith(".quadratic_drag"))
+            raise ParameterError(name, changes[name], "cannot turn on live: this driveline "
+                                 "started without any quadratic drag, on the solver of rigid "
+                                 "groups; give the shaft a quadratic_drag > 0 in the file")
         for name, before, after in _actuator_models(self, changed):
             if before != after:
                 raise ParameterError(name, after, f"is fixed at start (it is {before}): "
@@ -97,7 +105,8 @@ def unknown_parameter(name: str, value: object) -> ParameterError:
 
 def validate(values: Mapping[str, object]) -> Params:
     """Check `values` (dotted names; missing ones take their defaults) and return Params.
-    Any `driveline.*`, `shafts.*`, `clutches.*` or `gears.*` name makes it a driveline."""
+    Any name of a driveline section (`driveline.*`, `shafts.*`, `clutches.*`, `gears.*`,
+    `planetaries.*`, `springs.*`) makes it a driveline."""
     top = {name: value for name, value in values.items() if not is_driveline_name(name)}
     driveline_values = {name: value for name, value in values.items()
                         if is_driveline_name(name)}

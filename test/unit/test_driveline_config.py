@@ -290,6 +290,15 @@ def test_gear_loop_whose_ratios_disagree_names_the_closing_gear():
     assert "rigid loop of gears whose ratios disagree" in str(error)
 
 
+@pytest.mark.parametrize("relative_error, refused", [(1e-7, True), (1e-11, False)])
+def test_a_gear_loop_is_refused_only_beyond_the_relative_tolerance(relative_error, refused):
+    values = minimal() | GEAR_LOOP | {"gears.g3.ratio": 1.21 * (1 + relative_error)}
+    if refused:
+        assert refusal(values).name == "gears.g3.ratio"
+    else:
+        assert len(validate(values).driveline.gears) == 3
+
+
 def test_dct_clutches_both_starting_locked_across_different_ratios_are_refused():
     overrides = {f"shafts.{shaft}.initial_speed": 0.0 for shaft in DCT_SHAFTS}
     overrides |= {"clutches.c1.initial.locked": True, "clutches.c2.initial.locked": True}
