@@ -19,10 +19,13 @@ def sign(value: float) -> float:
 
 
 def can_hold(engaged: bool, constraint_torque_nm: float, static_limit_nm: float,
-             stuck_fault: bool) -> bool:
+             stuck_fault: bool, one_way: bool = False) -> bool:
     """Whether the clutch can keep (or take) the locked state: engaged with the torque that
-    keeps the shafts together within the static limit, or faulted so it cannot unlock."""
-    return stuck_fault or (engaged and abs(constraint_torque_nm) <= static_limit_nm)
+    keeps the shafts together within the static limit, or faulted so it cannot unlock. A
+    one-way clutch's freewheel also holds any torque that keeps its slip from going negative
+    (a non-negative torque on the follower)."""
+    return (stuck_fault or (one_way and constraint_torque_nm >= 0.0)
+            or (engaged and abs(constraint_torque_nm) <= static_limit_nm))
 
 
 def next_mode(locked: bool, slip_rad_s: float, velocity_tolerance_rad_s: float,

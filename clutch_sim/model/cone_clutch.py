@@ -146,13 +146,15 @@ class ConeClutch:
         self.heat_j += energy_j
         self.temperature_k += energy_j / self._heat_capacity_j_k
 
-    def _step_thermal(self, work_j: float, dt_s: float) -> None:
-        """C dT/dt = P + G (T_amb - T), the conductance implicit."""
+    def _step_thermal(self, work_j: float, dt_s: float) -> bool:
+        """C dT/dt = P + G (T_amb - T), the conductance implicit; whether the new
+        temperature is within the limit (_temperature_within_limit, without another call)."""
         self.heat_j += work_j
         capacity, conductance = self._heat_capacity_j_k, self._conductance_w_k
-        self.temperature_k = (
+        temperature_k = self.temperature_k = (
             (capacity * self.temperature_k + work_j + dt_s * conductance * self._ambient_k)
             / (capacity + dt_s * conductance))
+        return 0.0 <= temperature_k <= self._max_temperature_k
 
     def _temperature_within_limit(self) -> bool:
         """False beyond limits.max_temperature, and for NaN."""

@@ -33,6 +33,7 @@ from typing import NamedTuple
 
 from clutch_sim.config.actuator_commands import actuator_command
 from clutch_sim.config.parameters import Params
+from clutch_sim.config.speed_constraints import GROUND
 from clutch_sim.model.clutch_mode import can_hold, sign
 from clutch_sim.model.cone_clutch import ClutchSample, ConeClutch
 from clutch_sim.model.plant import ClutchPlant, Inputs, Sample
@@ -47,25 +48,41 @@ MAX_SPLITS = 16  # zero crossings a step is split at, at most
 class ShaftSample(NamedTuple):
     angle_rad: float
     speed_rad_s: float
-    effort_nm: float  # the net torque of the clutches and gears on the shaft
+    effort_nm: float  # the net torque of the coupling elements (clutches, gears, planetaries,
+    # springs) on the shaft; its input torque, damping and drag stay out of it
+    dissipated_j: float  # by its damping and quadratic drag since the start
+
+
+class SpringSample(NamedTuple):
+    torque_nm: float  # on the follower (the opposite on the base), as a clutch's torque
+    twist_rad: float  # phi_follower - phi_base + initial_twist
+    dissipated_j: float  # by its damping since the start
 
 
 class DrivelineSample(NamedTuple):
-    """The outputs at one instant; shafts and clutches in the order listed."""
+    """The outputs at one instant; shafts, clutches and springs in the order listed."""
 
     time_s: float
     shafts: tuple[ShaftSample, ...]
     clutches: tuple[ClutchSample, ...]
+    # Each clutch's viscous drag work since the start (its heat leaves it out).
+    clutch_drag_dissipated_j: tuple[float, ...]
+    springs: tuple[SpringSample, ...] = ()
 
-    def named_values(self, shaft_names: list[str], clutch_names: list[str]):
+    def named_values(self, shaft_names: list[str], clutch_names: list[str],
+                     spring_names: list[str] = ()):
         """(name, value) of every output, e.g. ('engine.speed', 150.0)."""
         yield "time", self.time_s
         for name, shaft in zip(shaft_names, self.shafts, strict=True):
-            yield f"{name}.angle", shaft.angle_rad
-            yield f"{name}.speed", shaft.speed_rad_s
-            yield f"{name}.effort", shaft.effort_nm
-        for name, clutch in zip(clutch_names, self.clutches, strict=True):
+            for field, value in zip(ShaftSample._fields, shaft, strict=True):
+                yield f"{name}.{field}", value
+        for name, clutch, drag_j in zip(clutch_names, self.clutches,
+                                        self.clutch_drag_dissipated_j, strict=True):
             for field, value in zip(ClutchSample._fields, clutch, strict=True):
+                yield f"{name}.{field}", value
+            yield f"{name}.drag_dissipated_j", drag_j
+        for name, spring in zip(spring_names, self.springs, strict=True):
+            for field, value in zip(SpringSample._fields, spring, strict=True):
                 yield f"{name}.{field}", value
 
 
@@ -96,8 +113,20 @@ class _Decision(NamedTuple):
 
 
 class DrivelinePlant:
-    """The general driveline. Shafts, clutches and gears are held sorted by name (the order
-    everything is assembled in); inputs and outputs use the listed order."""
+    """The driveline of shafts, cone clutches and ideal gears, on rigid groups of one speed
+    each. Shafts, clutches and gears are held sorted by name (the order everything is
+    assembled in); inputs and outputs use the listed order."""
+
+    HOUSINGS = 0  # pinned shafts after the listed ones: the general solver's ground
+    # Slots: the step reads these attributes hundreds of times; as a dict of more than 30
+    # keys, CPython stops sharing its keys and every read slows (5 % of the step measured).
+    __slots__ = ("params", "step_rate_hz", "dt_s", "steps", "shaft_names", "clutch_names",
+                 "spring_names", "_listed_shafts", "_listed_clutches", "_ends", "clutches",
+                 "_one_way", "_bodies", "_angles", "_shaft_dissipated_j", "_drag_dissipated_j",
+                 "_holding", "_inertias", "_dampings", "_max_speed_rad_s",
+                 "_automatic_faults", "_dragged", "_topologies", "_inverses", "_input_terms_of",
+                 "_topology", "_speeds", "_w", "_slips", "_input_slots", "_input_names",
+                 "inputs", "_torques_nm", "_shift_forces_n")
 
     def __init__(self, params: Params, start_steps: int = 0):
         self.params = params
@@ -107,19 +136,23 @@ class DrivelinePlant:
         self.steps = start_steps
         shafts = sorted(driveline.shafts, key=lambda s: s.name)
         index = {shaft.name: i for i, shaft in enumerate(shafts)}
+        index[GROUND] = len(shafts)  # a shaft only where HOUSINGS gives it one
         self.shaft_names = [shaft.name for shaft in driveline.shafts]
         self.clutch_names = [clutch.name for clutch in driveline.clutches]
+        self.spring_names: list[str] = []  # TransmissionPlant's have springs
         self._listed_shafts = [index[name] for name in self.shaft_names]
         clutches = sorted(driveline.clutches, key=lambda c: c.name)
         clutch_index = {clutch.name: k for k, clutch in enumerate(clutches)}
         self._listed_clutches = [clutch_index[name] for name in self.clutch_names]
         self._ends = [(index[c.base], index[c.follower]) for c in clutches]
         self.clutches = [ConeClutch(c.params, self.dt_s, self.time_s) for c in clutches]
-        self._bodies = gear_bodies(len(shafts), sorted(
-            (index[g.base], index[g.follower], g.ratio) for g in driveline.gears))
-        self._angles = [0.0] * len(shafts)
+        self._one_way = [c.one_way for c in clutches]
+        self._prepare_constraints(driveline, index)
+        self._angles = [0.0] * (len(shafts) + self.HOUSINGS)
+        self._shaft_dissipated_j = [0.0] * len(self._angles)
+        self._drag_dissipated_j = [0.0] * len(clutches)
         self._holding: set[int] = set()  # tie-up clutches holding their group at rest
-        speeds = [shaft.initial_speed_rad_s for shaft in shafts]
+        speeds = [shaft.initial_speed_rad_s for shaft in shafts] + [0.0] * self.HOUSINGS
         self._configure(params)
         self._topology = self._topology_for(
             frozenset(k for k, clutch in enumerate(self.clutches) if clutch.locked))
@@ -136,26 +169,35 @@ class DrivelinePlant:
         for clutch in self.clutches:
             clutch.faults.update(self.time_s, clutch.temperature_k)
 
+    def _prepare_constraints(self, driveline, index: dict[str, int]) -> None:
+        """What every locked set's topology is built from: the gear bodies."""
+        self._bodies = gear_bodies(len(driveline.shafts), sorted(
+            (index[g.base], index[g.follower], g.ratio) for g in driveline.gears))
+
     def _configure(self, params: Params) -> None:
         shafts = sorted(params.driveline.shafts, key=lambda s: s.name)
-        self._inertias = [shaft.inertia_kg_m2 for shaft in shafts]
-        self._dampings = [shaft.damping_nm_s_rad for shaft in shafts]
+        housings = [0.0] * self.HOUSINGS
+        self._inertias = [shaft.inertia_kg_m2 for shaft in shafts] + housings
+        self._dampings = [shaft.damping_nm_s_rad for shaft in shafts] + housings
         self._max_speed_rad_s = params["limits.max_speed"]
         self._automatic_faults = [clutch for clutch in self.clutches if clutch.faults.automatic]
+        self._dragged = [(k, clutch._drag_nm_s) for k, clutch in enumerate(self.clutches)
+                         if clutch._drag_nm_s]  # clutches with viscous drag
         self._topologies: dict[frozenset[int], Topology] = {}
         self._inverses: dict[frozenset[int], tuple] = {}  # Topology.implicit_inverse's
         self._input_terms_of: dict[frozenset[int], tuple] = {}  # under the current inputs
 
     def apply_live_parameters(self, params: Params) -> None:
-        """New validated parameters (the same graph) from the next step, keeping the state."""
-        shaft_speeds = self._shaft_speeds()
+        """New validated parameters (the same graph) from the next step, keeping the state:
+        the group speeds as they are, since what a group speed is depends on the graph only
+        (a projection through the new inertias would move them by rounding)."""
         self.params = params
-        self._configure(params)
         clutches = sorted(params.driveline.clutches, key=lambda c: c.name)
         for k, (clutch, spec) in enumerate(zip(self.clutches, clutches, strict=True)):
             clutch.apply_clutch_parameters(spec.params, self._normal_force_command(k))
+        self._configure(params)  # after the clutches': it reads their faults and drag
         self._topology = self._topology_for(self._topology.locked)
-        self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
+        self._set_group_speeds(self._speeds)
 
     @property
     def time_s(self) -> float:
@@ -335,8 +377,11 @@ class DrivelinePlant:
             kinetic.append(kinetic_nm)
             static.append(static_nm)
             if k not in locked:
-                if (abs(slip) < clutch._tolerance_rad_s
-                        and (kinetic_nm > 0.0 or clutch.faults.blocks_unlock)):
+                # The clutch locks within its velocity tolerance; a one-way clutch's freewheel
+                # (as the Modelica one's) only at zero slip: a crossing, or standing there.
+                if ((abs(slip) < clutch._tolerance_rad_s
+                        and (kinetic_nm > 0.0 or clutch.faults.blocks_unlock))
+                        or (slip == 0.0 and self._one_way[k])):
                     candidates.append(k)
                 at_rest = at_rest or (slip == 0.0 and kinetic_nm > 0.0)
         decision = _Decision(current.locked, directions, forces, kinetic, static, {})
@@ -422,7 +467,7 @@ class DrivelinePlant:
         for k in locked:
             static_nm = decision.static_nm[k]
             if can_hold(decision.kinetic_nm[k] > 0.0, torques[k], static_nm,
-                        self.clutches[k].faults.blocks_unlock):
+                        self.clutches[k].faults.blocks_unlock, self._one_way[k]):
                 continue
             ratio = abs(torques[k]) / static_nm if static_nm > 0.0 else math.inf
             if worst < 0 or ratio > worst_ratio:
@@ -463,8 +508,7 @@ class DrivelinePlant:
         within_limits = True
         for clutch, clutch_work_j, shift_force_n in zip(self.clutches, work_j,
                                                         self._shift_forces_n, strict=True):
-            clutch._step_thermal(clutch_work_j, dt)
-            within_limits = within_limits and clutch._temperature_within_limit()
+            within_limits = clutch._step_thermal(clutch_work_j, dt) and within_limits
             if clutch.conserving_port:
                 clutch.linkage.step(shift_force_n, dt)
             elif clutch.actuator is not None:
@@ -505,11 +549,14 @@ class DrivelinePlant:
             shaft_speeds = self._lock(k, shaft_speeds)
         self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
 
-    def _redirect_slips(self, decision: _Decision) -> None:
+    def _redirect_slips(self, decision: _Decision, passing=()) -> None:
         """After a merge within the step, each slipping clutch's friction opposes its slip
-        as it now is (the impulse may have turned a small slip the other way)."""
+        as it now is (the impulse may have turned a small slip the other way); except for
+        those `passing` through zero at the split, whose friction has turned already."""
         topology = self._topology
         for k in topology.unlocked_in_order:
+            if k in passing:
+                continue
             slip = topology.slip(k, self._speeds)
             if slip * decision.directions[k] < 0.0 or (slip and not decision.directions[k]):
                 decision.directions[k] = 1.0 if slip > 0.0 else -1.0
@@ -530,38 +577,62 @@ class DrivelinePlant:
         remaining = 1.0
         for _ in range(MAX_SPLITS):
             motion = self._motion(decision, remaining)
-            topology, h, speeds, change, new_speeds, slipping, old_slips, new_slips = motion
+            topology, _, speeds, change, _, _, old_slips, new_slips = motion
             split = self._lock_crossing(decision, topology, speeds, change, old_slips,
                                         new_slips)
             if split is None:
                 break
             fraction, locking, holding, passing, crossing_speeds = split
-            for k in holding:  # the group comes to rest there
-                crossing_speeds[topology.slip_terms[k][0]] = 0.0
-            crossing_slips = topology.slips(crossing_speeds)
-            end = topology.shaft_speeds(crossing_speeds)
-            for i, (w0, w1) in enumerate(zip(self._shaft_speeds(), end, strict=True)):
-                self._angles[i] += fraction * h * 0.5 * (w0 + w1)
-            self._add_work(decision, slipping, old_slips, crossing_slips, fraction * h,
-                           work_j)
+            self._advance(decision, self._part_to_crossing(
+                decision, motion, remaining, fraction, crossing_speeds, holding), work_j,
+                to_crossing=True)
             for k, direction in passing.items():  # from the crossing on
                 decision.directions[k] = direction
             for k, torque_nm in holding.items():  # and stays there while it holds
                 decision.holding_nm[k] = torque_nm
                 decision.directions[k] = 0.0
                 self._holding.add(k)
-            shaft_speeds = end
+            shaft_speeds = self._shaft_speeds()
             for k in locking:
                 shaft_speeds = self._lock(k, shaft_speeds)
             self._set_group_speeds(self._topology.group_speeds(shaft_speeds, self._inertias))
-            self._redirect_slips(decision)
+            self._redirect_slips(decision, passing)
             remaining *= 1.0 - fraction
         else:  # more crossings than that in one step: the rest of it without another split
             motion = self._motion(decision, remaining)
-        # To the end of the step: angles (backward Euler), friction work.
-        topology, h, _, _, new_speeds, slipping, old_slips, new_slips = motion
-        self._angles = [angle + h * (factor * new_speeds[group]) for angle, factor, group
-                        in zip(self._angles, topology.factor, topology.group_of, strict=True)]
+        self._advance(decision, motion, work_j)
+
+    def _part_to_crossing(self, decision: _Decision, motion: tuple, remaining: float,
+                          fraction: float, crossing_speeds: list[float],
+                          holding: dict[int, float]) -> tuple:
+        """The motion up to a crossing at `fraction` of `motion`: its speeds interpolated
+        there (the friction is constant over the step, so they are the step's own to first
+        order), a tie-up's group brought to rest."""
+        topology, h, speeds, change, _, slipping, old_slips, _ = motion
+        for k in holding:  # the group comes to rest there
+            crossing_speeds[topology.slip_terms[k][0]] = 0.0
+        return (topology, fraction * h, speeds, change, crossing_speeds, slipping, old_slips,
+                topology.slips(crossing_speeds))
+
+    def _advance(self, decision: _Decision, motion: tuple, work_j: list[float],
+                 to_crossing: bool = False) -> None:
+        """Take the state to the end of `motion`: its speeds; the angles (as the single-clutch
+        plant: trapezoidal up to a crossing, backward Euler to the end of a step), the
+        damping's work (its torque at the end speed over the mean speed) and the friction
+        work over it."""
+        topology, h, speeds, _, new_speeds, slipping, old_slips, new_slips = motion
+        half_h = 0.5 * h
+        factor, group_of = topology.factor, topology.group_of
+        if to_crossing:
+            self._angles = [angle + half_h * (f * speeds[g] + f * new_speeds[g])
+                            for angle, f, g in zip(self._angles, factor, group_of, strict=True)]
+        else:
+            self._angles = [angle + h * (f * new_speeds[g]) for angle, f, g
+                            in zip(self._angles, factor, group_of, strict=True)]
+        dissipated = self._shaft_dissipated_j
+        for i, coefficient, g in topology.damped_shafts:
+            end = new_speeds[g]
+            dissipated[i] += half_h * coefficient * end * (speeds[g] + end)
         self._add_work(decision, slipping, old_slips, new_slips, h, work_j)
         self._speeds, self._w, self._slips = new_speeds, None, new_slips
 
@@ -677,12 +748,16 @@ class DrivelinePlant:
         holding = {k: self._holding_torque(k, topology, at_rest, decision) for k in crossing}
         return {} if None in holding.values() else holding
 
-    @staticmethod
-    def _add_work(decision, slipping, old_slips, new_slips, h, work_j) -> None:
-        """Friction work tau_K x mean slip x h: the kinetic energy the friction removes."""
+    def _add_work(self, decision, slipping, old_slips, new_slips, h, work_j) -> None:
+        """Friction work tau_K x mean slip x h: the kinetic energy the friction removes; and
+        the viscous drag's, its torque at the end slip over the mean slip."""
         for k in slipping:
             friction_on_base_nm = decision.directions[k] * decision.kinetic_nm[k]
             work_j[k] += max(0.0, friction_on_base_nm * 0.5 * (old_slips[k] + new_slips[k]) * h)
+        for k, drag_nm_s in self._dragged:
+            if k in slipping and k not in decision.holding_nm:
+                self._drag_dissipated_j[k] += (drag_nm_s * new_slips[k]
+                                               * 0.5 * (old_slips[k] + new_slips[k]) * h)
 
     # -- outputs ----------------------------------------------------------------------
 
@@ -712,8 +787,8 @@ class DrivelinePlant:
         constraint = self._constraint_torques(topology, self._speeds, slips, decision)
         unlocked_nm = self._unlocked_torques(topology.unlocked_in_order, slips, decision)
         efforts = self._coupling_torques(topology, shaft_speeds, decision)
-        shafts = tuple(ShaftSample(self._angles[i], shaft_speeds[i], efforts[i])
-                       for i in self._listed_shafts)
+        shafts = tuple(ShaftSample(self._angles[i], shaft_speeds[i], efforts[i],
+                                   self._shaft_dissipated_j[i]) for i in self._listed_shafts)
         clutches = []
         for k in self._listed_clutches:
             clutch = self.clutches[k]
@@ -727,7 +802,8 @@ class DrivelinePlant:
                 abs(slip * decision.kinetic_nm[k]), clutch.heat_j, k in topology.locked,
                 decision.kinetic_nm[k] > 0.0, clutch.faults.active,
                 clutch.linkage.position_m))
-        return DrivelineSample(self.time_s, shafts, tuple(clutches))
+        return DrivelineSample(self.time_s, shafts, tuple(clutches),
+                               tuple(self._drag_dissipated_j[k] for k in self._listed_clutches))
 
 
 class TwoShaftDriveline:
@@ -740,8 +816,9 @@ class TwoShaftDriveline:
         (clutch,) = driveline.clutches
         self.shaft_names = [shaft.name for shaft in driveline.shafts]
         self.clutch_names = [clutch.name]
+        self.spring_names: list[str] = []
         self._base_listed_first = self.shaft_names[0] == clutch.base
-        self._plant = ClutchPlant(_single_clutch_params(params), start_steps)
+        self._plant = ClutchPlant(_single_clutch_params(params), start_steps, track_losses=True)
         self.inputs: tuple[float, ...] | None = None
         shafts = {shaft.name: shaft for shaft in driveline.shafts}
         clutch_inputs = len(clutch_command_kinds(clutch.params))  # then the two torques
@@ -803,13 +880,15 @@ class TwoShaftDriveline:
             self._plant.reset_fault()
 
     def sample(self) -> DrivelineSample:
-        s = self._plant.sample()
-        base = ShaftSample(s.base_angle_rad, s.base_speed_rad_s, -s.clutch_torque_nm)
+        plant = self._plant
+        s = plant.sample()
+        base = ShaftSample(s.base_angle_rad, s.base_speed_rad_s, -s.clutch_torque_nm,
+                           plant.base_dissipated_j)
         follower = ShaftSample(s.follower_angle_rad, s.follower_speed_rad_s,
-                               s.clutch_torque_nm)
+                               s.clutch_torque_nm, plant.follower_dissipated_j)
         shafts = (base, follower) if self._base_listed_first else (follower, base)
         clutch = ClutchSample._make(s[-len(ClutchSample._fields):])
-        return DrivelineSample(s.time_s, shafts, (clutch,))
+        return DrivelineSample(s.time_s, shafts, (clutch,), (plant.drag_dissipated_j,))
 
 
 def _single_clutch_params(params: Params) -> Params:
@@ -829,17 +908,23 @@ def _single_clutch_params(params: Params) -> Params:
 
 
 def is_two_shaft(params: Params) -> bool:
+    """A plain clutch between two shafts: the single-clutch plant's arithmetic serves it."""
     driveline = params.driveline
-    return len(driveline.shafts) == 2 and len(driveline.clutches) == 1 and not driveline.gears
+    return (len(driveline.shafts) == 2 and len(driveline.clutches) == 1 and not driveline.gears
+            and not driveline.needs_general_solver)
 
 
 def make_plant(params: Params, start_steps: int = 0):
     """The plant the parameters describe: the single clutch, the two-shaft driveline on the
-    single clutch's arithmetic, or the general driveline."""
+    single clutch's arithmetic, the driveline of rigid groups, or the general one."""
     if params.driveline is None:
         return ClutchPlant(params, start_steps)
     if is_two_shaft(params):
         return TwoShaftDriveline(params, start_steps)
+    if params.driveline.needs_general_solver:
+        from clutch_sim.model.transmission import TransmissionPlant  # numpy, and a cycle
+
+        return TransmissionPlant(params, start_steps)
     return DrivelinePlant(params, start_steps)
 
 

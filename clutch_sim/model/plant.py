@@ -65,15 +65,20 @@ class ClutchPlant(ConeClutch):
     """State and stepping of the clutch-plus-inertias plant: the cone clutch and the two
     shafts it joins. Not thread safe."""
 
-    def __init__(self, params: Params, start_steps: int = 0):
+    def __init__(self, params: Params, start_steps: int = 0, track_losses: bool = False):
         """The initial state of `params`; the clock starts at `start_steps` internal steps
-        (a reset keeps simulated time running forward)."""
+        (a reset keeps simulated time running forward). `track_losses`: add up the damping
+        and drag work (`*_dissipated_j`), which a driveline reports and the single clutch
+        does not."""
         self.params = params
         self.step_rate_hz = params["sim.step_rate"]
         self.dt_s = 1.0 / self.step_rate_hz
         self.steps = start_steps
         super().__init__(params, self.dt_s, self.time_s)
         self.base_angle_rad = 0.0
+        # Energy the linear losses took since the start: each shaft's damping, the drag.
+        self._track_losses = track_losses
+        self.base_dissipated_j = self.follower_dissipated_j = self.drag_dissipated_j = 0.0
         self.follower_angle_rad = 0.0
         self.base_speed_rad_s = params["initial.base_speed"]
         self.follower_speed_rad_s = params["initial.follower_speed"]
@@ -199,6 +204,8 @@ class ClutchPlant(ConeClutch):
         damping = self._bb + self._bf
         speed = (speed_rad_s
                  + dt * (net_torque_nm - damping * speed_rad_s) / (inertia + dt * damping))
+        if self._track_losses:
+            self._dissipate(speed_rad_s, speed, speed_rad_s, speed, 0.0, 0.0, dt)
         self.base_speed_rad_s = self.follower_speed_rad_s = speed
         self.base_angle_rad += dt * speed
         self.follower_angle_rad += dt * speed
@@ -237,13 +244,28 @@ class ClutchPlant(ConeClutch):
                         decision.static_limit_nm, self.faults.blocks_unlock):
                 self.base_angle_rad += fraction * dt * 0.5 * (wb + wb_zero)
                 self.follower_angle_rad += fraction * dt * 0.5 * (wf + wf_zero)
+                if self._track_losses:
+                    self._dissipate(wb, wb_zero, wf, wf_zero, slip, 0.0, fraction * dt)
                 self._merge(wb_zero, wf_zero)
                 self._step_locked(common, (1.0 - fraction) * dt)
                 return friction_on_base_nm * 0.5 * slip * fraction * dt
+        if self._track_losses:
+            self._dissipate(wb, wb_new, wf, wf_new, slip, slip_new, dt)
         self.base_speed_rad_s, self.follower_speed_rad_s = wb_new, wf_new
         self.base_angle_rad += dt * wb_new
         self.follower_angle_rad += dt * wf_new
         return max(0.0, friction_on_base_nm * 0.5 * (slip + slip_new) * dt)
+
+    def _dissipate(self, wb0: float, wb1: float, wf0: float, wf1: float, slip0: float,
+                   slip1: float, dt: float) -> None:
+        """The damping and drag work of a step from (0) to (1): each torque, implicit, at
+        the end speed, over the mean speed."""
+        if self._bb:
+            self.base_dissipated_j += self._bb * wb1 * 0.5 * (wb0 + wb1) * dt
+        if self._bf:
+            self.follower_dissipated_j += self._bf * wf1 * 0.5 * (wf0 + wf1) * dt
+        if self._drag_nm_s and slip1:
+            self.drag_dissipated_j += self._drag_nm_s * slip1 * 0.5 * (slip0 + slip1) * dt
 
     def actuator_command(self, clutch: str = "") -> str:
         """The input the actuator of the clutch commands (`clutch`: none but the one)."""

@@ -108,6 +108,10 @@ class Topology:
             damping[self.group_of[i]] += self.factor[i] ** 2 * dampings[i]
         self.inertia = tuple(inertia)
         self.damping = tuple(damping)
+        # (shaft, b f^2, group) of each damped shaft: its damping's work is b f^2 v (v + dv)
+        # h / 2 over a step from v to v + dv with the torque at the end.
+        self.damped_shafts = tuple((i, dampings[i] * self.factor[i] ** 2, self.group_of[i])
+                                   for i in range(shaft_count) if dampings[i])
         # Per clutch (group, factor) of its follower and base: its slip is
         # factor_F v[group_F] - factor_B v[group_B].
         self.slip_terms = tuple((self.group_of[f], self.factor[f], self.group_of[b], self.factor[b])
