@@ -96,6 +96,13 @@ class Controller:
         """Publish a Float64 command and wait until the node has acknowledged it."""
         self.publish_message(topic or f"{self.ns}/{name}", Float64(data=value))
 
+    def publish_changes(self, inputs: dict[str, float], sent: dict[str, float]) -> None:
+        """Publish each input whose value differs from the one last `sent` (updated)."""
+        for name, value in inputs.items():
+            if sent[name] != value:
+                self.publish(name, value)
+                sent[name] = value
+
     def publish_joint_commands(self, names, efforts, positions=(), velocities=()) -> None:
         """A JointState on joint_commands, stamped, as ros2_control's topic system writes
         it; acknowledged by the node before this returns."""

@@ -42,6 +42,7 @@ from clutch_sim.run.signals import (
     actuator_role,
     actuator_signals,
     signal_names,
+    spring_roles,
 )
 from clutch_sim.sim_time import to_s
 
@@ -332,6 +333,8 @@ class _BlockReader:
                     signals[f"{shaft.name}.{what}"] = joints.get(f"{field_name}.{shaft.name}",
                                                                  np.full(ticks, np.nan))
             prefixes = [f"{clutch.name}/" for clutch in params.driveline.clutches]
+            for role in spring_roles(params.driveline):
+                signals[role] = column(role, "data")
         for prefix in prefixes:
             signals[prefix + "temperature_c"] = column(prefix + "temperature", "temperature")
             for topic in FLOAT_TOPICS:

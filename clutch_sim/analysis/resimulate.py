@@ -62,8 +62,10 @@ def resimulate(run: RecordedRun, params: Params | None = None, *observers: TickO
     period_ns = to_ns(session.period_s)
     comparison = Comparison(signal_names(params))
     driveline = params.driveline
-    names = (((), ()) if driveline is None else ([s.name for s in driveline.shafts],
-                                                 [c.name for c in driveline.clutches]))
+    names = {} if driveline is None else {
+        "shaft_names": [s.name for s in driveline.shafts],
+        "clutch_names": [c.name for c in driveline.clutches],
+        "spring_names": [s.name for s in driveline.springs]}
     # A triggered node applied each tick's commands before advancing to it.
     triggered = run.info.get("mode") == "triggered"
     previous_ns = None
@@ -81,7 +83,7 @@ def resimulate(run: RecordedRun, params: Params | None = None, *observers: TickO
                 else:
                     session.receive(topic, value)
             tick = session.tick(periods, commands_first=triggered)
-            values = signals(tick.sample, *names, tick.actuators)
+            values = signals(tick.sample, actuators=tick.actuators, **names)
             for name, series in replayed.items():
                 series[index] = values[name]
         _compare(comparison, replayed, block)

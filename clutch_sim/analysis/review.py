@@ -3,7 +3,7 @@ what the figure draws of it, when asked)."""
 
 import json
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -20,6 +20,7 @@ from clutch_sim.analysis.summary import (
 )
 from clutch_sim.config.actuator_commands import actuator_command
 from clutch_sim.config.driveline import clutch_prefixes
+from clutch_sim.config.speed_constraints import GROUND
 from clutch_sim.model.driveline import make_plant
 from clutch_sim.run.commands import (
     command_defaults,
@@ -56,7 +57,7 @@ def loop_and_input_health(run: RecordedRun) -> dict:
 @dataclass
 class Review:
     """`summary` of a single-clutch run; a driveline run's is `driveline` (one summary per
-    clutch, the final shaft speeds) and `summary` is None."""
+    clutch, the extremes of each spring, the final shaft speeds) and `summary` is None."""
 
     summary: RunSummary | None
     health: dict  # overruns, worst_lateness_us, command_timeouts
@@ -77,7 +78,9 @@ class Review:
                                                     strict=True)),
                      "clutches": {name: builder.summary.to_dict() for (name, _, _), builder
                                   in zip(self.driveline.clutches, self.driveline.builders,
-                                         strict=True)}}
+                                         strict=True)},
+                     "springs": {name: asdict(summary) for name, summary
+                                 in self.driveline.spring_summaries.items()}}
         missing = {"missing_topics": self.missing_topics} if self.missing_topics else {}
         return {**plant, **self.health, "rejected_commands": self.rejected_commands,
                 "source": self.source, "mode": self.mode, **missing}
@@ -124,7 +127,7 @@ def review(run: RecordedRun, *, figure: bool = False,
 
 
 class _Summaries:
-    """The summary of every clutch, fed block by block (recorded ticks only)."""
+    """The summary of every clutch and spring, fed block by block (recorded ticks only)."""
 
     def __init__(self, run: RecordedRun):
         self._params = run.params
@@ -143,17 +146,24 @@ class _Summaries:
             self.single.add_block(self._series(block, "", self._heats[0], "base_speed",
                                                "follower_speed"))
             return
-        series = [self._series(block, f"{clutch.name}/", heat, f"{clutch.base}.speed",
-                               f"{clutch.follower}.speed")
+        series = [self._series(block, f"{clutch.name}/", heat, _speed_signal(clutch.base),
+                               _speed_signal(clutch.follower))
                   for clutch, heat in zip(driveline.clutches, self._heats, strict=True)]
+        springs = [(values[f"{spring.name}/torque"][recorded],
+                    values[f"{spring.name}/twist"][recorded]) for spring in driveline.springs]
         last = np.flatnonzero(recorded)[-1]
         self.driveline.add_block(series, [float(values[f"{s.name}.speed"][last])
-                                          for s in driveline.shafts])
+                                          for s in driveline.shafts], springs)
 
     @staticmethod
-    def _series(block: TickBlock, prefix: str, heat: HeatTrack, base_speed: str,
-                follower_speed: str) -> ClutchSeries:
+    def _series(block: TickBlock, prefix: str, heat: HeatTrack, base_speed: str | None,
+                follower_speed: str | None) -> ClutchSeries:
+        """A clutch's series; the speeds' signals None for ground (at rest)."""
         values, recorded = block.signals, block.complete
+
+        def speed(signal: str | None) -> np.ndarray:
+            return np.zeros(int(recorded.sum())) if signal is None else values[signal][recorded]
+
         temperature_k = values[prefix + "temperature_c"] + KELVIN_AT_ZERO_CELSIUS
         heat_j = heat.add(block.time_ns, values[prefix + "power"], temperature_k, recorded)
         return ClutchSeries(block.time_s[recorded], values[prefix + "locked"][recorded] > 0.5,
@@ -161,7 +171,12 @@ class _Summaries:
                             values[prefix + "faulted"][recorded] > 0.5,
                             temperature_k[recorded], heat_j[recorded],
                             values[prefix + "power"][recorded],
-                            values[base_speed][recorded], values[follower_speed][recorded])
+                            speed(base_speed), speed(follower_speed))
+
+
+def _speed_signal(shaft: str) -> str | None:
+    """The speed signal of a clutch's end: a shaft's, None for ground."""
+    return None if shaft == GROUND else f"{shaft}.speed"
 
 
 class _HeldCommands:

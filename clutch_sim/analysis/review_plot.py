@@ -5,7 +5,8 @@ One row per panel, sharing the time axis: the speeds; a clutch with an actuator 
 actuator (the command and the chamber pressure with the piston stroke, or the travel; the
 kiss point as a line); the normal force and the clutch torque; the temperature and the
 dissipated power (a driveline clutch: its slip and temperature); then each state as a lane
-of its own. A driveline has its shaft speeds first, then these rows per clutch. Engagement
+of its own. A driveline has its shaft speeds first, its springs' torques and twists (if it
+has springs), then these rows per clutch. Engagement
 starts, locks, unlocks, faults, fault clearings, ends of fill, first torques and recorded
 requests of runs[0] are marked as vertical lines (whole kinds, at most MAX_MARKER_LINES in
 all) and every one as a tick on the events lane at the bottom. Legends sit in a column of
@@ -132,6 +133,13 @@ def _rows(run: FigureRun) -> list:
         return [speeds, *_clutch_rows(run, "", heat)]
     rows = [Panel(None, "speed [rad/s]",
                   tuple(Curve(f"{shaft.name}.speed", shaft.name) for shaft in driveline.shafts))]
+    if driveline.springs:
+        rows.append(Panel(None, "spring torque [N m]",
+                          tuple(Curve(f"{s.name}/torque", f"{s.name} torque")
+                                for s in driveline.springs),
+                          "spring twist [rad]",
+                          tuple(Curve(f"{s.name}/twist", f"{s.name} twist")
+                                for s in driveline.springs)))
     for clutch in driveline.clutches:
         slip = Panel(clutch.name, "slip [rad/s]", (Curve("slip", "slip"),),
                      "temperature [°C]", (Curve("temperature_c", "temperature"),))
@@ -176,8 +184,8 @@ def _same_plant(run: FigureRun, other: FigureRun) -> bool:
     mine, theirs = run.params.driveline, other.params.driveline
     if mine is None or theirs is None:
         return mine is None and theirs is None
-    return ([s.name for s in mine.shafts] == [s.name for s in theirs.shafts]
-            and [c.name for c in mine.clutches] == [c.name for c in theirs.clutches])
+    return all([e.name for e in getattr(mine, kind)] == [e.name for e in getattr(theirs, kind)]
+               for kind in ("shafts", "clutches", "springs"))
 
 
 def _has_actuator(run: FigureRun, marks: ActuatorMarks) -> bool:
@@ -279,7 +287,7 @@ def _check_comparable(runs: list[FigureRun]) -> None:
     for other in runs[1:]:
         if not _same_plant(runs[0], other):
             raise BagError(f"--compare {other.label}: not the same plant as {runs[0].label} "
-                           "(shafts and clutches differ), so it cannot be overlaid")
+                           "(its shafts, clutches or springs differ), so it cannot be overlaid")
 
 
 def _draw_rows(data_axes: list, rows: list, runs: list[FigureRun],

@@ -1,10 +1,13 @@
-"""Run summary built from the stream of samples: lock events, engagements, temperatures."""
+"""Run summary built from the stream of samples: lock events, engagements, temperatures,
+and a driveline's spring torques and twists."""
 
+import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from clutch_sim.config.driveline import Driveline
+from clutch_sim.config.speed_constraints import GROUND
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
 
@@ -205,35 +208,86 @@ def format_summary(summary: RunSummary) -> str:
     return "\n".join(lines)
 
 
-def clutch_view(sample: DrivelineSample, clutch: int, base: int, follower: int) -> Sample:
+def clutch_view(sample: DrivelineSample, clutch: int, base: int | None,
+                follower: int | None) -> Sample:
     """One driveline clutch's outputs as a single-clutch sample between its own shafts
-    (`base` and `follower`: indices of the shafts in the sample)."""
-    c, b, f = sample.clutches[clutch], sample.shafts[base], sample.shafts[follower]
-    return Sample(sample.time_s, b.angle_rad, f.angle_rad, b.speed_rad_s, f.speed_rad_s,
+    (`base` and `follower`: indices of the shafts in the sample; None: ground, at rest)."""
+    c = sample.clutches[clutch]
+    (base_angle, base_speed), (follower_angle, follower_speed) = (
+        (0.0, 0.0) if i is None else sample.shafts[i][:2] for i in (base, follower))
+    return Sample(sample.time_s, base_angle, follower_angle, base_speed, follower_speed,
                   c.slip_rad_s, c.clutch_torque_nm, c.normal_force_n, c.temperature_k,
                   c.power_w, c.heat_j, c.locked, c.engaged, c.faulted, c.shift_position_m)
 
 
+@dataclass
+class SpringSummary:
+    """A spring's extremes over the run (None before any sample)."""
+
+    peak_torque_nm: float | None = None  # the largest |torque| on its follower
+    min_twist_rad: float | None = None
+    max_twist_rad: float | None = None
+
+    def add(self, torque_nm: float, twist_rad: float) -> None:
+        """One (finite) sample."""
+        self._extend(abs(torque_nm), twist_rad, twist_rad)
+
+    def add_block(self, torque_nm: np.ndarray, twist_rad: np.ndarray) -> None:
+        """A block of samples; NaN (a topic not in the bag) is passed over."""
+        if len(torque_nm):
+            self._extend(float(np.fmax.reduce(np.abs(torque_nm))),
+                         float(np.fmin.reduce(twist_rad)), float(np.fmax.reduce(twist_rad)))
+
+    def _extend(self, peak_nm: float, low_rad: float, high_rad: float) -> None:
+        if math.isnan(peak_nm) or math.isnan(low_rad):
+            return
+        if self.peak_torque_nm is None:
+            self.peak_torque_nm, self.min_twist_rad, self.max_twist_rad = (peak_nm, low_rad,
+                                                                           high_rad)
+            return
+        self.peak_torque_nm = max(self.peak_torque_nm, peak_nm)
+        self.min_twist_rad = min(self.min_twist_rad, low_rad)
+        self.max_twist_rad = max(self.max_twist_rad, high_rad)
+
+    def format(self) -> str:
+        if self.peak_torque_nm is None:
+            return "no samples"
+        return (f"peak |torque| {self.peak_torque_nm:.1f} N m, twist {self.min_twist_rad:.5f} "
+                f"to {self.max_twist_rad:.5f} rad")
+
+
 class DrivelineSummaryBuilder:
-    """The run summary of every clutch of a driveline, each between its own shafts."""
+    """The run summary of every clutch of a driveline, each between its own shafts (or
+    ground), and the extremes of every spring."""
 
     def __init__(self, driveline: Driveline):
         shaft_index = {shaft.name: i for i, shaft in enumerate(driveline.shafts)}
         self.shaft_names = [shaft.name for shaft in driveline.shafts]
-        self.clutches = [(clutch.name, shaft_index[clutch.base], shaft_index[clutch.follower])
-                         for clutch in driveline.clutches]
+        # (name, base, follower): indices into the shafts, None for ground.
+        self.clutches = [(clutch.name, shaft_index.get(clutch.base),
+                          shaft_index.get(clutch.follower)) for clutch in driveline.clutches]
         self.builders = [SummaryBuilder() for _ in driveline.clutches]
+        self.springs = {spring.name: (spring.base, spring.follower)
+                        for spring in driveline.springs}
+        self.spring_summaries = {name: SpringSummary() for name in self.springs}
         self.final_speeds_rad_s: list[float] = []
 
     def add(self, sample: DrivelineSample) -> None:
         for k, (_, base, follower) in enumerate(self.clutches):
             self.builders[k].add(clutch_view(sample, k, base, follower))
+        for summary, spring in zip(self.spring_summaries.values(), sample.springs, strict=True):
+            summary.add(spring.torque_nm, spring.twist_rad)
         self.final_speeds_rad_s = [shaft.speed_rad_s for shaft in sample.shafts]
 
-    def add_block(self, clutches: list[ClutchSeries], final_speeds_rad_s: list[float]) -> None:
-        """A block of every clutch's series (as listed; speeds of its own shafts)."""
+    def add_block(self, clutches: list[ClutchSeries], final_speeds_rad_s: list[float],
+                  springs: list[tuple[np.ndarray, np.ndarray]] = ()) -> None:
+        """A block of every clutch's series (as listed; speeds of its own shafts) and of
+        every spring's (torque, twist), as listed."""
         for builder, series in zip(self.builders, clutches, strict=True):
             builder.add_block(series)
+        for summary, (torque_nm, twist_rad) in zip(self.spring_summaries.values(), springs,
+                                                   strict=True):
+            summary.add_block(torque_nm, twist_rad)
         self.final_speeds_rad_s = final_speeds_rad_s
 
     @property
@@ -245,8 +299,14 @@ class DrivelineSummaryBuilder:
                            zip(self.shaft_names, self.final_speeds_rad_s, strict=True))
         lines = [f"final speeds        {speeds}"]
         for (name, base, follower), builder in zip(self.clutches, self.builders, strict=True):
-            lines.append(f"clutch {name} ({self.shaft_names[base]} -> "
-                         f"{self.shaft_names[follower]})")
+            lines.append(f"clutch {name} ({self._end_name(base)} -> "
+                         f"{self._end_name(follower)})")
             lines += ["  " + line for line in format_summary(builder.summary).splitlines()
                       if not line.startswith("final speeds")]
+        for name, (base, follower) in self.springs.items():
+            lines.append(f"spring {name} ({base} -> {follower})")
+            lines.append(f"  {self.spring_summaries[name].format()}")
         return "\n".join(lines)
+
+    def _end_name(self, shaft: int | None) -> str:
+        return GROUND if shaft is None else self.shaft_names[shaft]

@@ -18,18 +18,25 @@ from clutch_sim.run.signals import ACTUATOR_SIGNALS, actuator_signals
 CLUTCH_COLUMNS = ("slip", "clutch_torque", "normal_force", "temperature", "power", "heat",
                   "locked", "engaged", "faulted", "shift_position")
 CSV_COLUMNS = ("time", "base_speed", "follower_speed", *CLUTCH_COLUMNS)
+# A driveline's shaft and spring columns: ShaftSample's fields without the effort,
+# SpringSample's fields (J for the energies dissipated since the start).
+SHAFT_COLUMNS = ("angle", "speed", "dissipated")
+SPRING_COLUMNS = ("torque", "twist", "dissipated")
+CLUTCH_DRAG_COLUMN = "drag_dissipated"  # after a driveline clutch's CLUTCH_COLUMNS
 
 
 def csv_columns(params: Params) -> tuple[str, ...]:
-    """The single clutch's columns, or a driveline's: time, each shaft's angle and speed,
-    each clutch's outputs (as listed); after a clutch's, its actuator model's signals."""
+    """The single clutch's columns, or a driveline's: time, each shaft's angle, speed and
+    dissipated energy, each clutch's outputs and drag dissipated, then its actuator model's
+    signals, then each spring's torque, twist and dissipated energy (all as listed)."""
     driveline = params.driveline
     if driveline is None:
         return CSV_COLUMNS + actuator_signals(params)
     return ("time",
-            *(f"{s.name}.{what}" for s in driveline.shafts for what in ("angle", "speed")),
+            *(f"{s.name}.{column}" for s in driveline.shafts for column in SHAFT_COLUMNS),
             *(f"{c.name}.{column}" for c in driveline.clutches
-              for column in (*CLUTCH_COLUMNS, *actuator_signals(c.params))))
+              for column in (*CLUTCH_COLUMNS, CLUTCH_DRAG_COLUMN, *actuator_signals(c.params))),
+            *(f"{s.name}.{column}" for s in driveline.springs for column in SPRING_COLUMNS))
 
 
 class CsvRows:
@@ -44,16 +51,19 @@ class CsvRows:
         """Full-precision text of the outputs (repr round-trips every float); booleans 0/1.
         `actuators`: each clutch's ActuatorSample, as a Tick has them."""
         if isinstance(sample, DrivelineSample):
-            clutches = sample.clutches
-            values = [sample.time_s,
-                      *itertools.chain(*((s.angle_rad, s.speed_rad_s) for s in sample.shafts))]
+            clutches = [(*clutch, drag_j) for clutch, drag_j in zip(
+                sample.clutches, sample.clutch_drag_dissipated_j, strict=True)]
+            values = [sample.time_s, *itertools.chain(*(
+                (s.angle_rad, s.speed_rad_s, s.dissipated_j) for s in sample.shafts))]
+            springs = sample.springs  # SPRING_COLUMNS are its fields in order
         else:
-            clutches = (sample[-len(CLUTCH_COLUMNS):],)
+            clutches, springs = (sample[-len(CLUTCH_COLUMNS):],), ()
             values = [sample.time_s, sample.base_speed_rad_s, sample.follower_speed_rad_s]
         for k, (clutch, fields) in enumerate(zip(clutches, self._actuator_fields, strict=True)):
             values += clutch
             if fields:
                 values += [getattr(actuators[k], field) for field in fields]
+        values += itertools.chain(*springs)
         return [repr(int(v)) if isinstance(v, bool) else repr(v) for v in values]
 
 

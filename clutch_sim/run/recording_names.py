@@ -9,6 +9,7 @@ from clutch_sim.run.signals import (
     TRUTH_PREFIX,
     actuator_role,
     actuator_signals,
+    spring_roles,
 )
 
 METADATA_PARAMETERS = "clutch_sim.parameters"
@@ -34,15 +35,17 @@ def state_roles(params=None) -> tuple[str, ...]:
     """The state topics of a plant by role (relative name): the single clutch's, or a
     driveline's joint_states and `<clutch>/<topic>` per clutch; then each actuator model's
     signals (clutch_sim.run.signals.actuator_role: ground truth under `truth/`, the node's
-    own topics)."""
+    own topics); then a driveline's `<spring>/torque` and `<spring>/twist` per spring."""
     if params is None:
         return STATE_TOPICS
     actuators = tuple(actuator_role(prefix, signal) for prefix, clutch in clutch_prefixes(params)
                       for signal in actuator_signals(clutch))
-    if params.driveline is None:
+    driveline = params.driveline
+    if driveline is None:
         return STATE_TOPICS + actuators
-    return ("joint_states", *(f"{clutch.name}/{topic}" for clutch in params.driveline.clutches
-                              for topic in CLUTCH_STATE_TOPICS), *actuators)
+    return ("joint_states", *(f"{clutch.name}/{topic}" for clutch in driveline.clutches
+                              for topic in CLUTCH_STATE_TOPICS), *actuators,
+            *spring_roles(driveline))
 
 
 def is_node_role(role: str) -> bool:

@@ -292,8 +292,10 @@ def _checked(sample: Sample | DrivelineSample, plant) -> Sample | DrivelineSampl
     else:
         if (math.isfinite(sample.time_s)
                 and all(all(map(math.isfinite, shaft)) for shaft in sample.shafts)
-                and all(all(map(math.isfinite, clutch)) for clutch in sample.clutches)):
+                and all(all(map(math.isfinite, clutch)) for clutch in sample.clutches)
+                and all(map(math.isfinite, sample.clutch_drag_dissipated_j))
+                and all(all(map(math.isfinite, spring)) for spring in sample.springs)):
             return sample
-        named = sample.named_values(plant.shaft_names, plant.clutch_names)
+        named = sample.named_values(plant.shaft_names, plant.clutch_names, plant.spring_names)
     name, value = next((n, v) for n, v in named if not math.isfinite(v))
     raise StateLimitError(f"output {name} is {value}")

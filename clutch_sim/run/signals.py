@@ -19,9 +19,12 @@ FLOAT_TOPICS = {
 BOOL_TOPICS = {"locked": "locked", "engaged": "engaged", "faulted": "faulted"}
 JOINT_SIGNALS = ("base_angle", "follower_angle", "base_speed", "follower_speed")
 SIGNAL_NAMES = (*JOINT_SIGNALS, "temperature_c", *FLOAT_TOPICS, *BOOL_TOPICS)
-# A driveline's signals: `<shaft>.<what>` per shaft, `<clutch>/<signal>` per clutch.
+# A driveline's signals: `<shaft>.<what>` per shaft, `<clutch>/<signal>` per clutch,
+# `<spring>/<topic>` per spring.
 SHAFT_SIGNALS = ("angle", "speed", "effort")
 CLUTCH_SIGNALS = ("temperature_c", *FLOAT_TOPICS, *BOOL_TOPICS)
+# A spring's topics (std_msgs/Float64): topic name -> the SpringSample field it carries.
+SPRING_TOPICS = {"torque": "torque_nm", "twist": "twist_rad"}
 
 
 # An actuator model's published values (a clutch with one; the CSV's order): signal ->
@@ -60,7 +63,14 @@ def signal_names(params) -> tuple[str, ...]:
         return SIGNAL_NAMES + actuators
     return (*(f"{s.name}.{what}" for s in driveline.shafts for what in SHAFT_SIGNALS),
             *(f"{c.name}/{name}" for c in driveline.clutches for name in CLUTCH_SIGNALS),
-            *actuators)
+            *actuators, *spring_roles(driveline))
+
+
+def spring_roles(driveline) -> tuple[str, ...]:
+    """Each spring's topics (and signals), `<spring>/torque` and `<spring>/twist`, as
+    listed."""
+    return tuple(f"{spring.name}/{topic}" for spring in driveline.springs
+                 for topic in SPRING_TOPICS)
 
 
 def temperature_c(sample: Sample) -> float:
@@ -85,10 +95,11 @@ def actuator_values(actuator, prefix: str = "") -> dict[str, float]:
 
 
 def signals(sample: Sample | DrivelineSample, shaft_names: list[str] = (),
-            clutch_names: list[str] = (), actuators: tuple = ()) -> dict[str, float]:
+            clutch_names: list[str] = (), actuators: tuple = (),
+            spring_names: list[str] = ()) -> dict[str, float]:
     """Every published value of the sample, booleans as 0.0 / 1.0 (a driveline's by the
-    names of its shafts and clutches, as listed), and of the clutches' actuator models
-    (`actuators`: a Tick's; a servo's pressures are zero, and not its signals)."""
+    names of its shafts, clutches and springs, as listed), and of the clutches' actuator
+    models (`actuators`: a Tick's; a servo's pressures are zero, and not its signals)."""
     if isinstance(sample, DrivelineSample):
         values = {}
         for name, shaft in zip(shaft_names, sample.shafts, strict=True):
@@ -96,6 +107,9 @@ def signals(sample: Sample | DrivelineSample, shaft_names: list[str] = (),
                            f"{name}.effort": shaft.effort_nm})
         for name, clutch in zip(clutch_names, sample.clutches, strict=True):
             values.update(clutch_signals(clutch, f"{name}/"))
+        for name, spring in zip(spring_names, sample.springs, strict=True):
+            values.update({f"{name}/{topic}": getattr(spring, field)
+                           for topic, field in SPRING_TOPICS.items()})
         prefixes = [f"{name}/" for name in clutch_names]
     else:
         values = {"base_angle": sample.base_angle_rad,

@@ -1,9 +1,10 @@
 """Layouts for viewing a run in Foxglove and in PlotJuggler, made from the topics the node
 publishes for a parameter set (recording_names.run_topic_names).
 
-Per clutch: its shaft speeds and slip, normal force, clutch torque, temperature, the locked,
-engaged and faulted lanes and, in Foxglove, its /diagnostics status. A driveline gets a tab
-of its shafts' speeds and efforts and a tab per clutch. The shipped files config/foxglove/
+Per clutch: its shaft speeds (ground's is zero: no joint) and slip, normal force, clutch
+torque, temperature, the locked, engaged and faulted lanes and, in Foxglove, its /diagnostics
+status. A driveline gets a tab of its shafts' speeds and efforts, a tab of its springs'
+torques and twists if it has springs, and a tab per clutch. The shipped files config/foxglove/
 clutch_sim.json and config/plotjuggler/clutch_sim.xml are these layouts of the default
 parameters in the shipped launch file's namespace; `clutch-sim layout` writes them for any.
 """
@@ -13,6 +14,7 @@ from dataclasses import dataclass
 from xml.etree import ElementTree
 
 from clutch_sim.config.joints import shaft_joints
+from clutch_sim.config.speed_constraints import GROUND
 from clutch_sim.run.recording_names import clutch_status_name, run_topic_names
 
 DEFAULT_NAMESPACE = "/clutch"  # the shipped launch file's
@@ -70,7 +72,8 @@ def _joint_series(topics: dict[str, str], joints: tuple[str, ...], joint: str, f
 
 def _clutch_tab(topics: dict[str, str], joints: tuple[str, ...], name: str, shafts: tuple,
                 node_path: str) -> Tab:
-    """A clutch's plots: `name` '' for the single clutch, `shafts` its (base, follower)."""
+    """A clutch's plots: `name` '' for the single clutch, `shafts` its (base, follower),
+    either of which may be ground (a brake's: no joint, nothing to plot)."""
     prefix = f"{name}/" if name else ""
 
     def value(signal: str, field: str = "data") -> Series:
@@ -78,8 +81,8 @@ def _clutch_tab(topics: dict[str, str], joints: tuple[str, ...], name: str, shaf
 
     plots = (
         Panel("speeds", "speeds and slip (rad/s)",
-              (*(_joint_series(topics, joints, shaft, "velocity", "speed") for shaft in shafts),
-               value("slip"))),
+              (*(_joint_series(topics, joints, shaft, "velocity", "speed") for shaft in shafts
+                 if shaft != GROUND), value("slip"))),
         Panel("force", "applied normal force (N)", (value("applied_normal_force"),)),
         Panel("torque", "clutch torque (N m)", (value("clutch_torque"),)),
         Panel("temperature", "temperature (°C)", (value("temperature", "temperature"),)),
@@ -99,18 +102,30 @@ def _shafts_tab(topics: dict[str, str], joints: tuple[str, ...]) -> Tab:
     ))
 
 
+def _springs_tab(topics: dict[str, str], springs) -> Tab:
+    def plot(topic: str, title: str) -> Panel:
+        return Panel(f"{topic}s", title, tuple(Series(f"{spring.name} {topic}",
+                                                      topics[f"{spring.name}/{topic}"], "data")
+                                               for spring in springs))
+
+    return Tab("springs", "springs", (plot("torque", "spring torques (N m)"),
+                                      plot("twist", "spring twists (rad)")))
+
+
 def layout_tabs(params, namespace: str = DEFAULT_NAMESPACE,
                 node_name: str = DEFAULT_NODE) -> tuple[Tab, ...]:
     """What both viewers show of a run of the validated `params` in `namespace`: one tab
-    for the single clutch; a driveline's shafts, then each clutch."""
+    for the single clutch; a driveline's shafts, its springs (if any), then each clutch."""
     topics = run_topic_names(namespace, node_name, params)
     node_path = f"{namespace.rstrip('/')}/{node_name}"
     joints = shaft_joints(params)
-    if params.driveline is None:
+    driveline = params.driveline
+    if driveline is None:
         return (_clutch_tab(topics, joints, "", joints, node_path),)
-    return (_shafts_tab(topics, joints),
+    springs = (_springs_tab(topics, driveline.springs),) if driveline.springs else ()
+    return (_shafts_tab(topics, joints), *springs,
             *(_clutch_tab(topics, joints, c.name, (c.base, c.follower), node_path)
-              for c in params.driveline.clutches))
+              for c in driveline.clutches))
 
 
 # Foxglove ------------------------------------------------------------------------------------

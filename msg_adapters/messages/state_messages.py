@@ -20,6 +20,7 @@ from clutch_sim.run.signals import (
     ACTUATOR_SIGNALS,
     BOOL_TOPICS,
     FLOAT_TOPICS,
+    SPRING_TOPICS,
     actuator_role,
     actuator_signals,
     temperature_c,
@@ -34,7 +35,7 @@ STATE_TYPES = {"joint_states": JointState, **{t: Float64 for t in FLOAT_TOPICS},
 def state_types(params: Params) -> dict[str, type]:
     """The state topics of the plant by role, with their message types: the single
     clutch's, or a driveline's joint_states and `<clutch>/<topic>` per clutch; then the
-    actuator models' (Float64)."""
+    actuator models' and a driveline's springs' (Float64)."""
     if params.driveline is None:  # in the order the single clutch has always published them
         return {**STATE_TYPES, **{role: Float64 for role in state_roles(params)
                                   if role not in STATE_TYPES}}
@@ -74,9 +75,14 @@ class StateEncoder:
         if driveline is None:
             self._clutches = None
             self._temperature_encoder = cdr.TemperatureEncoder(frame_id)
+            self._spring_roles = []
         else:
             self._clutches = [(clutch.name, cdr.TemperatureEncoder(f"{frame_id}/{clutch.name}"))
                               for clutch in driveline.clutches]
+            # Each spring's topics: [(role, SpringSample field)], as listed.
+            self._spring_roles = [[(f"{spring.name}/{topic}", field)
+                                   for topic, field in SPRING_TOPICS.items()]
+                                  for spring in driveline.springs]
         self._with_actuators = params["joints.publish_actuator"]
         joint_names = shaft_joints(params) + (
             actuator_joints(params) if self._with_actuators else ())
@@ -90,20 +96,21 @@ class StateEncoder:
     def encode(self, sample: Sample | DrivelineSample,
                actuator_speeds_m_s: tuple[float, ...] = (),
                actuators: tuple = ()) -> dict[str, bytes]:
-        """Effort is the net clutch (and gear) torque on each shaft (the single clutch's:
-        -tau_c on the base), the temperature in degrees Celsius; the stamp is the sample's
+        """Effort is the net torque of the coupling elements on each shaft (clutches, gears,
+        planetaries, springs; the single clutch's: -tau_c on the base), a spring's torque
+        that on its follower, the temperature in degrees Celsius; the stamp is the sample's
         time, whole nanoseconds. With joints.publish_actuator, each clutch's actuator joint
         follows the shafts: its actuator model's position or the linkage position (m),
         `actuator_speeds_m_s`, applied normal force (N). `actuators`: each clutch's
         ActuatorSample (None for an ideal clutch; a Tick's), as listed."""
         sec, nanosec = split_ns(self._stamp_offset_ns + to_ns(sample.time_s))
         if self._clutches is None:
-            clutches = (sample,)
+            clutches, springs = (sample,), ()
             positions = [sample.base_angle_rad, sample.follower_angle_rad]
             velocities = [sample.base_speed_rad_s, sample.follower_speed_rad_s]
             efforts = [-sample.clutch_torque_nm, sample.clutch_torque_nm]
         else:
-            clutches, shafts = sample.clutches, sample.shafts
+            clutches, shafts, springs = sample.clutches, sample.shafts, sample.springs
             positions = [s.angle_rad for s in shafts]
             velocities = [s.speed_rad_s for s in shafts]
             efforts = [s.effort_nm for s in shafts]
@@ -123,6 +130,9 @@ class StateEncoder:
         for roles, actuator in zip(self._actuator_roles, actuators, strict=False):
             for role, field in roles:
                 states[role] = cdr.encode_float64(getattr(actuator, field))
+        for roles, spring in zip(self._spring_roles, springs, strict=True):
+            for role, field in roles:
+                states[role] = cdr.encode_float64(getattr(spring, field))
         if self._with_clock:
             states["clock"] = cdr.encode_clock(sec, nanosec)
         return states

@@ -25,6 +25,8 @@ from msg_adapters.testing.state import (
     PlantState,
     ShaftHistory,
     ShaftState,
+    SpringHistory,
+    SpringState,
 )
 
 PlantUnderTest = SimulatedPlant  # the name for it
@@ -44,5 +46,7 @@ __all__ = [
     "ShaftHistory",
     "ShaftState",
     "SimulatedPlant",
+    "SpringHistory",
+    "SpringState",
     "lease_domain_id",
 ]

@@ -11,7 +11,7 @@ import struct
 
 import numpy as np
 
-from clutch_sim.run.signals import KELVIN_AT_ZERO_CELSIUS, TRUTH_PREFIX
+from clutch_sim.run.signals import KELVIN_AT_ZERO_CELSIUS, SPRING_TOPICS, TRUTH_PREFIX
 from clutch_sim.sim_time import NS_PER_S, to_s
 from msg_adapters.testing.records import TopicRecords
 from msg_adapters.testing.state import (
@@ -21,6 +21,8 @@ from msg_adapters.testing.state import (
     PlantState,
     ShaftHistory,
     ShaftState,
+    SpringHistory,
+    SpringState,
 )
 
 SINGLE_CLUTCH = "clutch"  # the key of a single clutch's values in `clutches`
@@ -112,25 +114,30 @@ def _kelvin(celsius: float) -> float:
     return celsius + KELVIN_AT_ZERO_CELSIUS
 
 
-def clutch_of(role: str) -> tuple[str, str]:
-    """(clutch name, topic) of a clutch's state role: 'c1/locked' or the single 'locked',
-    ground truth 'truth/c1/wear' or 'truth/wear'."""
-    clutch, _, topic = role.removeprefix(TRUTH_PREFIX).rpartition("/")
-    return clutch or SINGLE_CLUTCH, topic
+def owner_of(role: str) -> tuple[str, str]:
+    """(clutch or spring name, topic) of a state role: 'c1/locked' or the single 'locked',
+    ground truth 'truth/c1/wear' or 'truth/wear', a spring's 'halfshaft/torque'."""
+    owner, _, topic = role.removeprefix(TRUTH_PREFIX).rpartition("/")
+    return owner or SINGLE_CLUTCH, topic
 
 
 class StateDecoder:
     """Decodes the periods of one plant, whose state roles are `roles` (as state_types
-    names them) and whose shafts are `shaft_names` (joint_states may list actuators after
-    them)."""
+    names them), whose shafts are `shaft_names` (joint_states may list actuators after
+    them) and whose springs are `spring_names`."""
 
-    def __init__(self, roles, shaft_names: tuple[str, ...]):
+    def __init__(self, roles, shaft_names: tuple[str, ...], spring_names: tuple[str, ...] = ()):
         self.shaft_names = tuple(shaft_names)
         self.clutch_roles: dict[str, dict[str, str]] = {}  # clutch -> field -> role
+        self.spring_roles: dict[str, dict[str, str]] = {name: {} for name in spring_names}
         for role in roles:
-            if role != "joint_states":
-                clutch, topic = clutch_of(role)
-                self.clutch_roles.setdefault(clutch, {})[CLUTCH_FIELDS[topic]] = role
+            if role == "joint_states":
+                continue
+            owner, topic = owner_of(role)
+            if owner in self.spring_roles:
+                self.spring_roles[owner][SPRING_TOPICS[topic]] = role
+            else:
+                self.clutch_roles.setdefault(owner, {})[CLUTCH_FIELDS[topic]] = role
         self._fields: dict[str, _Field] = {}
         self._joints: tuple[_Field, _Field, _Field] | None = None
         self._shaft_index: list[int] = []
@@ -148,6 +155,9 @@ class StateDecoder:
                                       if field == "temperature_k"
                                       else _Field(_HEADER_BYTES, 1, "B" if field in _BOOLS
                                                   else "d"))
+        for fields in self.spring_roles.values():
+            for role in fields.values():
+                self._fields[role] = _Field(_HEADER_BYTES, 1, "d")  # Float64
         # Per clutch, its topics in ClutchState's field order (those it has), and how each
         # value converts: one pass per period.
         self._plans = [(clutch, [(field, roles[field], records[roles[field]],
@@ -175,7 +185,11 @@ class StateDecoder:
                 (value,) = field.read(topic.data, indexes[role] * topic.record_size)
                 values[name] = value if convert is None else convert(value)
             clutches[clutch] = ClutchState(**values)
-        return PlantState(to_s(sec * NS_PER_S + nanosec), shafts, clutches)
+        springs = {spring: SpringState(**{
+            field: self._fields[role].read(records[role].data,
+                                           indexes[role] * records[role].record_size)[0]
+            for field, role in fields.items()}) for spring, fields in self.spring_roles.items()}
+        return PlantState(to_s(sec * NS_PER_S + nanosec), shafts, clutches, springs)
 
     def history(self, records: dict[str, TopicRecords], rows: dict[str, np.ndarray]) -> History:
         """The periods whose records in each topic are at `rows` (one array per topic)."""
@@ -199,7 +213,10 @@ class StateDecoder:
                                  column + KELVIN_AT_ZERO_CELSIUS if field == "temperature_k"
                                  else column)
             clutches[clutch] = ClutchHistory(**values)
-        return History(time_s, shafts, clutches)
+        springs = {spring: SpringHistory(**{
+            field: self._fields[role].column(records[role].matrix(rows[role]))[:, 0]
+            for field, role in fields.items()}) for spring, fields in self.spring_roles.items()}
+        return History(time_s, shafts, clutches, springs)
 
     def _empty_history(self) -> History:
         empty = np.empty(0)
@@ -207,4 +224,5 @@ class StateDecoder:
                                for name in self.shaft_names},
                        {clutch: ClutchHistory(**{field: empty.astype(bool) if field in _BOOLS
                                                  else empty for field in fields})
-                        for clutch, fields in self.clutch_roles.items()})
+                        for clutch, fields in self.clutch_roles.items()},
+                       {spring: SpringHistory(empty, empty) for spring in self.spring_roles})

@@ -90,6 +90,7 @@ class SimulatedPlant:
         self.shaft_names = shaft_joints(self.params)
         driveline = self.params.driveline
         self.clutch_names = [] if driveline is None else [c.name for c in driveline.clutches]
+        self.spring_names = [] if driveline is None else [s.name for s in driveline.springs]
         self.command_names = list(command_defaults(self.params))
         self.period_s = 1.0 / self.params["sim.publish_rate"]
         self._step_config = (self.params["sim.periods_per_step"],
@@ -119,7 +120,7 @@ class SimulatedPlant:
                                self.command_names, services,
                                transient_local=self.mode == "triggered")
         self._periods = Periods(self._link.records)
-        self._decoder = StateDecoder(types, self.shaft_names)
+        self._decoder = StateDecoder(types, self.shaft_names, self.spring_names)
         self._latest: tuple[int, PlantState] | None = None
         env = ros_child_env(self.domain_id)
         command = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",

@@ -3,7 +3,7 @@ kelvin, time the simulated time (s). `PlantState` is one published period, `Hist
 period received, as numpy arrays with one row per period."""
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -12,7 +12,7 @@ import numpy as np
 class ShaftState:
     angle_rad: float
     speed_rad_s: float
-    effort_nm: float  # the net clutch (and gear) torque on the shaft
+    effort_nm: float  # the net torque of the clutches, gears, planetaries and springs on it
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,12 @@ class ClutchState:
     truth_kiss_point_m: float | None = None
     truth_kiss_pressure_pa: float | None = None
     truth_wear_m: float | None = None
+
+
+@dataclass(frozen=True)
+class SpringState:
+    torque_nm: float  # on the follower: positive when the base drives it forward
+    twist_rad: float  # follower angle - base angle + initial twist
 
 
 @dataclass(frozen=True)
@@ -58,6 +64,12 @@ class ClutchHistory:
     truth_kiss_point_m: np.ndarray | None = None
     truth_kiss_pressure_pa: np.ndarray | None = None
     truth_wear_m: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class SpringHistory:
+    torque_nm: np.ndarray
+    twist_rad: np.ndarray
 
 
 class SingleClutchView:
@@ -111,11 +123,12 @@ class SingleClutchView:
 @dataclass(frozen=True, eq=True)
 class PlantState(SingleClutchView):
     """One published period. `shafts` by joint name, `clutches` by name (a single clutch's
-    is 'clutch')."""
+    is 'clutch'), a driveline's `springs` by name."""
 
     time_s: float
     shafts: Mapping[str, ShaftState]
     clutches: Mapping[str, ClutchState]
+    springs: Mapping[str, SpringState] = field(default_factory=dict)
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +140,7 @@ class History(SingleClutchView):
     time_s: np.ndarray
     shafts: Mapping[str, ShaftHistory]
     clutches: Mapping[str, ClutchHistory]
+    springs: Mapping[str, SpringHistory] = field(default_factory=dict)
     missed_periods: int = 0
 
     def __len__(self) -> int:

@@ -25,8 +25,9 @@ def test_simulate_writes_the_driveline_columns_and_the_resolved_parameters(cli, 
                       "locked", "engaged", "faulted", "shift_position"]
     assert list(rows[0]) == (
         ["time"] + [f"{s}.{w}" for s in ("engine", "odd", "even", "output")
-                    for w in ("angle", "speed")]
-        + [f"{c}.{column}" for c in ("c1", "c2") for column in clutch_columns])
+                    for w in ("angle", "speed", "dissipated")]
+        + [f"{c}.{column}" for c in ("c1", "c2")
+           for column in (*clutch_columns, "drag_dissipated")])
     assert len(rows) == 1501
     locked = {c: [r[f"{c}.locked"] for r in rows] for c in ("c1", "c2")}
     assert "1" in locked["c1"] and locked["c2"][-1] == "1"  # launch on c1, end on c2

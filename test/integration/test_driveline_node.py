@@ -62,10 +62,7 @@ def test_a_dct_handover_in_lockstep_equals_the_headless_run(dct_node):
                 "even/torque": 0.0, "output/torque": 0.0}
     sent = dict(defaults)
     for expected in headless[1:]:
-        for name, value in scenario.inputs_at(expected.time_s, defaults).items():
-            if sent[name] != value:
-                controller.publish(name, value)
-                sent[name] = value
+        controller.publish_changes(scenario.inputs_at(expected.time_s, defaults), sent)
         state = controller.step()
         joints = state["joint_states"]
         assert list(joints.position) == [s.angle_rad for s in expected.shafts]

@@ -48,8 +48,9 @@ def test_each_shipped_actuator_engages_every_clutch_with_its_own_scenario(
     if set(clutches) == {""}:  # the single clutch: today's columns, then the actuator's
         assert header == [*SINGLE_CLUTCH_HEADER, *clutches[""]]
     for prefix, actuator_columns in clutches.items():
-        # A clutch's actuator columns come right after its own.
-        start = header.index(f"{prefix}shift_position") + 1
+        # A clutch's actuator columns come right after its own (a driveline clutch's own
+        # end with its drag loss).
+        start = header.index(f"{prefix}drag_dissipated" if prefix else "shift_position") + 1
         assert header[start:start + len(actuator_columns)] == [
             prefix + column for column in actuator_columns]
         for row in rows:

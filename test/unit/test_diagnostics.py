@@ -2,7 +2,6 @@
 machine now and then stays OK, a loop that keeps losing periods is WARN."""
 
 import pytest
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from clutch_sim.config.parameters import validate
@@ -10,26 +9,9 @@ from clutch_sim.run.commands import CommandHealth
 from clutch_sim.run.loop_health import LoopHealth
 from clutch_sim.run.session import Session
 from msg_adapters.diagnostics import diagnostics_message
+from support import StubNode
 
 PERIOD_NS = 1_000_000
-
-
-class StubNode:
-    """What diagnostics_message asks of the node."""
-
-    clutch_names: list[str] = []  # the single clutch
-
-    def get_fully_qualified_name(self) -> str:
-        return "/clutch/clutch_sim"
-
-    def get_clock(self):
-        return self
-
-    def now(self):
-        return self
-
-    def to_msg(self) -> Time:
-        return Time()
 
 
 def statuses(health: LoopHealth, recording_error: str = "") -> dict[str, DiagnosticStatus]:

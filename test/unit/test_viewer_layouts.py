@@ -23,7 +23,7 @@ from clutch_sim.run.viewer_layouts import (
     plotjuggler_text,
 )
 from msg_adapters.messages.state_messages import StateEncoder, state_types
-from support import CONFIG, ROOT
+from support import CONFIG, ROOT, StubNode
 
 REGENERATE = ("regenerate: clutch-sim layout --foxglove config/foxglove/clutch_sim.json "
               "--plotjuggler config/plotjuggler/clutch_sim.xml")
@@ -149,27 +149,6 @@ def test_the_foxglove_layout_places_each_panel_once(relative, tmp_path):
             placed += panel_ids(tab["layout"])
     assert sorted(placed) == sorted(layout["configById"])
     assert all(re.fullmatch(r"[A-Za-z]+![\w]+", panel_id) for panel_id in placed)
-
-
-class StubNode:
-    """What diagnostics_message asks of the node (the shipped namespace and name)."""
-
-    def __init__(self, clutch_names):
-        self.clutch_names = clutch_names
-
-    def get_fully_qualified_name(self) -> str:
-        return f"{DEFAULT_NAMESPACE}/{DEFAULT_NODE}"
-
-    def get_clock(self):
-        return self
-
-    def now(self):
-        return self
-
-    def to_msg(self):
-        from builtin_interfaces.msg import Time
-
-        return Time()
 
 
 @pytest.mark.parametrize("relative", PARAMS_FILES)
