@@ -28,7 +28,10 @@ DEMO_FOLDER = Path("clutch_sim_demo")  # the default output's folder, in .gitign
 # The shipped drivelines and the scenario each is demonstrated with.
 DRIVELINE_SCENARIOS = {"launch": "launch.yaml", "dct": "dct_upshift.yaml",
                        "dct_hydraulic": "dct_hydraulic_upshift.yaml",
-                       "chain": "chain_sequence.yaml"}
+                       "chain": "chain_sequence.yaml",
+                       "planetary_two_speed": "planetary_two_speed_upshift.yaml",
+                       "freewheel_upshift": "freewheel_upshift.yaml",
+                       "launch_shuffle": "launch_shuffle.yaml"}
 
 
 def _stop(node: subprocess.Popen) -> None:

@@ -84,6 +84,58 @@ def test_demo_of_the_dct_shifts_from_the_first_clutch_to_the_second(tmp_path):
     assert run_cli("resimulate", str(bag), env=env).returncode == 0
 
 
+def run_driveline_demo(tmp_path, driveline: str) -> tuple[str, dict]:
+    """`clutch-sim demo --driveline DRIVELINE`: its output, and its bag's review, once the bag
+    re-simulates bit for bit."""
+    bag = tmp_path / driveline
+    env = {"ROS_DOMAIN_ID": str(unique_domain_id())}
+    result = run_cli("demo", "--driveline", driveline, "--output", str(bag), timeout_s=180.0,
+                     cwd=tmp_path, env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert (tmp_path / f"{driveline}.png").read_bytes()[:4] == b"\x89PNG"
+    assert run_cli("resimulate", str(bag), env=env).returncode == 0
+    return result.stdout, json.loads(run_cli("review", str(bag), "--json", env=env).stdout)
+
+
+def assert_upshift_to_direct_drive(review: dict, low: str) -> None:
+    """The low gear's element holds, then lets go before c_high locks for good; the gear set
+    ends in direct drive, the wheel at the carrier's speed over the final drive's 6."""
+    low_gear, high_gear = review["clutches"][low], review["clutches"]["c_high"]
+    assert low_gear["lock_times_s"] and low_gear["unlock_times_s"]
+    assert high_gear["lock_times_s"] and not high_gear["unlock_times_s"]
+    assert low_gear["unlock_times_s"][-1] < high_gear["lock_times_s"][0]
+    speeds = review["final_speeds_rad_s"]
+    assert speeds["sun"] > 0.0
+    for member in ("ring", "carrier"):
+        assert abs(speeds[member] - speeds["sun"]) <= 1e-9 * speeds["sun"]
+    assert abs(speeds["carrier"] - 6.0 * speeds["wheel"]) <= 1e-9 * speeds["carrier"]
+
+
+def test_demo_of_the_two_speed_hands_the_brake_over_to_the_clutch(tmp_path):
+    stdout, review = run_driveline_demo(tmp_path, "planetary_two_speed")
+    assert "clutch b_low (ground -> ring)" in stdout
+    assert_upshift_to_direct_drive(review, "b_low")
+
+
+def test_demo_of_the_freewheel_upshift_lets_the_freewheel_go_by_itself(tmp_path):
+    stdout, review = run_driveline_demo(tmp_path, "freewheel_upshift")
+    assert "clutch f_low (ground -> ring)" in stdout
+    assert_upshift_to_direct_drive(review, "f_low")
+
+
+def test_demo_of_the_launch_shuffle_locks_on_a_wound_up_halfshaft(tmp_path):
+    stdout, review = run_driveline_demo(tmp_path, "launch_shuffle")
+    assert "spring halfshaft (axle -> wheel)" in stdout
+    clutch = review["clutches"]["c"]
+    assert clutch["lock_times_s"] and not clutch["unlock_times_s"]
+    speeds = review["final_speeds_rad_s"]
+    assert speeds["engine"] == speeds["input"] > 0.0
+    assert abs(speeds["input"] - 12.0 * speeds["axle"]) <= 1e-9 * speeds["input"]
+    halfshaft = review["springs"]["halfshaft"]
+    # Driving forward, the wheel lags the axle: the twist (wheel - axle) goes negative.
+    assert halfshaft["min_twist_rad"] < 0.0 and halfshaft["peak_torque_nm"] > 0.0
+
+
 def test_drive_refuses_an_input_no_plant_has(tmp_path):
     scenario = tmp_path / "s.yaml"
     scenario.write_text("duration: 0.1\ninputs: {c1/normal_forces: [[0.0, 10.0]]}\n")
