@@ -1,10 +1,11 @@
-"""The dual-clutch driveline node in real time against the stall probe, side by side.
+"""A driveline node in real time against the stall probe, side by side.
 
 Run: python bench/driveline_node.py [--duration 30] [--rounds 3] [--fifo-prio 0]
                                     [--params config/drivelines/dct_hydraulic.yaml]
 Each round runs the stall probe (bench/stall_probe.py: the same loop doing no work, no ROS)
-and the product node with config/drivelines/dct.yaml or `--params` (1 kHz publish, 10 kHz
-step, 4 shafts, 2 clutches, c1 locked on the first gear, nobody commanding), one after the other in
+and the product node with config/drivelines/dct.yaml (1 kHz publish, 10 kHz step, 4 shafts,
+2 clutches, c1 locked on the first gear) or `--params` (e.g. a shipped transmission on the
+general solver), nobody commanding, one after the other in
 alternating order, each for `--duration` s after a warm-up, measured with the same code as
 bench/node_realtime.py. Prints each round's lost periods and the medians; the target: the
 node loses at most 1 % of its periods more than the probe.
@@ -43,7 +44,7 @@ def main() -> None:
     options = SimpleNamespace(busy_wait_us=0.0, warmup=args.warmup, fifo_prio=args.fifo_prio,
                               latency_samples=0)
     shares = {"probe": [], "node": []}
-    print(f"DCT node ({args.params.name}) at {RATE_HZ:g} Hz against the stall probe, "
+    print(f"driveline node ({args.params.name}) at {RATE_HZ:g} Hz against the stall probe, "
           f"{args.rounds} rounds of {args.duration:g} s")
     for round_ in range(args.rounds):
         order = ("probe", "node") if round_ % 2 == 0 else ("node", "probe")

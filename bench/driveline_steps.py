@@ -106,6 +106,56 @@ FOUR_SHAFT_CYCLE = (
     four_shaft_inputs(0.0, SHIFT_N, 0.0),  # launch clutch open: c1 lets go, the engine revs
 )
 
+# A two-speed planetary (engine on the sun, the carrier driving the wheel through a halfshaft
+# spring): low gear holds the ring by a freewheel to ground (f_low, one-way: the ring never
+# turns backwards) or by the brake b_low; c_high locks sun and ring, direct drive, and the
+# freewheel overruns by itself. The wheel's damping is the road load.
+TRANSMISSION = {
+    "driveline.shafts": ["sun", "ring", "carrier", "wheel"],
+    "driveline.clutches": ["c_high", "b_low", "f_low"],
+    "driveline.planetaries": ["p1"],
+    "driveline.springs": ["halfshaft"],
+    "shafts.sun.inertia": 0.2,
+    "shafts.sun.damping": 0.01,
+    "shafts.ring.inertia": 0.02,
+    "shafts.carrier.inertia": 0.05,
+    "shafts.wheel.inertia": 1.0,
+    "shafts.wheel.damping": 0.5,
+    "planetaries.p1.sun": "sun",
+    "planetaries.p1.ring": "ring",
+    "planetaries.p1.carrier": "carrier",
+    "planetaries.p1.ratio": 1.5,
+    "clutches.c_high.base": "sun",
+    "clutches.c_high.follower": "ring",
+    "clutches.b_low.base": "ground",
+    "clutches.b_low.follower": "ring",
+    "clutches.b_low.initial.locked": True,  # as the cycle ends: one cycle has every transition
+    "clutches.f_low.base": "ground",
+    "clutches.f_low.follower": "ring",
+    "clutches.f_low.one_way": True,
+    "springs.halfshaft.base": "carrier",
+    "springs.halfshaft.follower": "wheel",
+    "springs.halfshaft.stiffness": 2000.0,
+    "springs.halfshaft.damping": 2.0,
+    "thermal.ambient_conductance": 50.0,
+}
+
+
+def transmission_inputs(c_high: float, b_low: float, sun_nm: float) -> tuple[float, ...]:
+    """In command order: c_high, b_low, f_low (normal, shift force), sun, ring, carrier,
+    wheel torque."""
+    return (c_high, 0.0, b_low, 0.0, 0.0, 0.0, sun_nm, 0.0, 0.0, 0.0)
+
+
+# Every element locks and releases once per cycle: low gear on the freewheel; the upshift
+# (c_high locks, the freewheel overruns); the coast in low with the brake holding the ring
+# against the engine's drag torque (b_low locks, c_high lets go).
+TRANSMISSION_CYCLE = (
+    transmission_inputs(0.0, 0.0, ENGINE_TORQUE_NM),
+    transmission_inputs(SHIFT_N, 0.0, ENGINE_TORQUE_NM),
+    transmission_inputs(0.0, LAUNCH_N, -ENGINE_TORQUE_NM),
+)
+
 
 def timed_steps(plant, seconds: float, each_block=None, whole_blocks: int = 1) -> float:
     """Steps per second over at least `seconds`, in whole runs of `whole_blocks` blocks."""
@@ -151,7 +201,18 @@ class Transitions:
 
 
 def four_shafts(seconds: float, transitions: Transitions) -> float:
-    plant = DrivelinePlant(validate(FOUR_SHAFTS))
+    # DrivelinePlant, not make_plant: steps_vs_commit.py runs this on earlier commits too.
+    return cycled(DrivelinePlant(validate(FOUR_SHAFTS)), FOUR_SHAFT_CYCLE, seconds,
+                  transitions)
+
+
+def transmission(seconds: float, transitions: Transitions) -> float:
+    return cycled(make_plant(validate(TRANSMISSION)), TRANSMISSION_CYCLE, seconds,
+                  transitions)
+
+
+def cycled(plant, cycle: tuple, seconds: float, transitions: Transitions) -> float:
+    """Steps/s of `plant` with its inputs cycled a block each, counting its transitions."""
     locked = [clutch.locked for clutch in plant.sample().clutches]
 
     def each_block(block: int) -> None:
@@ -161,9 +222,9 @@ def four_shafts(seconds: float, transitions: Transitions) -> float:
             transitions.count(locked, now)
             locked = now
         transitions.blocks += 1
-        plant.set_inputs(FOUR_SHAFT_CYCLE[block % len(FOUR_SHAFT_CYCLE)])
+        plant.set_inputs(cycle[block % len(cycle)])
 
-    rate = timed_steps(plant, seconds, each_block, len(FOUR_SHAFT_CYCLE))
+    rate = timed_steps(plant, seconds, each_block, len(cycle))
     transitions.count(locked, [clutch.locked for clutch in plant.sample().clutches])
     return rate
 

@@ -1,15 +1,20 @@
 """Plant steps/s of this tree against an earlier commit, side by side in one run.
 
-Run: python bench/steps_vs_commit.py --baseline <commit> [--case single|four-shafts]
-         [--rounds 9] [--seconds 1.0]
+Run: python bench/steps_vs_commit.py --baseline <commit>
+         [--case single|four-shafts|transmission] [--rounds 9] [--seconds 1.0]
 The earlier commit's `clutch_sim/` is taken with `git archive` into a temporary directory;
 each round measures both trees once, in alternating order, each in a fresh interpreter, on
 one case:
 - single (the default): bench/model_steps.py's fixed friction case (a slipping clutch, force
   20 N, base at 150 rad/s); the verdict is the single clutch's 10 % budget;
 - four-shafts: bench/driveline_steps.py's 4 shafts and 3 clutches locking and unlocking, as
-  that script measures it (this tree's bench code, each tree's clutch_sim).
-Prints the median steps/s of each tree and the ratio of the medians.
+  that script measures it (this tree's bench code, each tree's clutch_sim); the verdict is
+  the 95 % the general driveline keeps of the earlier commit's;
+- transmission: four-shafts, and in every round also this tree's transmission case
+  (driveline_steps.py's TRANSMISSION: a planetary, a brake, a one-way clutch and a spring,
+  every one locking and releasing each cycle), whose verdict is at least 0.5 x this tree's
+  four-shaft steps/s in the same run.
+Prints the median steps/s of each measurement and the ratios of the medians.
 """
 
 import argparse
@@ -23,6 +28,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET_RATIO = 0.90  # the single clutch may lose at most 10 % of its steps/s
+FOUR_SHAFT_TARGET_RATIO = 0.95  # the general driveline may lose at most 5 %
+TRANSMISSION_TARGET_RATIO = 0.5  # of the four-shaft case's steps/s, in the same tree
 
 MEASURE_SINGLE = """
 import sys, time
@@ -39,14 +46,21 @@ while time.perf_counter() - start < float(sys.argv[1]):
     steps += 1000
 print(steps / (time.perf_counter() - start))
 """
-MEASURE_FOUR_SHAFTS = f"""
+MEASURE_CYCLED = """
 import sys
-sys.path.insert(0, {str(ROOT / "bench")!r})
-from driveline_steps import Transitions, four_shafts
-four_shafts(0.0, Transitions(3))  # one cycle first: numpy's import is the interpreter's, once
-print(four_shafts(float(sys.argv[1]), Transitions(3)))
+sys.path.insert(0, {bench!r})
+from driveline_steps import Transitions, {case}
+{case}(0.0, Transitions(3))  # one cycle first: numpy's import is the interpreter's, once
+transitions = Transitions(3)
+rate = {case}(float(sys.argv[1]), transitions)
+if not (all(transitions.locks) and all(transitions.unlocks)):
+    raise SystemExit("not every clutch locked and released: the case is not what it claims")
+print(rate)
 """
-MEASURES = {"single": MEASURE_SINGLE, "four-shafts": MEASURE_FOUR_SHAFTS}
+MEASURES = {"single": MEASURE_SINGLE,
+            "four-shafts": MEASURE_CYCLED.format(bench=str(ROOT / "bench"), case="four_shafts"),
+            "transmission": MEASURE_CYCLED.format(bench=str(ROOT / "bench"),
+                                                  case="transmission")}
 
 
 def extract(commit: str, into: Path) -> None:
@@ -73,24 +87,30 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as scratch:
         baseline = Path(scratch)
         extract(args.baseline, baseline)
-        results = {"baseline": [], "this tree": []}
-        trees = {"baseline": baseline, "this tree": ROOT}
+        case = "four-shafts" if args.case == "transmission" else args.case
+        # (name, tree, case): the measurements of a round, their order alternating.
+        measured = [("baseline", baseline, case), ("this tree", ROOT, case)]
+        if args.case == "transmission":
+            measured.append(("this tree, transmission", ROOT, "transmission"))
+        results = {name: [] for name, _, _ in measured}
         for round_ in range(args.rounds):
-            order = ("baseline", "this tree") if round_ % 2 == 0 else ("this tree", "baseline")
-            for name in order:
-                results[name].append(steps_per_second(trees[name], args.case, args.seconds))
-    before, after = (statistics.median(results[n]) for n in ("baseline", "this tree"))
-    print(f"{'tree':12} {'median steps/s':>15} {'min':>10} {'max':>10}")
+            for name, tree, what in measured if round_ % 2 == 0 else measured[::-1]:
+                results[name].append(steps_per_second(tree, what, args.seconds))
+    medians = {name: statistics.median(values) for name, values in results.items()}
+    print(f"{'measurement':24} {'median steps/s':>15} {'min':>10} {'max':>10}")
     for name, values in results.items():
-        print(f"{name:12} {statistics.median(values):15,.0f} {min(values):10,.0f} "
-              f"{max(values):10,.0f}")
-    ratio = after / before
-    if args.case == "single":
-        verdict = "keeps" if ratio >= TARGET_RATIO else "LOSES"
-        print(f"this tree {verdict} the single clutch's speed within 10 % of "
-              f"{args.baseline}: ratio of medians {ratio:.3f}")
-    else:
-        print(f"this tree against {args.baseline}, {args.case}: ratio of medians {ratio:.3f}")
+        print(f"{name:24} {medians[name]:15,.0f} {min(values):10,.0f} {max(values):10,.0f}")
+    ratio = medians["this tree"] / medians["baseline"]
+    target, what = ((TARGET_RATIO, "the single clutch's") if case == "single"
+                    else (FOUR_SHAFT_TARGET_RATIO, "the four-shaft case's"))
+    verdict = "keeps" if ratio >= target else "LOSES"
+    print(f"this tree {verdict} {what} speed within {(1 - target) * 100:.0f} % of "
+          f"{args.baseline}: ratio of medians {ratio:.3f}")
+    if args.case == "transmission":
+        ratio = medians["this tree, transmission"] / medians["this tree"]
+        verdict = "meets" if ratio >= TRANSMISSION_TARGET_RATIO else "MISSES"
+        print(f"the transmission case {verdict} {TRANSMISSION_TARGET_RATIO} x the four-shaft "
+              f"case's steps/s in this tree: ratio of medians {ratio:.3f}")
 
 
 if __name__ == "__main__":

@@ -60,7 +60,14 @@ RUNS = [
     (["steps_vs_commit.py", "--baseline", "HEAD", "--case", "four-shafts", "--rounds", "1",
       "--seconds", "0.05"],
      [r"^baseline +[\d,]+ +[\d,]+ +[\d,]+$", r"^this tree +[\d,]+ +[\d,]+ +[\d,]+$",
-      r"^this tree against HEAD, four-shafts: ratio of medians [\d.]+$"], 20),
+      r"^this tree (keeps|LOSES) the four-shaft case's speed within 5 % of HEAD: ratio of "
+      r"medians [\d.]+$"], 20),
+    (["steps_vs_commit.py", "--baseline", "HEAD", "--case", "transmission", "--rounds", "1",
+      "--seconds", "0.05"],
+     [r"^this tree, transmission +[\d,]+ +[\d,]+ +[\d,]+$",
+      r"^this tree (keeps|LOSES) the four-shaft case's speed within 5 % of HEAD",
+      r"^the transmission case (meets|MISSES) 0.5 x the four-shaft case's steps/s in this "
+      r"tree: ratio of medians [\d.]+$"], 25),
     (["simulate_record.py", "--repeats", "1"],
      [r"^simulate --record +median wall +[\d.]+ ms = +[\d.]+ x real time",
       r"^whole command with start-up: [\d.]+ s$",
