@@ -36,8 +36,7 @@ class TransmissionPlant(DrivelinePlant):
     HOUSINGS = 1
     __slots__ = ("_fixed_rows", "_clutch_rows", "_listed_springs", "_spring_ends",
                  "_spring_rows", "_twists_rad", "_spring_dissipated_j", "_quadratic_drags",
-                 "_has_quadratic_drag", "_dragged_shafts", "_stiffnesses", "_spring_dampings",
-                 "_step_maps")
+                 "_dragged_shafts", "_stiffnesses", "_spring_dampings", "_step_maps")
 
     def _prepare_constraints(self, driveline, index: dict[str, int]) -> None:
         shaft_count = len(driveline.shafts) + self.HOUSINGS
@@ -73,7 +72,6 @@ class TransmissionPlant(DrivelinePlant):
         driveline = params.driveline
         shafts = sorted(driveline.shafts, key=lambda s: s.name)
         self._quadratic_drags = [s.quadratic_drag_nm_s2_rad2 for s in shafts] + [0.0]
-        self._has_quadratic_drag = any(self._quadratic_drags)
         self._dragged_shafts = [(i, q) for i, q in enumerate(self._quadratic_drags) if q]
         springs = sorted(driveline.springs, key=lambda s: s.name)
         self._stiffnesses = [spring.stiffness_nm_rad for spring in springs]
@@ -97,9 +95,8 @@ class TransmissionPlant(DrivelinePlant):
         """DrivelinePlant's (inputs, damping, the unlocked clutches), the quadratic drag and
         the springs at the current twists."""
         torques = super()._shaft_torques(shaft_speeds, decision, unlocked)
-        for i, drag in enumerate(self._quadratic_drags):
-            if drag:
-                torques[i] -= drag * shaft_speeds[i] * abs(shaft_speeds[i])
+        for i, drag in self._dragged_shafts:
+            torques[i] -= drag * shaft_speeds[i] * abs(shaft_speeds[i])
         for s, torque_nm in enumerate(self._spring_torques(shaft_speeds)):
             base, follower = self._spring_ends[s]
             torques[follower] += torque_nm
@@ -114,7 +111,8 @@ class TransmissionPlant(DrivelinePlant):
                     self._spring_ends, strict=True)]
 
     def _constraint_torques(self, topology, group_speeds, slips, decision) -> dict[int, float]:
-        shaft_speeds = (self._shaft_speeds() if group_speeds is self._speeds
+        current = topology is self._topology and group_speeds is self._speeds
+        shaft_speeds = (self._shaft_speeds() if current
                         else topology.shaft_speeds(group_speeds))
         return topology.constraint_torques(
             self._shaft_torques(shaft_speeds, decision, topology.unlocked_in_order))
@@ -135,7 +133,7 @@ class TransmissionPlant(DrivelinePlant):
     def _step_dampings(self) -> list[float]:
         """Linear damping plus the quadratic drag linearised at the current speeds: the
         coefficients of a motion from them."""
-        if not self._has_quadratic_drag:
+        if not self._dragged_shafts:
             return self._dampings
         return [b + q * abs(w) for b, q, w in zip(self._dampings, self._quadratic_drags,
                                                   self._shaft_speeds(), strict=True)]
