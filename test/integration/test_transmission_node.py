@@ -9,6 +9,7 @@ import json
 import numpy as np
 import pytest
 import yaml
+from rcl_interfaces.msg import ParameterType, ParameterValue
 from rosbags.highlevel import AnyReader
 
 from clutch_sim.analysis.recorded_run import load_run
@@ -95,6 +96,37 @@ def test_a_spring_publishes_its_torque_and_twist_as_the_headless_run_has_them(
     # The brake held the ring and the halfshaft was wound up by the launch.
     assert headless[-1].clutches[1].locked and headless[-1].shafts[1].speed_rad_s == 0.0
     assert max(abs(s.springs[0].torque_nm) for s in headless) > 10.0
+
+
+def spring_torque_nm(state: dict, stiffness_nm_rad: float, damping_nm_s_rad: float) -> float:
+    """-(k theta + c dtheta/dt) from the published twist and joint speeds (carrier -> wheel)."""
+    speeds = dict(zip(state["joint_states"].name, state["joint_states"].velocity, strict=True))
+    rate_rad_s = speeds["wheel"] - speeds["carrier"]
+    return -(stiffness_nm_rad * state["halfshaft/twist"].data + damping_nm_s_rad * rate_rad_s)
+
+
+def test_a_spring_and_a_road_load_change_live_and_what_they_join_does_not(transmission_node):
+    """The halfshaft's stiffness and damping and the wheel's quadratic drag are live ROS
+    parameters: the published spring torque follows -(k theta + c dtheta/dt) with the new
+    values from the next period; what the spring joins is read-only."""
+    controller, _ = transmission_node()
+    controller.publish("b_low/normal_force", 3000.0)  # launch in low: the halfshaft winds up
+    state = controller.step(50)
+    assert state["halfshaft/torque"].data == pytest.approx(
+        spring_torque_nm(state, 8000.0, 5.0), rel=1e-12, abs=1e-9)
+    for name, value in (("springs.halfshaft.stiffness", 12000.0),
+                        ("springs.halfshaft.damping", 2.0),
+                        ("shafts.wheel.quadratic_drag", 0.5)):
+        result = controller.set_parameter(name, ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+        assert result.successful, result.reason
+    state = controller.step(20)
+    assert state["halfshaft/torque"].data == pytest.approx(
+        spring_torque_nm(state, 12000.0, 2.0), rel=1e-12, abs=1e-9)
+    assert abs(state["halfshaft/torque"].data - spring_torque_nm(state, 8000.0, 5.0)) > 1.0
+    fixed = controller.set_parameter("springs.halfshaft.base", ParameterValue(
+        type=ParameterType.PARAMETER_STRING, string_value="sun"))
+    assert not fixed.successful and "read-only" in fixed.reason
 
 
 def test_a_brake_takes_its_joint_command_fault_and_reset_and_has_its_diagnostics(
