@@ -28,7 +28,6 @@ being asked.
 """
 
 import sys
-from dataclasses import fields
 
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
@@ -39,22 +38,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from clutch_sim.control.actuator_engagement import (
-    ACTUATOR_FORCE_SETTINGS,
-    HOLDING,
-    RELEASED,
-    FillSettings,
-    HydraulicEngagementController,
+from clutch_sim.control.actuator_engagement import HOLDING, RELEASED
+from clutch_sim.control.closed_loop import (
+    JOINT_PARAMETERS,
+    StampClock,
+    check_joint_names,
+    engagement_law,
 )
-from clutch_sim.control.electromechanical_engagement import (
-    ApproachSettings,
-    ElectromechanicalEngagementController,
-)
-from clutch_sim.control.engagement import EngagementController, EngagementSettings
-from clutch_sim.control.hydraulic_model import HydraulicModelSettings
-from clutch_sim.control.kiss_point import LearningSettings
-from clutch_sim.control.servo_model import ServoModelSettings
-from clutch_sim.sim_time import NS_PER_S, to_s
+from clutch_sim.sim_time import NS_PER_S
 from msg_adapters.ros_program import (
     EXIT_BAD_START,
     answer_own_arguments,
@@ -67,16 +58,6 @@ NODE_NAME = "engagement_controller"
 PROGRAM = "clutch-sim-controller"
 SPIN_TIMEOUT_S = 0.1  # how soon a stop request is noticed while nothing arrives
 SUBSCRIBE_POLL_S = 0.02  # how often to look for the plant's joint_states before it appears
-JOINT_PARAMETERS = {"base_joint": "base_shaft", "follower_joint": "follower_shaft"}
-# `actuator`: what the controller commands, through which controller and the settings
-# classes besides EngagementSettings whose fields are its parameters (no name in two).
-ACTUATORS = {
-    "": ("normal_force", None, ()),
-    "hydraulic": ("pressure_command", HydraulicEngagementController,
-                  (FillSettings, HydraulicModelSettings, LearningSettings)),
-    "electromechanical": ("position_command", ElectromechanicalEngagementController,
-                          (ApproachSettings, ServoModelSettings, LearningSettings)),
-}
 
 
 class EngagementControllerNode(Node):
@@ -88,28 +69,14 @@ class EngagementControllerNode(Node):
         read_only = ParameterDescriptor(read_only=True, dynamic_typing=True)
         self.joints = {name: self.declare_parameter(name, default, read_only).value
                        for name, default in JOINT_PARAMETERS.items()}
-        for name, value in self.joints.items():
-            if not isinstance(value, str) or not value:
-                raise ValueError(f"{name} = {value!r}: must be a joint name")
+        check_joint_names(self.joints)
         self.actuator = self.declare_parameter("actuator", "", read_only).value
-        if self.actuator not in ACTUATORS:
-            raise ValueError(f"actuator = {self.actuator!r}: must be one of "
-                             f"{', '.join(repr(name) for name in ACTUATORS)}")
-        command_topic, controller_class, settings_classes = ACTUATORS[self.actuator]
-        # Behind an actuator the force law needs lower slip gains: its defaults differ.
-        force_defaults = ACTUATOR_FORCE_SETTINGS if self.actuator else EngagementSettings()
-        force = EngagementSettings(**self._settings(force_defaults, read_only))
-        if controller_class is None:
-            self.controller = ForceEngagements(force)
-        else:
-            self.controller = controller_class(
-                force, *(kind(**self._settings(kind(), read_only))
-                         for kind in settings_classes))
+        command_topic, self.controller = engagement_law(
+            self.actuator,
+            lambda name, default: self.declare_parameter(name, default, read_only).value)
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self._unanswered: JointState | None = None  # the latest state before a subscriber
-        # The controller's times count from the first state's stamp, in whole nanoseconds: a
-        # stamp of wall-clock size as a float second would lose a fraction of a microsecond.
-        self._origin_ns: int | None = None
+        self._stamp_clock = StampClock()  # the controller's time, from the first state's stamp
         self._command = self.create_publisher(
             Float64, command_topic, reliable,
             event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
@@ -119,19 +86,6 @@ class EngagementControllerNode(Node):
         self._engagements = 0  # the engagements logged
         self.create_service(Trigger, "~/engage", self._on_engage)
         self.create_service(Trigger, "~/release", self._on_release)
-
-    def _settings(self, defaults, read_only: ParameterDescriptor) -> dict[str, object]:
-        """Each field of the settings `defaults` as a parameter of the same name (a number,
-        or an array of numbers for a tuple)."""
-        values = {}
-        for item in fields(defaults):
-            default = getattr(defaults, item.name)
-            value = self.declare_parameter(
-                item.name, list(default) if isinstance(default, tuple) else default,
-                read_only).value
-            values[item.name] = (tuple(_number(item.name, v) for v in _sequence(item.name, value))
-                                 if isinstance(default, tuple) else _number(item.name, value))
-        return values
 
     def _subscribe(self) -> None:
         """Subscribe to joint_states once its publishers are known, with the durability they
@@ -178,10 +132,7 @@ class EngagementControllerNode(Node):
                 f"{self.joints['follower_joint']!r}: no command", throttle_duration_sec=1.0)
             return
         stamp = message.header.stamp
-        stamp_ns = stamp.sec * NS_PER_S + stamp.nanosec
-        if self._origin_ns is None:
-            self._origin_ns = stamp_ns
-        time_s = to_s(stamp_ns - self._origin_ns)
+        time_s = self._stamp_clock.time_s(stamp.sec * NS_PER_S + stamp.nanosec)
         controller = self.controller
         self._command.publish(Float64(data=controller.command(time_s, base, follower)))
         if self.actuator:
@@ -214,57 +165,6 @@ class EngagementControllerNode(Node):
                 log.info(f"learnt: {controller.lesson_text(controller.lessons[-1])}")
         elif phase == RELEASED:
             log.info(f"released at {time_s:.4f} s")
-
-
-class ForceEngagements:
-    """The normal force law, engagement after engagement: the interface of the actuator
-    modes' controllers (arm, release, phase, command) around EngagementController."""
-
-    def __init__(self, settings: EngagementSettings):
-        self.force_settings = settings
-        self.law = EngagementController(settings)
-        self.released = False
-        self.engagements = 0  # started so far
-
-    @property
-    def profile(self):
-        return self.law.profile
-
-    @property
-    def phase(self) -> str:
-        if self.released:
-            return RELEASED
-        if self.law.profile is None:
-            return "armed"
-        return HOLDING if self.law.holding else "torque"
-
-    def arm(self) -> None:
-        self.law = EngagementController(self.force_settings)
-        self.released = False
-
-    def release(self) -> None:
-        self.released = True
-
-    def command(self, time_s: float, base_speed_rad_s: float,
-                follower_speed_rad_s: float) -> float:
-        """The normal force command, N."""
-        if self.released:
-            return 0.0
-        if self.law.profile is None:
-            self.engagements += 1
-        return self.law.command_n(time_s, base_speed_rad_s, follower_speed_rad_s)
-
-
-def _sequence(name: str, value: object) -> list:
-    if not isinstance(value, list | tuple) or not value:
-        raise ValueError(f"{name} = {value!r}: must be an array of numbers")
-    return list(value)
-
-
-def _number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"{name} = {value!r}: must be a number")
-    return float(value)
 
 
 USAGE = """\

@@ -5,6 +5,8 @@ import gc
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.controller_loop import ControllerInLoop
+from clutch_sim.run.plant_state import PlantStateBuilder
 from clutch_sim.run.scenario import (
     Scenario,
     ScenarioError,
@@ -14,7 +16,7 @@ from clutch_sim.run.scenario import (
     check_limits,
     pop_due_events,
 )
-from clutch_sim.run.session import Event, Session, TickObserver
+from clutch_sim.run.session import Event, Session, Tick, TickObserver
 
 
 def settle_heap() -> None:
@@ -41,32 +43,54 @@ def scenario_params(params: Params, scenario: Scenario) -> Params:
     return params
 
 
-def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver) -> Session:
+def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
+                 controller: ControllerInLoop | None = None) -> Session:
     """Step through the scenario, one tick per publish period including t = 0.
 
-    At each tick the scenario's inputs at that instant are the commands (sent only when
-    they change: a command holds), and events fire at the first tick at or after their time.
+    Open loop, at each tick the scenario's inputs at that instant are the commands (sent
+    only when they change: a command holds), and events fire at the first tick at or after
+    their time. With a `controller` (checked against the plant and the scenario), the run is
+    the triggered lockstep's: the state at t = 0 comes before any command, and each later
+    tick applies the controller's commands from the previous state, with the scenario's
+    inputs and events due then, before advancing a period, so they hold over it.
     Returns the session at the end of the run; raises PlantStop, after the observers have
     seen the tick that stopped, when the plant cannot go on.
     """
     session = Session(scenario_params(params, scenario), command_timeout_s=0.0)
     session.observers.extend(observers)
+    if controller is not None:
+        state_of = PlantStateBuilder(session.params)
     periods = round(scenario.duration_s / session.period_s)
     pending = list(scenario.events)
-    last_sent: dict[str, float] = {}
     # The commands the plant takes (not a clutch's normal force when an actuator model takes
     # its pressure or travel: a scenario giving it was refused above), with their defaults.
+    # Closed loop, those the controller commands are its own.
+    commanded = () if controller is None else controller.command_names
     defaults = {name: value for name, value in session.commands.defaults.items()
-                if name not in session.commands.refusals}
-    for _ in range(periods + 1):
-        time_s = session.next_tick_time_s()
+                if name not in session.commands.refusals and name not in commanded}
+    # Closed loop the plant starts on the defaults, as a triggered node does: only a
+    # scenario input that departs from its default is sent.
+    last_sent = {} if controller is None else dict(defaults)
+    tick = session.tick() if controller is not None else None
+    _check_stop(session, tick)
+    for _ in range(periods + (1 if controller is None else 0)):
+        # Closed loop, what applies now holds over the coming period: it is applied at the
+        # current time, before the advance (Session.tick's commands_first).
+        time_s = session.next_tick_time_s() if controller is None else session.time_s
         for event in pop_due_events(pending, time_s, session.period_s):
             session.request(Event(event.action))
-        inputs = scenario.inputs_at(time_s, defaults)
-        for name, value in inputs.items():
+        for name, value in scenario.inputs_at(time_s, defaults).items():
             if last_sent.get(name) != value:
                 session.receive(name, value)
                 last_sent[name] = value
-        if session.tick().stop:
-            raise PlantStop(session.stopped_reason)
+        if controller is not None:
+            for name, value in controller.commands(state_of.state(tick)):
+                session.receive(name, value)
+        tick = session.tick(commands_first=controller is not None)
+        _check_stop(session, tick)
     return session
+
+
+def _check_stop(session: Session, tick: Tick | None) -> None:
+    if tick is not None and tick.stop:
+        raise PlantStop(session.stopped_reason)

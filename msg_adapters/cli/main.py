@@ -17,6 +17,7 @@ from clutch_sim.bag import BagError
 from clutch_sim.config.parameters import ParameterError
 from clutch_sim.config.params_file import ConfigFileError
 from clutch_sim.model.stop import PlantStop
+from clutch_sim.run.controller_loop import ControllerError
 from clutch_sim.run.scenario import ScenarioError
 from msg_adapters.cli.progress import add_quiet_argument
 
@@ -28,7 +29,7 @@ SUBCOMMANDS = ("simulate", "replay", "resimulate", "review", "drive", "demo", "r
 
 # Errors that are the user's input, reported as one line without a traceback.
 USER_ERRORS = (ConfigFileError, ParameterError, ScenarioError, PlantStop, BagError,
-               OSError)
+               ControllerError, OSError)
 INTERRUPTED_EXIT = 130  # 128 + SIGINT, what a shell reports for a command stopped by Ctrl-C
 
 

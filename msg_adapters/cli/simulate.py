@@ -5,8 +5,11 @@ import itertools
 import sys
 from pathlib import Path
 
+import yaml
+
 from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder
 from clutch_sim.config.params_file import load_params
+from clutch_sim.run.controller_loop import ControllerError, ControllerInLoop, make_controller
 from clutch_sim.run.csv_output import CsvSink, write_parameters_beside
 from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
 from clutch_sim.run.scenario import Scenario, load_scenario
@@ -30,12 +33,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", metavar="DIR", help="record the run as a rosbag2 bag")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing bag directory given to --record")
+    parser.add_argument("--controller", metavar="MODULE:FACTORY",
+                        help="a controller in the loop (clutch_sim.run.controller_loop): "
+                             "FACTORY(params, controller_params) in the importable MODULE")
+    parser.add_argument("--controller-param", action="append", default=[], type=_setting,
+                        metavar="NAME=VALUE", dest="controller_params",
+                        help="one of the controller's controller_params (VALUE read as "
+                             "YAML); repeat for more")
+
+
+def _setting(text: str) -> tuple[str, object]:
+    name, equals, value = text.partition("=")
+    if not equals or not name:
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
+    return name, yaml.safe_load(value)
 
 
 def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     params = load_params(params_file(args.params, scenario))
     run_params = scenario_params(params, scenario)  # a bad scenario: refused before any file
+    controller = closed_loop(args, params, scenario)
     driveline = run_params.driveline
     summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(driveline)
     observers = [lambda tick: summary.add(tick.sample)]
@@ -44,14 +62,15 @@ def run(args: argparse.Namespace) -> int:
         observers.append(csv_sink)
     recorder = None
     if args.record:
-        recorder = start_recorder(args, run_params, scenario)
+        recorder = start_recorder(args, run_params, scenario, closed=controller is not None)
         observers.append(recorder.headless_observer())
     settle_heap()
     try:
         with ProgressBar(scenario.duration_s, unit="s", quiet=args.quiet,
                          description=f"simulate {Path(args.scenario).name}") as bar, \
                 StopBetweenTicks() as interrupt:
-            run_scenario(params, scenario, *observers, progress_observer(bar), interrupt.observe)
+            run_scenario(params, scenario, *observers, progress_observer(bar), interrupt.observe,
+                         controller=controller)
     except BaseException as error:
         kept = []
         if csv_sink:
@@ -83,6 +102,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def closed_loop(args: argparse.Namespace, params, scenario: Scenario) -> ControllerInLoop | None:
+    """The --controller in the loop, checked against the plant and the scenario (None: the
+    scenario's inputs alone)."""
+    if args.controller_params and not args.controller:
+        raise ControllerError("--controller-param: given without --controller")
+    if not args.controller:
+        return None
+    controller = make_controller(args.controller, params, dict(args.controller_params))
+    return ControllerInLoop(controller, args.controller, params, scenario)
+
+
 def params_file(given: str | None, scenario: Scenario,
                 command: str = "simulate") -> str | Path | None:
     """The parameters file to run with: --params if given (saying so on stderr when it
@@ -106,14 +136,17 @@ def progress_observer(bar: ProgressBar) -> TickObserver:
     return observe
 
 
-def start_recorder(args, params, scenario):
+def start_recorder(args, params, scenario, closed: bool = False):
+    """The bag of a headless run: lockstep, or with a controller in the loop triggered (each
+    tick's commands applied before its advance, as re-simulation reads it)."""
     from clutch_sim.run.recording_names import run_topic_names
     from msg_adapters.recorder import Recorder
 
     return Recorder(args.record, overwrite=args.overwrite,
                     topic_names=run_topic_names(SIMULATE_NAMESPACE, NODE_NAME, params),
                     params=params,
-                    run_info={"source": "simulate", "mode": "lockstep",
+                    run_info={"source": "simulate",
+                              "mode": "triggered" if closed else "lockstep",
                               "namespace": SIMULATE_NAMESPACE, "node": NODE_NAME,
                               "command_timeout": "off"},
                     scenario_document=scenario.document)

@@ -10,15 +10,7 @@ the fixture `clutch_plant`.
         assert plant.step(300).locked
 """
 
-from msg_adapters.testing.domain_ids import DomainIdsExhausted, lease_domain_id
-from msg_adapters.testing.plant import (
-    PlantError,
-    PlantStopped,
-    ServiceRefused,
-    SimulatedPlant,
-)
-from msg_adapters.testing.processes import ManagedProcess, ProcessExited
-from msg_adapters.testing.state import (
+from clutch_sim.run.plant_state import (
     ClutchHistory,
     ClutchState,
     History,
@@ -28,6 +20,14 @@ from msg_adapters.testing.state import (
     SpringHistory,
     SpringState,
 )
+from msg_adapters.testing.domain_ids import DomainIdsExhausted, lease_domain_id
+from msg_adapters.testing.plant import (
+    PlantError,
+    PlantStopped,
+    ServiceRefused,
+    SimulatedPlant,
+)
+from msg_adapters.testing.processes import ManagedProcess, ProcessExited
 
 PlantUnderTest = SimulatedPlant  # the issue's name for it
 

@@ -11,10 +11,9 @@ import struct
 
 import numpy as np
 
-from clutch_sim.run.signals import KELVIN_AT_ZERO_CELSIUS, SPRING_TOPICS, TRUTH_PREFIX
-from clutch_sim.sim_time import NS_PER_S, to_s
-from msg_adapters.testing.records import TopicRecords
-from msg_adapters.testing.state import (
+from clutch_sim.run.plant_state import (
+    CLUTCH_FIELDS,
+    SINGLE_CLUTCH,
     ClutchHistory,
     ClutchState,
     History,
@@ -23,18 +22,12 @@ from msg_adapters.testing.state import (
     ShaftState,
     SpringHistory,
     SpringState,
+    kelvin,
 )
+from clutch_sim.run.signals import KELVIN_AT_ZERO_CELSIUS, SPRING_TOPICS, TRUTH_PREFIX
+from clutch_sim.sim_time import NS_PER_S, to_s
+from msg_adapters.testing.records import TopicRecords
 
-SINGLE_CLUTCH = "clutch"  # the key of a single clutch's values in `clutches`
-# A clutch's state topic (as the node names it) -> its ClutchState field.
-CLUTCH_FIELDS = {"slip": "slip_rad_s", "clutch_torque": "torque_nm",
-                 "applied_normal_force": "applied_normal_force_n", "power": "power_w",
-                 "temperature": "temperature_k", "shift_position": "shift_position_m",
-                 "locked": "locked", "engaged": "engaged", "faulted": "faulted",
-                 "actuator_position": "actuator_position_m",
-                 "actuator_pressure": "actuator_pressure_pa",
-                 "kiss_point": "truth_kiss_point_m", "kiss_pressure": "truth_kiss_pressure_pa",
-                 "wear": "truth_wear_m"}
 _BOOLS = ("locked", "engaged", "faulted")
 _CLUTCH_FIELD_ORDER = [field.name for field in dataclasses.fields(ClutchState)]
 _HEADER_BYTES = 4  # CDR encapsulation; alignment counts from the byte after it
@@ -110,10 +103,6 @@ def _temperature_field(raw: bytes) -> _Field:
     return _Field(cursor.offset, 1, "d")
 
 
-def _kelvin(celsius: float) -> float:
-    return celsius + KELVIN_AT_ZERO_CELSIUS
-
-
 def owner_of(role: str) -> tuple[str, str]:
     """(clutch or spring name, topic) of a state role: 'c1/locked' or the single 'locked',
     ground truth 'truth/c1/wear' or 'truth/wear', a spring's 'halfshaft/torque'."""
@@ -163,7 +152,7 @@ class StateDecoder:
         self._plans = [(clutch, [(field, roles[field], records[roles[field]],
                                   self._fields[roles[field]],
                                   bool if field in _BOOLS else
-                                  _kelvin if field == "temperature_k" else None)
+                                  kelvin if field == "temperature_k" else None)
                                  for field in _CLUTCH_FIELD_ORDER if field in roles])
                        for clutch, roles in self.clutch_roles.items()]
 
@@ -189,7 +178,8 @@ class StateDecoder:
             field: self._fields[role].read(records[role].data,
                                            indexes[role] * records[role].record_size)[0]
             for field, role in fields.items()}) for spring, fields in self.spring_roles.items()}
-        return PlantState(to_s(sec * NS_PER_S + nanosec), shafts, clutches, springs)
+        stamp_ns = sec * NS_PER_S + nanosec
+        return PlantState(to_s(stamp_ns), shafts, clutches, springs, stamp_ns=stamp_ns)
 
     def history(self, records: dict[str, TopicRecords], rows: dict[str, np.ndarray]) -> History:
         """The periods whose records in each topic are at `rows` (one array per topic)."""

@@ -19,6 +19,7 @@ from clutch_sim.config.joints import shaft_joints
 from clutch_sim.config.params_file import load_params
 from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
+from clutch_sim.run.plant_state import History, PlantState
 from msg_adapters.messages.state_messages import state_types
 from msg_adapters.ros_parameters import override_argument
 from msg_adapters.testing.decoding import StateDecoder
@@ -27,7 +28,6 @@ from msg_adapters.testing.link import PlantLink
 from msg_adapters.testing.processes import ManagedProcess, ros_child_env
 from msg_adapters.testing.receivers import BackgroundReceiver, Receiver
 from msg_adapters.testing.records import Periods
-from msg_adapters.testing.state import History, PlantState
 
 MODES = ("lockstep", "triggered", "realtime")
 NODE_NAME = "clutch_sim"

@@ -1,11 +1,42 @@
-"""The plant's state as a test reads it: plain typed values in SI units, temperature in
-kelvin, time the simulated time (s). `PlantState` is one published period, `History` every
-period received, as numpy arrays with one row per period."""
+"""The plant's state as a controller and a test read it: plain typed values in SI units,
+temperature in kelvin, time the simulated time (s). `PlantState` is one published period,
+`History` every period received, as numpy arrays with one row per period.
+
+`PlantStateBuilder` makes a headless tick's PlantState, float for float the one the test
+kit decodes from the node's messages of that tick (msg_adapters/messages/state_messages.py
+encodes them): stamps in whole nanoseconds, the temperature through the Celsius the
+Temperature message carries, each value as its message holds it.
+"""
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from clutch_sim.config.driveline import clutch_prefixes
+from clutch_sim.config.joints import shaft_joints
+from clutch_sim.config.parameters import Params
+from clutch_sim.run.session import Tick
+from clutch_sim.run.signals import (
+    ACTUATOR_SIGNALS,
+    BOOL_TOPICS,
+    FLOAT_TOPICS,
+    KELVIN_AT_ZERO_CELSIUS,
+    actuator_signals,
+    temperature_c,
+)
+from clutch_sim.sim_time import to_ns, to_s
+
+SINGLE_CLUTCH = "clutch"  # the key of a single clutch's values in `clutches`
+# A clutch's state topic (as the node names it) -> its ClutchState field.
+CLUTCH_FIELDS = {"slip": "slip_rad_s", "clutch_torque": "torque_nm",
+                 "applied_normal_force": "applied_normal_force_n", "power": "power_w",
+                 "temperature": "temperature_k", "shift_position": "shift_position_m",
+                 "locked": "locked", "engaged": "engaged", "faulted": "faulted",
+                 "actuator_position": "actuator_position_m",
+                 "actuator_pressure": "actuator_pressure_pa",
+                 "kiss_point": "truth_kiss_point_m", "kiss_pressure": "truth_kiss_pressure_pa",
+                 "wear": "truth_wear_m"}
 
 
 @dataclass(frozen=True)
@@ -123,12 +154,14 @@ class SingleClutchView:
 @dataclass(frozen=True, eq=True)
 class PlantState(SingleClutchView):
     """One published period. `shafts` by joint name, `clutches` by name (a single clutch's
-    is 'clutch'), a driveline's `springs` by name."""
+    is 'clutch'), a driveline's `springs` by name. `stamp_ns`: the messages' stamp, whole
+    nanoseconds (`time_s` is it in seconds); a controller counting time should count it."""
 
     time_s: float
     shafts: Mapping[str, ShaftState]
     clutches: Mapping[str, ClutchState]
     springs: Mapping[str, SpringState] = field(default_factory=dict)
+    stamp_ns: int = field(kw_only=True)
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,3 +178,61 @@ class History(SingleClutchView):
 
     def __len__(self) -> int:
         return len(self.time_s)
+
+
+def kelvin(celsius: float) -> float:
+    """A temperature as sensor_msgs/Temperature carries it (degrees Celsius), in kelvin."""
+    return celsius + KELVIN_AT_ZERO_CELSIUS
+
+
+class PlantStateBuilder:
+    """The PlantState of each tick of one plant (`params`: the run's), as the test kit would
+    decode the node's messages of that tick."""
+
+    def __init__(self, params: Params):
+        driveline = params.driveline
+        self._driveline = driveline is not None
+        self.shaft_names = shaft_joints(params)
+        self.clutch_names = ((SINGLE_CLUTCH,) if driveline is None
+                             else tuple(clutch.name for clutch in driveline.clutches))
+        self.spring_names = () if driveline is None else tuple(s.name for s in driveline.springs)
+        # Each clutch's actuator model values it publishes: (ClutchState field, ActuatorSample
+        # field); none for an ideal clutch, whose ClutchState keeps None there.
+        self._actuator_fields = [
+            [(CLUTCH_FIELDS[signal], ACTUATOR_SIGNALS[signal])
+             for signal in actuator_signals(clutch)] for _, clutch in clutch_prefixes(params)]
+
+    def state(self, tick: Tick) -> PlantState:
+        sample = tick.sample
+        stamp_ns = to_ns(sample.time_s)
+        if self._driveline:
+            shafts = {name: ShaftState(shaft.angle_rad, shaft.speed_rad_s, shaft.effort_nm)
+                      for name, shaft in zip(self.shaft_names, sample.shafts, strict=True)}
+            clutch_samples, springs = sample.clutches, {
+                name: SpringState(spring.torque_nm, spring.twist_rad)
+                for name, spring in zip(self.spring_names, sample.springs, strict=True)}
+        else:  # the single clutch: its torque on the follower, the opposite on the base
+            base, follower = self.shaft_names
+            shafts = {base: ShaftState(sample.base_angle_rad, sample.base_speed_rad_s,
+                                       -sample.clutch_torque_nm),
+                      follower: ShaftState(sample.follower_angle_rad,
+                                           sample.follower_speed_rad_s, sample.clutch_torque_nm)}
+            clutch_samples, springs = (sample,), {}
+        actuators = tick.actuators or (None,) * len(clutch_samples)
+        clutches = {name: _clutch_state(clutch, actuator, fields)
+                    for name, clutch, actuator, fields in zip(
+                        self.clutch_names, clutch_samples, actuators, self._actuator_fields,
+                        strict=True)}
+        return PlantState(to_s(stamp_ns), shafts, clutches, springs, stamp_ns=stamp_ns)
+
+
+def _clutch_state(clutch, actuator, actuator_fields) -> ClutchState:
+    """A clutch's state from its Sample or ClutchSample (the same field names) and its
+    ActuatorSample, each value as its topic carries it."""
+    values = {CLUTCH_FIELDS[topic]: getattr(clutch, field) for topic, field in FLOAT_TOPICS.items()}
+    values.update({CLUTCH_FIELDS[topic]: bool(getattr(clutch, field))
+                   for topic, field in BOOL_TOPICS.items()})
+    values["temperature_k"] = kelvin(temperature_c(clutch))
+    values.update({state_field: getattr(actuator, field)
+                   for state_field, field in actuator_fields})
+    return ClutchState(**values)
