@@ -26,6 +26,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <!-- The CLI's progress bars. -->
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- The sweep's process pool: a dead or hung worker fails only its run (docs/sweeps.md). -->
+  <exec_depend>python3-pebble</exec_depend>
   <!-- The test kit's pytest plugin (msg_adapters.pytest_plugin) ships with the package. -->
   <exec_depend>python3-pytest</exec_depend>
   <!-- A pip key: brings mcap (bag reading), which brings zstandard and lz4 (chunk

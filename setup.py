@@ -41,11 +41,15 @@ setup(
     install_requires=["setuptools", "pyyaml", "mcap>=1.6", "mcap-ros2-support>=0.5",
                       "zstandard", "lz4", "matplotlib", "numpy",
                       "tqdm>=4.66",  # the CLI's progress bars (stderr, terminals only)
+                      "pebble>=5.0",  # the sweep's process pool (docs/sweeps.md)
                       "pytest"],  # the test kit's plugin (msg_adapters.pytest_plugin)
     extras_require={
         "ros": ROS_WHEELS,
+        # Sweeps on a Dask cluster (clutch-sim sweep --scheduler; docs/sweeps.md).
+        "cluster": ["distributed>=2024.1"],
         "test": ["pytest", "pytest-timeout", "pytest-xdist", "scipy", "rosbags==0.11.9", "ruff",
-                 "colcon-core", "colcon-ros", "colcon-python-setup-py"],
+                 "colcon-core", "colcon-ros", "colcon-python-setup-py",
+                 "distributed>=2024.1"],  # the Dask engine's tests run in CI
     },
     zip_safe=True,
     maintainer="clutch_sim developers",

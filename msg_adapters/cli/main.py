@@ -21,11 +21,11 @@ from clutch_sim.run.controller_loop import ControllerError
 from clutch_sim.run.scenario import ScenarioError
 from msg_adapters.cli.progress import add_quiet_argument
 
-# Each the name of its module in this package, imported when it runs (or for the overall
-# help): a command loads only what it needs (the others' imports took 0.05 s of the 0.5 s
-# review of a 1-minute bag).
+# Each the name of its module in this package ('-' for its '_'), imported when it runs (or
+# for the overall help): a command loads only what it needs (the others' imports took 0.05 s
+# of the 0.5 s review of a 1-minute bag).
 SUBCOMMANDS = ("simulate", "replay", "resimulate", "review", "drive", "demo", "recover",
-               "layout")
+               "layout", "sweep", "sweep-rerun", "sweep-review")
 
 # Errors that are the user's input, reported as one line without a traceback.
 USER_ERRORS = (ConfigFileError, ParameterError, ScenarioError, PlantStop, BagError,
@@ -46,7 +46,7 @@ def build_parser(chosen: str | None = None) -> argparse.ArgumentParser:
     parser = CliParser(prog="clutch-sim", description="the cone clutch plant's tools")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in [chosen] if chosen in SUBCOMMANDS else SUBCOMMANDS:
-        module = importlib.import_module(f"msg_adapters.cli.{name}")
+        module = importlib.import_module(f"msg_adapters.cli.{name.replace('-', '_')}")
         subcommand = commands.add_parser(name, help=module.HELP)
         module.add_arguments(subcommand)
         add_quiet_argument(subcommand)

@@ -133,6 +133,16 @@ RUNS = [
       r"^replay \(as fast as it goes\) +[\d.]+ +\d+$",
       r"^rosbags / review: [\d.]+ x \(target >= 5\); resimulate / simulate --record: [\d.]+ x "
       r"\(target <= 1\.5\)$"], 90),
+    # sweep_throughput.py: two tiny sweeps and their runs as simulate processes; about 3 s.
+    (["sweep_throughput.py", "--runs", "2", "--cost-runs", "4", "--rounds", "1"],
+     [r"^sweep --workers 2, 2 runs, open loop +[\d.]+ +[\d.]+ +[\d.]+$",
+      r"^simulate, 2 at a time, 2 runs, open loop +[\d.]+ +[\d.]+ +[\d.]+$",
+      r"^open loop: sweep / simulate runs/s [\d.]+ \(ratio of medians, target >= 0\.9\): "
+      r"(meets|MISSES)$",
+      r"^  open loop, 4 runs: the sweep's own cost [\d.]+ % of its CPU time .*: "
+      r"(meets|MISSES)$",
+      r"^  open loop: own cost fitted to both: -?[\d.]+ s at start-up \+ -?[\d.]+ ms a run"],
+     30),
     # soak.py takes its domain id from ROS_DOMAIN_ID; about 5 s (node, controller, bag read).
     (["soak.py", "--duration", "3", "--warmup", "1"],
      [r"^memory \(VmRSS, every 1 s\): [\d.]+ MB at the end of the warm-up \(1 s\), [\d.]+ MB at "

@@ -1,6 +1,6 @@
 """The layers of clutch_sim import one way only, and none of them imports ROS.
 
-config -> model -> run -> bag -> analysis: a module may import its own layer and the ones
+config -> model -> run -> bag -> analysis -> sweep: a module may import its own layer and the ones
 before it (sim_time and the package root are below them all), never one after it. A
 reverse import is the first step towards a cycle; this test names it where it appears.
 control (the example engagement controller) stands beside them: it is the controller, not the
@@ -13,7 +13,7 @@ import pytest
 
 from support import ROOT
 
-LAYERS = ("config", "model", "run", "bag", "analysis")
+LAYERS = ("config", "model", "run", "bag", "analysis", "sweep")
 INDEPENDENT_LAYERS = ("control",)
 ROS_PACKAGES = {"rclpy", "rosidl_runtime_py", "rosbag2_py", "std_msgs", "sensor_msgs",
                 "diagnostic_msgs", "rosgraph_msgs", "std_srvs", "builtin_interfaces",

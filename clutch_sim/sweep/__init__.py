@@ -1,0 +1,1 @@
+"""Sweeps: many variants of one run, each from a seed and its index alone, into one table."""
