@@ -17,6 +17,13 @@ from clutch_sim.config.driveline import (
     is_replaced_name,
     resolve_driveline,
 )
+from clutch_sim.config.impairments import (
+    NO_IMPAIRMENTS,
+    Impairments,
+    check_fixed_at_start,
+    is_impairment_name,
+    parse_impairments,
+)
 from clutch_sim.config.joints import (
     EFFORT_COMMAND_JOINTS,
     POSITION_COMMAND_JOINTS,
@@ -36,13 +43,15 @@ __all__ = ["ParameterError", "Params", "unknown_parameter", "validate"]
 class Params(Mapping):
     """A validated, complete parameter set, read by dotted name: `params["plant.base_inertia"]`.
     `driveline` is None for the single-clutch plant, else the driveline the sections
-    describe (their values are in the set too, under their dotted names)."""
+    describe (their values are in the set too, under their dotted names). `impairments`:
+    the `impairments.*` section (empty without one; its values are in the set too)."""
 
     def __init__(self, values: dict[str, object], given: dict[str, object],
-                 driveline: Driveline | None = None):
+                 driveline: Driveline | None = None, impairments: Impairments = NO_IMPAIRMENTS):
         self._values = dict(values)
         self._given = dict(given)
         self.driveline = driveline
+        self.impairments = impairments
 
     def __getitem__(self, name: str) -> object:
         return self._values[name]
@@ -74,6 +83,7 @@ class Params(Mapping):
             raise ParameterError(name, changes[name], "cannot turn on live: this driveline "
                                  "started without any quadratic drag, on the solver of rigid "
                                  "groups; give the shaft a quadratic_drag > 0 in the file")
+        check_fixed_at_start(self.impairments, changed.impairments, changed.given)
         for name, before, after in _actuator_models(self, changed):
             if before != after:
                 raise ParameterError(name, after, f"is fixed at start (it is {before}): "
@@ -106,7 +116,19 @@ def unknown_parameter(name: str, value: object) -> ParameterError:
 def validate(values: Mapping[str, object]) -> Params:
     """Check `values` (dotted names; missing ones take their defaults) and return Params.
     Any name of a driveline section (`driveline.*`, `shafts.*`, `clutches.*`, `gears.*`,
-    `planetaries.*`, `springs.*`) makes it a driveline."""
+    `planetaries.*`, `springs.*`) makes it a driveline; `impairments.*` names give
+    Params.impairments (their topics are checked against the plant in the run layer)."""
+    section = {name: value for name, value in values.items() if is_impairment_name(name)}
+    plant = _validate_plant({name: value for name, value in values.items()
+                             if name not in section})
+    if not section:
+        return plant
+    return Params({**plant, **section}, values, plant.driveline,
+                  parse_impairments(section, plant["sim.publish_rate"]))
+
+
+def _validate_plant(values: Mapping[str, object]) -> Params:
+    """The Params of everything but the impairments."""
     top = {name: value for name, value in values.items() if not is_driveline_name(name)}
     driveline_values = {name: value for name, value in values.items()
                         if is_driveline_name(name)}

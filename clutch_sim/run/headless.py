@@ -6,6 +6,7 @@ from clutch_sim.config.parameters import Params
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.controller_loop import ControllerInLoop
+from clutch_sim.run.impairment_topics import refuse_unapplied_impairments
 from clutch_sim.run.plant_state import PlantStateBuilder
 from clutch_sim.run.scenario import (
     Scenario,
@@ -35,6 +36,7 @@ def scenario_params(params: Params, scenario: Scenario) -> Params:
         raise ScenarioError(f"{scenario.source}: initial: is not used with a driveline (the "
                             "initial speeds and locks are shafts.*.initial_speed and "
                             "clutches.*.initial.locked in the parameters)")
+    refuse_unapplied_impairments(params)
     params = params.replace(scenario.initial_overrides) if scenario.initial_overrides else params
     check_inputs(scenario, list(command_defaults(params)))
     check_limits(scenario, params)

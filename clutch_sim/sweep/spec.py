@@ -14,6 +14,7 @@ from clutch_sim.config.params_file import ConfigFileError, load_params, read_yam
 from clutch_sim.config.schema import FLOAT, PARAMETERS_BY_NAME, ParamSpec
 from clutch_sim.config.values import check_range, coerce
 from clutch_sim.run.controller_loop import ControllerInLoop, make_controller
+from clutch_sim.run.headless import scenario_params
 from clutch_sim.run.scenario import Scenario, load_scenario
 
 CONTROLLER_PREFIX = "controller."
@@ -162,6 +163,7 @@ def load_spec(path: str | Path) -> SweepSpec:
         metrics=_metrics(document.get("metrics", list(METRICS)), source),
         keep=_keep(document.get("keep", "none"), source))
     check_names(spec, nominal, scenario, source)
+    scenario_params(nominal, scenario)  # the scenario against the plant, before any run
     if controller:
         # Refused here, not in every run: a controller that cannot load, does not fit the
         # plant or commands an input the scenario gives.
