@@ -22,6 +22,7 @@ from std_srvs.srv import Trigger
 
 from clutch_sim.bag import BagError, qos_profile
 from clutch_sim.config.driveline import is_driveline_name
+from clutch_sim.config.impairments import is_impairment_name
 from clutch_sim.config.joints import foreign_command_joints
 from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
@@ -157,6 +158,10 @@ class ClutchSimNode(Node):
         """A parameters file or -p naming no parameter is refused as the validator refuses
         it, not silently ignored (rclpy keeps overrides it was never asked to declare)."""
         for name, parameter in self._parameter_overrides.items():
+            if is_impairment_name(name):  # parsed and checked, applied headless only so far
+                raise ParameterError(name, parameter.value, "the node does not apply "
+                                     "impairments yet (clutch-sim simulate --csv does): remove "
+                                     "the impairments section to run the node")
             if not (self.has_parameter(name) or name.startswith("qos_overrides.")):
                 raise unknown_parameter(name, parameter.value)
 

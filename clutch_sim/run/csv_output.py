@@ -11,6 +11,7 @@ from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
+from clutch_sim.run.impairment_run import ImpairedCsv, StateImpairments
 from clutch_sim.run.session import Tick
 from clutch_sim.run.signals import ACTUATOR_SIGNALS, actuator_signals
 
@@ -69,19 +70,26 @@ class CsvRows:
 
 class CsvSink:
     """Writes to `<path>.partial` and renames to `path` only when `finish()` is called, so a
-    run that fails never leaves a file that looks complete."""
+    run that fails never leaves a file that looks complete. With state impairments, the
+    impaired columns are as published, each with its exact value beside it (ImpairedCsv)."""
 
     def __init__(self, path: str | Path, params: Params):
         self.path = Path(path)
         self._rows = CsvRows(params)
+        self._impairments = StateImpairments(params)
+        columns = csv_columns(params)
+        self._impaired = ImpairedCsv(columns, self._impairments) if self._impairments else None
         self.partial_path = self.path.with_name(self.path.name + ".partial")
         # Held open across the run; closed by finish() or abandon().
         self._file = open(self.partial_path, "w", newline="", encoding="utf-8")
         self._writer = csv.writer(self._file)
-        self._writer.writerow(csv_columns(params))
+        self._writer.writerow(columns if self._impaired is None else self._impaired.header)
 
     def __call__(self, tick: Tick) -> None:
-        self._writer.writerow(self._rows.row(tick.sample, tick.actuators))
+        row = self._rows.row(tick.sample, tick.actuators)
+        if self._impaired is not None:
+            row = self._impaired.row(row, self._impairments.period(tick))
+        self._writer.writerow(row)
 
     def finish(self) -> None:
         self._file.close()

@@ -6,7 +6,8 @@ from clutch_sim.config.parameters import Params
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.controller_loop import ControllerInLoop
-from clutch_sim.run.impairment_topics import refuse_unapplied_impairments
+from clutch_sim.run.impairment_run import RESET, CommandImpairments
+from clutch_sim.run.impairment_topics import check_impairments
 from clutch_sim.run.plant_state import PlantStateBuilder
 from clutch_sim.run.scenario import (
     Scenario,
@@ -36,7 +37,7 @@ def scenario_params(params: Params, scenario: Scenario) -> Params:
         raise ScenarioError(f"{scenario.source}: initial: is not used with a driveline (the "
                             "initial speeds and locks are shafts.*.initial_speed and "
                             "clutches.*.initial.locked in the parameters)")
-    refuse_unapplied_impairments(params)
+    check_impairments(params)  # their topics, fields and joints, by name
     params = params.replace(scenario.initial_overrides) if scenario.initial_overrides else params
     check_inputs(scenario, list(command_defaults(params)))
     check_limits(scenario, params)
@@ -54,7 +55,9 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
     their time. With a `controller` (checked against the plant and the scenario), the run is
     the triggered lockstep's: the state at t = 0 comes before any command, and each later
     tick applies the controller's commands from the previous state, with the scenario's
-    inputs and events due then, before advancing a period, so they hold over it.
+    inputs and events due then, before advancing a period, so they hold over it. A command
+    with impairments (docs/impairments.md) is sent every period, whoever gives it, through
+    its link: what the link delivers is applied when it delivers it.
     Returns the session at the end of the run; raises PlantStop, after the observers have
     seen the tick that stopped, when the plant cannot go on.
     """
@@ -62,6 +65,7 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
     session.observers.extend(observers)
     if controller is not None:
         state_of = PlantStateBuilder(session.params)
+    links = CommandImpairments(session.params)  # sent every period, each period's value
     periods = round(scenario.duration_s / session.period_s)
     pending = list(scenario.events)
     # The commands the plant takes (not a clutch's normal force when an actuator model takes
@@ -81,12 +85,23 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
         time_s = session.next_tick_time_s() if controller is None else session.time_s
         for event in pop_due_events(pending, time_s, session.period_s):
             session.request(Event(event.action))
+            if event.action == RESET:
+                links.reset(time_s)
+        through_links = {}
         for name, value in scenario.inputs_at(time_s, defaults).items():
-            if last_sent.get(name) != value:
+            if name in links.names:
+                through_links[name] = value
+            elif last_sent.get(name) != value:
                 session.receive(name, value)
                 last_sent[name] = value
         if controller is not None:
             for name, value in controller.commands(state_of.state(tick)):
+                if name in links.names:
+                    through_links[name] = value
+                else:
+                    session.receive(name, value)
+        if links:
+            for name, value in links.period(time_s, through_links):
                 session.receive(name, value)
         tick = session.tick(commands_first=controller is not None)
         _check_stop(session, tick)

@@ -103,16 +103,3 @@ def _check_field(prefix: str, impairment, kind: str, joints: tuple[str, ...]) ->
                                  getattr(impairment, VALUE_EFFECTS[others[0]]),
                                  f"{impairment.topic} is a Bool: it takes message effects and "
                                  "stuck_at only")
-
-
-def refuse_unapplied_impairments(params) -> None:
-    """Refuse a run with impairments, checked first (a bad topic, field or joint named as
-    such): the section is parsed and checked, but no run applies it yet, and a run that
-    silently ignored it would pass a controller against exact signals."""
-    if not params.impairments:
-        return
-    check_impairments(params)
-    first = params.impairments.items[0]
-    raise ParameterError(f"impairments.{first.name}.topic", first.topic,
-                         "impairments are checked but not applied yet, by the node or a "
-                         "headless run: remove the impairments section to run")

@@ -28,7 +28,6 @@ from clutch_sim.run.commands import (
     command_refusals,
     inputs_factory,
 )
-from clutch_sim.run.impairment_topics import refuse_unapplied_impairments
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, JointCommands, joint_inputs
 from clutch_sim.sim_time import time_at_step_s
 
@@ -85,7 +84,6 @@ class Session:
     def __init__(self, params: Params, command_timeout_s: float | None = None):
         """`command_timeout_s` overrides sim.command_timeout (the headless runner feeds a
         scenario, whose inputs never go stale, with 0)."""
-        refuse_unapplied_impairments(params)
         self.params = params
         self._timeout_override = command_timeout_s
         self.plant = make_plant(params)

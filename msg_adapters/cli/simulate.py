@@ -8,7 +8,7 @@ from pathlib import Path
 import yaml
 
 from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder
-from clutch_sim.config.params_file import load_params
+from clutch_sim.config.params_file import ConfigFileError, load_params
 from clutch_sim.run.controller_loop import ControllerError, ControllerInLoop, make_controller
 from clutch_sim.run.csv_output import CsvSink, write_parameters_beside
 from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
@@ -61,6 +61,10 @@ def run(args: argparse.Namespace) -> int:
     if csv_sink:
         observers.append(csv_sink)
     recorder = None
+    if args.record and run_params.impairments:
+        raise ConfigFileError(f"--record: impairments.{run_params.impairments.items[0].name}: "
+                              "a run with impairments is not recorded yet (its bag would hold "
+                              "the exact states): use --csv, which has both")
     if args.record:
         recorder = start_recorder(args, run_params, scenario, closed=controller is not None)
         observers.append(recorder.headless_observer())

@@ -115,6 +115,15 @@ def test_a_node_refuses_to_start_when_its_bag_exists(tmp_path):
     assert (bag / "notes.txt").read_text() == "an earlier run's"
 
 
+def test_a_node_refuses_impairments_until_it_applies_them():
+    # Running without them would test a controller against exact signals unawares.
+    line = refusal(run("clutch_sim_node", "--ros-args", "--params-file",
+                       str(CONFIG / "impairments" / "realistic_sensors.yaml")),
+                   "clutch_sim_node")
+    assert line.startswith("clutch_sim_node: invalid parameters: parameter 'impairments.")
+    assert "the node does not apply impairments yet" in line
+
+
 def test_a_node_refuses_to_start_when_its_bag_cannot_be_created(tmp_path):
     not_a_directory = tmp_path / "file"
     not_a_directory.write_text("")

@@ -8,9 +8,10 @@ import yaml
 from clutch_sim.config.impairments import Impairment, Impairments
 from clutch_sim.config.parameters import ParameterError, validate
 from clutch_sim.config.params_file import load_params
+from clutch_sim.run.headless import scenario_params
 from clutch_sim.run.impairment_topics import check_impairments, impairable_topics
-from clutch_sim.run.session import Session
-from support import CONFIG, run_cli
+from clutch_sim.run.scenario import parse_scenario
+from support import CONFIG
 
 # The issue's example, as a parameters file holds it.
 EXAMPLE_TEXT = """\
@@ -398,29 +399,8 @@ def test_a_field_and_message_effects_on_other_topics_are_independent():
                                        force_link__noise_std=0.5)))
 
 
-def test_a_run_with_impairments_is_refused_until_runs_apply_them():
-    # Parsed and checked, not applied yet: a run must not pass a controller against exact
-    # signals while its parameters say otherwise.
-    with pytest.raises(ParameterError, match=r"parameter 'impairments.speed_sensor.topic' = "
-                                             r"'joint_states': impairments are checked but "
-                                             r"not applied yet"):
-        Session(validate(EXAMPLE))
 
-
-def test_a_run_names_a_bad_topic_before_refusing_impairments_at_all():
-    with pytest.raises(ParameterError, match=r"impairments.force_link.topic") as refused:
-        Session(validate({**EXAMPLE, "impairments.force_link.topic": "c1/normal_force"}))
-    assert "not applied yet" not in str(refused.value)
-
-
-def test_simulate_refuses_impairments_in_one_line(tmp_path):
-    params = tmp_path / "impaired.yaml"
-    params.write_text(EXAMPLE_TEXT)
-    scenario = tmp_path / "coast.yaml"
-    scenario.write_text("duration: 0.01\n")
-    result = run_cli("simulate", "--params", str(params), "--scenario", str(scenario),
-                     "--csv", str(tmp_path / "out.csv"), timeout_s=60)
-    assert result.returncode == 2 and len(result.stderr.splitlines()) == 1, result.stderr
-    assert result.stderr.startswith("clutch-sim simulate: error: parameter "
-                                    "'impairments.speed_sensor.topic'")
-    assert not (tmp_path / "out.csv").exists() and not (tmp_path / "out.csv.partial").exists()
+def test_a_run_names_a_bad_topic_before_it_starts():
+    with pytest.raises(ParameterError, match=r"impairments.force_link.topic"):
+        scenario_params(validate({**EXAMPLE, "impairments.force_link.topic": "c1/normal_force"}),
+                        parse_scenario({"duration": 0.01}))

@@ -1,0 +1,207 @@
+"""Impairments in a headless run (clutch_sim.run.impairment_run): the CSV's impaired columns
+as published beside their exact values, each effect against its definition through the whole
+run, the command link against its closed form, and what is refused until the node and the
+bags apply them."""
+
+import csv
+import io
+import math
+
+import pytest
+
+from clutch_sim.config.params_file import load_params
+from clutch_sim.run.csv_output import CsvRows, csv_columns
+from clutch_sim.run.headless import run_scenario
+from clutch_sim.run.impairment_run import ImpairedCsv, StateImpairments
+from clutch_sim.run.impairment_streams import ImpairmentStream
+from clutch_sim.run.scenario import parse_scenario
+from support import CONFIG, run_cli
+
+ENGAGEMENT = {"duration": 0.5, "initial": {"base_speed": 200.0},
+              "inputs": {"normal_force": [[0.0, 0.0], [0.3, 1500.0]]}}
+PERIODS = 501  # t = 0 to 0.5 s at 1 kHz
+
+
+def impaired(name: str, topic: str, **settings) -> dict:
+    return {"impairments.names": [name], f"impairments.{name}.topic": topic,
+            **{f"impairments.{name}.{key}": value for key, value in settings.items()}}
+
+
+def csv_rows(overrides: dict, scenario: dict = ENGAGEMENT, base: str | None = None):
+    """The CSV rows (dicts of floats) of a headless run with these parameters, and its
+    header, as `clutch-sim simulate --csv` writes them."""
+    params = load_params(base, overrides)
+    impairments = StateImpairments(params)
+    columns, rows = csv_columns(params), CsvRows(params)
+    table = ImpairedCsv(columns, impairments) if impairments else None
+    text = io.StringIO()
+    writer = csv.writer(text)
+    writer.writerow(columns if table is None else table.header)
+
+    def write(tick) -> None:
+        row = rows.row(tick.sample, tick.actuators)
+        writer.writerow(row if table is None else table.row(row, impairments.period(tick)))
+
+    run_scenario(params, parse_scenario(scenario), write)
+    reader = csv.reader(io.StringIO(text.getvalue()))
+    header = next(reader)
+    return header, [dict(zip(header, map(float, cells), strict=True)) for cells in reader]
+
+
+def column(rows, name: str) -> list[float]:
+    return [row[name] for row in rows]
+
+
+def test_a_bias_is_added_exactly_and_the_truth_follows_its_column():
+    header, rows = csv_rows(impaired("speed", "joint_states", field="velocity",
+                                     joint="base_shaft", bias=0.2))
+    assert header[:4] == ["time", "base_speed", "base_speed.truth", "follower_speed"]
+    assert len(rows) == PERIODS
+    for row in rows:
+        assert row["base_speed"] == row["base_speed.truth"] + 0.2
+    assert rows[-1]["base_speed.truth"] < 200.0  # the clutch engaged: the truth moves
+
+
+def test_quantisation_rounds_to_its_step_ties_to_even():
+    step = 2.0 * math.pi / 60.0  # 1 rpm
+    _, rows = csv_rows(impaired("speed", "joint_states", field="velocity",
+                                joint="follower_shaft", quantization=step))
+    for row in rows:
+        assert row["follower_speed"] == step * round(row["follower_speed.truth"] / step)
+    assert len(set(column(rows, "follower_speed"))) > 5
+
+
+def test_noise_has_its_standard_deviation_and_no_mean():
+    # The base shaft coasts at 200 rad/s (no force): 10,000 periods of noise around it.
+    _, rows = csv_rows(impaired("speed", "joint_states", field="velocity", joint="base_shaft",
+                                noise_std=0.5, seed=4),
+                       {"duration": 9.999, "initial": {"base_speed": 200.0}})
+    errors = [row["base_speed"] - row["base_speed.truth"] for row in rows]
+    mean = sum(errors) / len(errors)
+    std = math.sqrt(sum((e - mean) ** 2 for e in errors) / (len(errors) - 1))
+    assert len(errors) == 10_000
+    assert abs(std - 0.5) <= 0.03 * 0.5
+    assert abs(mean) <= 3 * 0.5 / math.sqrt(len(errors))
+
+
+def test_a_delayed_and_held_estimate_lags_and_steps_exactly():
+    _, rows = csv_rows(impaired("estimate", "clutch_torque", field="data", hold_periods=10,
+                                delay=0.005))
+    truth, published = column(rows, "clutch_torque.truth"), column(rows, "clutch_torque")
+    for n, value in enumerate(published):
+        # Held at every 10th period's value, and 5 periods late; the queue starts full of
+        # the first sample (period 0).
+        source = max(n - 5, 0)
+        assert value == truth[10 * (source // 10)], n
+    assert column(rows, "clutch_torque.dropped") == [0.0] * PERIODS
+    assert max(truth) > 0.0
+
+
+def test_a_dropped_message_repeats_the_last_published_value_and_is_marked():
+    name, seed, rate = "link", 5, 0.3
+    _, rows = csv_rows(impaired(name, "slip", drop_rate=rate, seed=seed))
+    stream = ImpairmentStream(seed, name)
+    expected_drops = [stream.draw()[1] < rate for _ in range(PERIODS)]
+    assert [bool(row["slip.dropped"]) for row in rows] == expected_drops
+    assert 0.2 * PERIODS < sum(expected_drops) < 0.4 * PERIODS
+    last = None
+    for row in rows:
+        if row["slip.dropped"]:
+            assert row["slip"] == (last if last is not None else row["slip.truth"])
+        else:
+            assert row["slip"] == row["slip.truth"]
+        last = row["slip"]
+
+
+def test_the_temperature_is_impaired_in_celsius_and_shown_in_kelvin():
+    _, rows = csv_rows(impaired("thermo", "temperature", field="temperature", bias=1.5))
+    for row in rows:
+        assert row["temperature"] == pytest.approx(row["temperature.truth"] + 1.5, abs=1e-9)
+
+
+def test_a_field_without_a_column_gets_one_after_the_others():
+    header, rows = csv_rows(impaired("encoder", "joint_states", field="position",
+                                     joint="follower_shaft", bias=0.01))
+    assert header[-2:] == ["follower_angle", "follower_angle.truth"]
+    assert all(row["follower_angle"] == row["follower_angle.truth"] + 0.01 for row in rows)
+
+
+def test_a_driveline_names_its_columns_by_shaft_and_clutch():
+    header, rows = csv_rows({**impaired("sensor", "joint_states", field="velocity",
+                                        joint="output", bias=-0.5),
+                             "impairments.names": ["sensor", "estimate"],
+                             "impairments.estimate.topic": "c1/clutch_torque",
+                             "impairments.estimate.delay": 0.003},
+                            {"duration": 0.2}, base=str(CONFIG / "drivelines" / "dct.yaml"))
+    assert "output.speed.truth" in header and "c1.clutch_torque.truth" in header
+    assert all(row["output.speed"] == row["output.speed.truth"] - 0.5 for row in rows)
+    truth = column(rows, "c1.clutch_torque.truth")
+    assert column(rows, "c1.clutch_torque") == [truth[max(n - 3, 0)] for n in range(len(rows))]
+
+
+def test_a_command_link_delays_and_drops_a_ramp_sent_every_period():
+    # The scenario's ramp goes through the link every period: what the plant applies at
+    # period n is the ramp at n - 4, unless that period's draw dropped it.
+    name, seed, rate, delay = "force_link", 3, 0.2, 4
+    params = load_params(None, impaired(name, "normal_force", delay=delay * 1e-3,
+                                        drop_rate=rate, seed=seed))
+    ramp = {"duration": 0.3, "inputs": {"normal_force": [[0.0, 0.0], [0.3, 3000.0]]}}
+    applied, times_s = {}, []
+
+    def observe(tick) -> None:
+        times_s.append(tick.time_s)
+        for name_, value in tick.commands:
+            if name_ == "normal_force":
+                applied[len(times_s) - 1] = value
+
+    scenario = parse_scenario(ramp)
+    run_scenario(params, scenario, observe)
+    stream = ImpairmentStream(seed, name)
+    dropped = [stream.draw()[1] < rate for _ in range(301)]
+    expected = {n + delay: scenario.inputs_at(times_s[n], {"normal_force": 0.0})["normal_force"]
+                for n in range(301 - delay) if not dropped[n]}
+    assert applied == expected
+    assert 0 < sum(dropped) < 301
+
+
+def test_repeated_runs_are_bit_identical():
+    overrides = {**impaired("speed", "joint_states", field="velocity", joint="base_shaft",
+                            noise_std=0.5, drop_rate=0.1, seed=9)}
+    assert csv_rows(overrides) == csv_rows(overrides)
+
+
+def test_without_impairments_the_csv_is_the_plain_one():
+    header, rows = csv_rows({})
+    assert tuple(header) == csv_columns(load_params(None))
+    assert not any(name.endswith((".truth", ".dropped")) for name in header)
+
+
+def test_the_shipped_realistic_sensors_load_as_the_issue_describes():
+    params = load_params(CONFIG / "impairments" / "realistic_sensors.yaml")
+    by_name = {item.name: item for item in params.impairments.items}
+    speeds = [item for item in by_name.values() if item.field == "velocity"]
+    assert {item.joint for item in speeds} == {"base_shaft", "follower_shaft"}
+    assert all(item.bias == 0.2 and item.noise_std == 0.5
+               and item.quantization == 2.0 * math.pi / 60.0 for item in speeds)
+    torque = next(item for item in by_name.values() if item.topic == "clutch_torque")
+    assert (torque.hold_periods, torque.delay_periods) == (10, 5)
+    link = next(item for item in by_name.values() if item.topic == "normal_force")
+    assert (link.delay_periods, link.drop_rate, link.field) == (2, 0.001, "")
+
+
+@pytest.mark.parametrize(("arguments", "message"), [
+    (["--record", "bag"], "--record: impairments.base_speed_sensor: a run with impairments "
+                          "is not recorded yet"),
+    (["--controller", "clutch_sim.control.closed_loop:engagement_controller"],
+     "impairments.base_speed_sensor impairs joint_states, and a headless controller is not "
+     "given "
+     "impaired states yet"),
+])
+def test_what_impairments_cannot_do_yet_is_refused_in_one_line(tmp_path, arguments, message):
+    scenario = tmp_path / "coast.yaml"
+    scenario.write_text("duration: 0.01\ninitial: {base_speed: 200.0}\n")
+    result = run_cli("simulate", "--params",
+                     str(CONFIG / "impairments" / "realistic_sensors.yaml"), "--scenario",
+                     str(scenario), *arguments, timeout_s=60)
+    assert result.returncode == 2 and len(result.stderr.splitlines()) == 1, result.stderr
+    assert message in result.stderr
