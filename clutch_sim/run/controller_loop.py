@@ -91,12 +91,6 @@ class ControllerInLoop:
             if name not in takes:
                 raise ControllerError(f"controller {reference} commands {name!r}, which this "
                                       f"plant does not take (it takes {', '.join(takes)})")
-        sensed = [item for item in params.impairments.items
-                  if item.topic not in command_defaults(params)]
-        if sensed:
-            raise ControllerError(f"controller {reference}: impairments.{sensed[0].name} "
-                                  f"impairs {sensed[0].topic}, and a headless controller is "
-                                  "not given impaired states yet: impair its commands only")
         for name in scenario.profiles:
             if name in self.command_names:
                 raise ScenarioError(f"{scenario.source}: inputs: {name}: the controller "

@@ -6,8 +6,8 @@ from clutch_sim.config.parameters import Params
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.controller_loop import ControllerInLoop
-from clutch_sim.run.impairment_run import RESET, CommandImpairments
-from clutch_sim.run.impairment_topics import check_impairments
+from clutch_sim.run.impairment_run import RESET, CommandImpairments, StateImpairments, as_received
+from clutch_sim.run.impairment_topics import JOINT_STATES, check_impairments
 from clutch_sim.run.plant_state import PlantStateBuilder
 from clutch_sim.run.scenario import (
     Scenario,
@@ -57,7 +57,8 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
     tick applies the controller's commands from the previous state, with the scenario's
     inputs and events due then, before advancing a period, so they hold over it. A command
     with impairments (docs/impairments.md) is sent every period, whoever gives it, through
-    its link: what the link delivers is applied when it delivers it.
+    its link: what the link delivers is applied when it delivers it; a controller is given
+    the states as impaired (as_received), and none of a period whose joint_states dropped.
     Returns the session at the end of the run; raises PlantStop, after the observers have
     seen the tick that stopped, when the plant cannot go on.
     """
@@ -65,6 +66,7 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
     session.observers.extend(observers)
     if controller is not None:
         state_of = PlantStateBuilder(session.params)
+        sensed = StateImpairments(session.params)  # what the controller is given
     links = CommandImpairments(session.params)  # sent every period, each period's value
     periods = round(scenario.duration_s / session.period_s)
     pending = list(scenario.events)
@@ -95,7 +97,13 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
                 session.receive(name, value)
                 last_sent[name] = value
         if controller is not None:
-            for name, value in controller.commands(state_of.state(tick)):
+            state = state_of.state(tick)
+            if sensed:
+                published = sensed.period(tick)
+                state = as_received(state, published, sensed.truth(published))
+            # A dropped joint_states reaches no controller: none answers it.
+            answered = not sensed or JOINT_STATES not in sensed.dropped_topics
+            for name, value in controller.commands(state) if answered else ():
                 if name in links.names:
                     through_links[name] = value
                 else:

@@ -7,7 +7,7 @@ or another impairment never shifts its values. The plant runs on exact values th
 only the published copy and the received commands are impaired.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from clutch_sim.config.impairments import Impairment
 from clutch_sim.config.joints import shaft_joints
@@ -16,6 +16,7 @@ from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.impairment_effects import CommandLink, MessageLink, ValueChain
 from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.impairment_topics import JOINT_STATES, TEMPERATURE_TOPIC
+from clutch_sim.run.plant_state import CLUTCH_FIELDS, SINGLE_CLUTCH, PlantState, kelvin
 from clutch_sim.run.session import Tick
 from clutch_sim.run.signals import BOOL_TOPICS, KELVIN_AT_ZERO_CELSIUS, signals
 
@@ -53,6 +54,7 @@ class StateImpairments:
         self._links = [(k, item.topic, MessageLink(item), topic_signals(params, item.topic))
                        for k, item in enumerate(items) if item.has_message_effects]
         self._last_sent: dict[str, dict[str, float]] = {}
+        self.dropped_topics: set[str] = set()  # the topics the last period dropped
         self._period = 0
         # The signals with value effects, then every signal whose message is delayed or
         # dropped: those whose published value may differ from the exact one.
@@ -75,17 +77,23 @@ class StateImpairments:
         values = {signal: exact[signal] for signal in self.signals}
         for k, signal, chain in self._chains:
             values[signal] = chain.impair(self._period, tick.time_s, exact[signal], draws[k][0])
-        dropped = set()
+        dropped, self.dropped_topics = set(), set()
         for k, topic, link, names in self._links:
             sent = link.send({name: values[name] for name in names}, draws[k][1])
             if sent is None:
                 dropped.update(names)
+                self.dropped_topics.add(topic)
                 sent = self._last_sent.get(topic, {name: values[name] for name in names})
             self._last_sent[topic] = sent
             values.update(sent)
         self._period += 1
         return {signal: Published(values[signal], exact[signal], signal in dropped)
                 for signal in self.signals}
+
+    def truth(self, published: dict[str, Published]) -> dict[str, float]:
+        """The exact value of each impaired field this period, by impairment name."""
+        return {chain.impairment.name: published[signal].exact
+                for _, signal, chain in self._chains}
 
     def _reset(self, time_s: float) -> None:
         for _, _, chain in self._chains:
@@ -177,6 +185,53 @@ class CommandImpairments:
             if chain is not None:
                 chain.reset(time_s)
             link.reset()
+
+
+# A signal's field of the PlantState classes: a shaft's (a driveline's `<shaft>.<what>`,
+# the single clutch's `base_<what>` and `follower_<what>`) and a spring's.
+SHAFT_STATE_FIELDS = {"angle": "angle_rad", "speed": "speed_rad_s", "effort": "effort_nm"}
+SPRING_STATE_FIELDS = {"torque": "torque_nm", "twist": "twist_rad"}
+SINGLE_SHAFT_ROLES = ("base", "follower")
+
+
+def as_received(state: PlantState, published: dict[str, Published],
+                truth: dict[str, float]) -> PlantState:
+    """`state` with each impaired signal as published (a dropped message's: the last one
+    published) and the impairments' exact values under `truth`, by impairment name."""
+    shafts, clutches, springs = dict(state.shafts), dict(state.clutches), dict(state.springs)
+    shaft_names = list(state.shafts)
+    for signal, sent in published.items():
+        owner, slash, topic = signal.rpartition("/")
+        if slash and owner in springs:
+            springs[owner] = replace(springs[owner], **{SPRING_STATE_FIELDS[topic]: sent.value})
+            continue
+        shaft, what = _shaft_signal(signal, shaft_names)
+        if shaft is not None:
+            shafts[shaft] = replace(shafts[shaft], **{SHAFT_STATE_FIELDS[what]: sent.value})
+            continue
+        clutch = owner if slash else SINGLE_CLUTCH
+        field, value = _clutch_field(topic, sent.value)
+        clutches[clutch] = replace(clutches[clutch], **{field: value})
+    return replace(state, shafts=shafts, clutches=clutches, springs=springs, truth=truth)
+
+
+def _shaft_signal(signal: str, shaft_names: list[str]) -> tuple[str | None, str]:
+    """(the shaft, angle/speed/effort) of a joint_states signal, (None, '') for another."""
+    shaft, dot, what = signal.rpartition(".")
+    if dot and shaft in shaft_names:
+        return shaft, what
+    role, underscore, what = signal.partition("_")
+    if underscore and role in SINGLE_SHAFT_ROLES and what in SHAFT_STATE_FIELDS:
+        return shaft_names[SINGLE_SHAFT_ROLES.index(role)], what
+    return None, ""
+
+
+def _clutch_field(topic: str, value: float) -> tuple[str, object]:
+    """The ClutchState field of a clutch topic's signal and the value as it holds it."""
+    if topic == "temperature_c":
+        return "temperature_k", kelvin(value)
+    field = CLUTCH_FIELDS[topic]
+    return field, bool(value) if topic in BOOL_TOPICS else value
 
 
 # A signal's state topic name -> its CSV column's name where they differ.

@@ -162,6 +162,9 @@ class PlantState(SingleClutchView):
     clutches: Mapping[str, ClutchState]
     springs: Mapping[str, SpringState] = field(default_factory=dict)
     stamp_ns: int = field(kw_only=True)
+    # The exact value of each impaired field, by impairment name (docs/impairments.md); the
+    # values above are as received.
+    truth: Mapping[str, float] = field(default_factory=dict, kw_only=True)
 
 
 @dataclass(frozen=True, eq=False)

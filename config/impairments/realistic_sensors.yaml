@@ -2,7 +2,8 @@
 # from toothed wheels (a 0.2 rad/s bias, 0.5 rad/s of noise, quantised to 1 rpm), a torque
 # estimate updated every 10 ms and 5 ms late, and a 2 ms command link losing 0.1 % of the
 # normal force commands. Everything else is the default clutch (config/cone_clutch.yaml).
-# Headless so far: `clutch-sim simulate --params this --scenario S --csv OUT.csv`.
+# Headless runs only so far (clutch-sim simulate --params this --scenario S --csv OUT.csv);
+# the node refuses impairments until it applies them.
 /**:
   ros__parameters:
     impairments:

@@ -10,6 +10,7 @@ import math
 import pytest
 
 from clutch_sim.config.params_file import load_params
+from clutch_sim.run.controller_loop import ControllerInLoop
 from clutch_sim.run.csv_output import CsvRows, csv_columns
 from clutch_sim.run.headless import run_scenario
 from clutch_sim.run.impairment_run import ImpairedCsv, StateImpairments
@@ -189,19 +190,55 @@ def test_the_shipped_realistic_sensors_load_as_the_issue_describes():
     assert (link.delay_periods, link.drop_rate, link.field) == (2, 0.001, "")
 
 
-@pytest.mark.parametrize(("arguments", "message"), [
-    (["--record", "bag"], "--record: impairments.base_speed_sensor: a run with impairments "
-                          "is not recorded yet"),
-    (["--controller", "clutch_sim.control.closed_loop:engagement_controller"],
-     "impairments.base_speed_sensor impairs joint_states, and a headless controller is not "
-     "given "
-     "impaired states yet"),
-])
-def test_what_impairments_cannot_do_yet_is_refused_in_one_line(tmp_path, arguments, message):
+def test_a_run_with_impairments_is_not_recorded_yet(tmp_path):
     scenario = tmp_path / "coast.yaml"
     scenario.write_text("duration: 0.01\ninitial: {base_speed: 200.0}\n")
     result = run_cli("simulate", "--params",
                      str(CONFIG / "impairments" / "realistic_sensors.yaml"), "--scenario",
-                     str(scenario), *arguments, timeout_s=60)
+                     str(scenario), "--record", "bag", timeout_s=60)
     assert result.returncode == 2 and len(result.stderr.splitlines()) == 1, result.stderr
-    assert message in result.stderr
+    assert ("--record: impairments.base_speed_sensor: a run with impairments is not recorded "
+            "yet") in result.stderr
+    assert not (tmp_path / "bag").exists()
+
+
+class Recording:
+    """A controller that holds the clutch open and keeps every state it is given."""
+
+    command_names = ("normal_force",)
+
+    def __init__(self):
+        self.states = []
+
+    def commands(self, state):
+        self.states.append(state)
+        return {"normal_force": 0.0}
+
+
+def closed_loop_states(overrides: dict, duration_s: float = 0.2) -> list:
+    params = load_params(None, {"initial.base_speed": 200.0, **overrides})
+    scenario = parse_scenario({"duration": duration_s})
+    controller = Recording()
+    exact = []
+    run_scenario(params, scenario, lambda tick: exact.append(tick.sample),
+                 controller=ControllerInLoop(controller, "test:recording", params, scenario))
+    return controller.states, exact
+
+
+def test_a_headless_controller_is_given_the_states_as_impaired_and_the_truth():
+    states, exact = closed_loop_states(impaired("speed", "joint_states", field="velocity",
+                                                joint="base_shaft", bias=0.25))
+    assert len(states) == len(exact) - 1 == 200  # the last state is not answered
+    for state, sample in zip(states, exact, strict=False):
+        assert state.base_speed_rad_s == sample.base_speed_rad_s + 0.25
+        assert state.truth == {"speed": sample.base_speed_rad_s}
+        assert state.follower_speed_rad_s == sample.follower_speed_rad_s  # not impaired
+
+
+def test_a_dropped_joint_states_reaches_no_controller():
+    name, seed, rate = "bus", 6, 0.25
+    states, _ = closed_loop_states(impaired(name, "joint_states", drop_rate=rate, seed=seed))
+    stream = ImpairmentStream(seed, name)
+    delivered = [n for n in range(200) if not stream.draw()[1] < rate]
+    assert [state.stamp_ns // 1_000_000 for state in states] == delivered
+    assert 100 < len(delivered) < 200
