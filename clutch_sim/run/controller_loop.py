@@ -19,6 +19,7 @@ controller_params)` with the run's nominal parameters and the controller's own s
 import importlib
 import traceback
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Protocol
 
 from clutch_sim.config.parameters import Params
@@ -117,8 +118,9 @@ class ControllerInLoop:
 
 
 def _described(error: Exception) -> str:
-    """'Type: message (file:line)', the line the user's code raised in."""
+    """'Type: message (file:line)', the line the user's code raised in (the file's name
+    alone: a sweep's table must not depend on where a host installed the module)."""
     text = " ".join(str(error).split())
     frames = traceback.extract_tb(error.__traceback__)
-    where = f" ({frames[-1].filename}:{frames[-1].lineno})" if frames else ""
+    where = f" ({Path(frames[-1].filename).name}:{frames[-1].lineno})" if frames else ""
     return f"{type(error).__name__}{': ' + text if text else ''}{where}"

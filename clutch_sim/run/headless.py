@@ -87,8 +87,9 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
         time_s = session.next_tick_time_s() if controller is None else session.time_s
         for event in pop_due_events(pending, time_s, session.period_s):
             session.request(Event(event.action))
-            if event.action == RESET:
+            if event.action == RESET:  # the plant is back on its defaults: send again
                 links.reset(time_s)
+                last_sent = {} if controller is None else dict(defaults)
         through_links = {}
         for name, value in scenario.inputs_at(time_s, defaults).items():
             if name in links.names:
@@ -100,7 +101,8 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
             state = state_of.state(tick)
             if sensed:
                 published = sensed.period(tick)
-                state = as_received(state, published, sensed.truth(published))
+                state = as_received(state, published, sensed.truth(published),
+                                    sensed.stamps_ns.get(JOINT_STATES))
             # A dropped joint_states reaches no controller: none answers it.
             answered = not sensed or JOINT_STATES not in sensed.dropped_topics
             for name, value in controller.commands(state) if answered else ():

@@ -19,10 +19,12 @@ from clutch_sim.run.impairment_topics import JOINT_STATES, TEMPERATURE_TOPIC
 from clutch_sim.run.plant_state import CLUTCH_FIELDS, SINGLE_CLUTCH, PlantState, kelvin
 from clutch_sim.run.session import Tick
 from clutch_sim.run.signals import BOOL_TOPICS, KELVIN_AT_ZERO_CELSIUS, signals
+from clutch_sim.sim_time import to_ns, to_s
 
 # A JointState field -> the signal suffix of a shaft's value (signals(): `<shaft>.speed`).
 JOINT_FIELD_SIGNALS = {"position": "angle", "velocity": "speed", "effort": "effort"}
 RESET = "reset"
+STAMP = "stamp"  # a queued message's stamp, beside its signals
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,7 @@ class StateImpairments:
                        for k, item in enumerate(items) if item.has_message_effects]
         self._last_sent: dict[str, dict[str, float]] = {}
         self.dropped_topics: set[str] = set()  # the topics the last period dropped
+        self.stamps_ns: dict[str, int] = {}  # the stamp each delayed topic published last
         self._period = 0
         # The signals with value effects, then every signal whose message is delayed or
         # dropped: those whose published value may differ from the exact one.
@@ -78,14 +81,18 @@ class StateImpairments:
         for k, signal, chain in self._chains:
             values[signal] = chain.impair(self._period, tick.time_s, exact[signal], draws[k][0])
         dropped, self.dropped_topics = set(), set()
+        stamp_ns = to_ns(tick.time_s)
         for k, topic, link, names in self._links:
-            sent = link.send({name: values[name] for name in names}, draws[k][1])
+            # A delayed message keeps its sample's stamp.
+            message = {STAMP: stamp_ns, **{name: values[name] for name in names}}
+            sent = link.send(message, draws[k][1])
             if sent is None:
                 dropped.update(names)
                 self.dropped_topics.add(topic)
-                sent = self._last_sent.get(topic, {name: values[name] for name in names})
+                sent = self._last_sent.get(topic, message)
             self._last_sent[topic] = sent
-            values.update(sent)
+            self.stamps_ns[topic] = sent[STAMP]
+            values.update({name: sent[name] for name in names})
         self._period += 1
         return {signal: Published(values[signal], exact[signal], signal in dropped)
                 for signal in self.signals}
@@ -101,6 +108,7 @@ class StateImpairments:
         for _, topic, link, _ in self._links:
             link.reset()
             self._last_sent.pop(topic, None)
+            self.stamps_ns.pop(topic, None)
 
 
 def published_values(tick: Tick, names: dict) -> dict[str, float]:
@@ -194,10 +202,14 @@ SPRING_STATE_FIELDS = {"torque": "torque_nm", "twist": "twist_rad"}
 SINGLE_SHAFT_ROLES = ("base", "follower")
 
 
-def as_received(state: PlantState, published: dict[str, Published],
-                truth: dict[str, float]) -> PlantState:
+def as_received(state: PlantState, published: dict[str, Published], truth: dict[str, float],
+                joint_states_stamp_ns: int | None = None) -> PlantState:
     """`state` with each impaired signal as published (a dropped message's: the last one
-    published) and the impairments' exact values under `truth`, by impairment name."""
+    published), the impairments' exact values under `truth`, by impairment name, and with a
+    delayed joint_states its sample's stamp (a state's time is its joint_states')."""
+    if joint_states_stamp_ns is not None:
+        state = replace(state, time_s=to_s(joint_states_stamp_ns),
+                        stamp_ns=joint_states_stamp_ns)
     shafts, clutches, springs = dict(state.shafts), dict(state.clutches), dict(state.springs)
     shaft_names = list(state.shafts)
     for signal, sent in published.items():

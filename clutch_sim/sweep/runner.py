@@ -8,7 +8,7 @@ from pathlib import Path
 
 from clutch_sim.config.parameters import ParameterError, Params
 from clutch_sim.model.stop import PlantStop
-from clutch_sim.run.controller_loop import ControllerInLoop, make_controller
+from clutch_sim.run.controller_loop import ControllerError, ControllerInLoop, make_controller
 from clutch_sim.run.headless import run_scenario, scenario_params
 from clutch_sim.run.scenario import Scenario, ScenarioError
 from clutch_sim.run.session import Tick
@@ -65,16 +65,20 @@ def run_one(spec: SweepSpec, index: int, bag_path: str | Path | None = None, *,
     metrics = RunMetrics(params, spec.metrics)
     observers = [metrics, _deadline(spec.timeout_s)]
     recorder = None
+    if bag_path is not None:
+        try:
+            run_params = scenario_params(params, scenario)
+        except Exception as error:  # the run's values break the scenario's rules
+            return RunResult(index, values, failure=_reason(error))
+        # A bag that cannot be written is the caller's trouble (BagError, OSError), not
+        # the run's: it is not a row's failure.
+        recorder = start_recorder(Path(bag_path), run_params, scenario, controller is not None)
+        observers.insert(0, recorder.headless_observer())
     try:
-        if bag_path is not None:
-            recorder = start_recorder(Path(bag_path), scenario_params(params, scenario),
-                                      scenario, controller is not None)
-            observers.insert(0, recorder.headless_observer())
         run_scenario(params, scenario, *observers, controller=controller)
         return RunResult(index, values, metrics.values(stopped=False))
     except PlantStop as stop:
-        return RunResult(index, values, metrics.values(stopped=True),
-                         failure=f"plant stopped: {stop}")
+        return RunResult(index, values, metrics.values(stopped=True), failure=str(stop))
     except RunTimeout:
         return RunResult(index, values, failure=timeout_failure(spec.timeout_s))
     except Exception as error:  # the controller raising, a scenario the values break
@@ -114,8 +118,9 @@ def _deadline(timeout_s: float) -> Callable[[Tick], None]:
 
 
 def _reason(error: Exception) -> str:
-    """One line: a ParameterError or ScenarioError says it all, anything else with its type."""
+    """One line: a ParameterError, ScenarioError or ControllerError says it all, anything
+    else with its type."""
     text = " ".join(str(error).split())
-    if isinstance(error, (ParameterError, ScenarioError)):
+    if isinstance(error, (ParameterError, ScenarioError, ControllerError)):
         return text
     return f"{type(error).__name__}: {text}" if text else type(error).__name__

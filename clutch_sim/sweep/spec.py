@@ -4,6 +4,8 @@ Every refusal is a ConfigFileError or a ParameterError whose message names the s
 the culprit (a `vary` entry, a metric, a key), so the CLI reports it in one line."""
 
 import dataclasses
+import hashlib
+import importlib.util
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,7 +24,10 @@ METRICS = ("lock_time", "heat", "peak_temperature", "max_slip", "peak_torque_rat
            "final_speeds", "stopped")
 KEEP = ("none", "failed", "all")
 SPEC_KEYS = ("params", "scenario", "controller", "controller_params", "runs", "seed",
-             "timeout", "vary", "metrics", "keep")
+             "timeout", "vary", "metrics", "keep", "inputs")
+# `inputs` is written by the resolution (DIR/spec.yaml): the sha256 of each file a run
+# depends on, so --resume and sweep-rerun refuse a sweep whose files changed since.
+INPUTS = ("params", "scenario", "controller")
 DEFAULT_TIMEOUT_S = 60.0
 # A truncated normal draws again until a value falls within [min, max]: at least this share
 # of its draws must, or a sample could take a hundred draws or more.
@@ -122,15 +127,16 @@ class SweepSpec:
     vary: dict = field(default_factory=dict)
     metrics: tuple[str, ...] = METRICS
     keep: str = "none"
+    inputs: dict = field(default_factory=dict)  # INPUTS -> the file's sha256 (None: none)
 
     def to_yaml(self) -> dict:
-        """The spec as resolved: every key explicit, paths absolute."""
+        """The spec as resolved: every key explicit, paths absolute, the inputs' digests."""
         return {"params": None if self.params_path is None else str(self.params_path),
                 "scenario": str(self.scenario_path), "controller": self.controller or None,
                 "controller_params": dict(self.controller_params), "runs": self.runs,
                 "seed": self.seed, "timeout": self.timeout_s,
                 "vary": {name: dist.to_yaml() for name, dist in self.vary.items()},
-                "metrics": list(self.metrics), "keep": self.keep}
+                "metrics": list(self.metrics), "keep": self.keep, "inputs": dict(self.inputs)}
 
 
 def load_spec(path: str | Path) -> SweepSpec:
@@ -161,15 +167,45 @@ def load_spec(path: str | Path) -> SweepSpec:
         timeout_s=_timeout(document.get("timeout", DEFAULT_TIMEOUT_S), source),
         vary=_vary(document.get("vary") or {}, source),
         metrics=_metrics(document.get("metrics", list(METRICS)), source),
-        keep=_keep(document.get("keep", "none"), source))
+        keep=_keep(document.get("keep", "none"), source),
+        inputs=_input_digests(params_path, scenario_path, controller))
+    _check_inputs_unchanged(document.get("inputs"), spec.inputs, source)
     check_names(spec, nominal, scenario, source)
     scenario_params(nominal, scenario)  # the scenario against the plant, before any run
+    if spec.keep != "none" and nominal.impairments:
+        raise ConfigFileError(f"{source}: keep: {spec.keep}: impairments."
+                              f"{nominal.impairments.items[0].name}: a run with impairments is "
+                              "not recorded yet (its bag would hold the exact states)")
     if controller:
         # Refused here, not in every run: a controller that cannot load, does not fit the
         # plant or commands an input the scenario gives.
         ControllerInLoop(make_controller(controller, nominal, controller_params), controller,
                          nominal, scenario)
     return spec
+
+
+def _input_digests(params_path, scenario_path: Path, controller: str) -> dict:
+    """The sha256 of the parameters file, the scenario and the controller's module source
+    (None where there is none: the defaults, no controller, a module without a file)."""
+    module = importlib.util.find_spec(controller.partition(":")[0]) if controller else None
+    files = {"params": params_path, "scenario": scenario_path,
+             "controller": module.origin if module is not None else None}
+    return {key: None if path is None or not Path(path).is_file()
+            else hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            for key, path in files.items()}
+
+
+def _check_inputs_unchanged(recorded: object, now: dict, source: str) -> None:
+    """A resolved spec's recorded digests against the files as they are now."""
+    if recorded is None:
+        return
+    if not isinstance(recorded, dict) or set(recorded) != set(INPUTS):
+        raise ConfigFileError(f"{source}: inputs: must map {', '.join(INPUTS)} to digests "
+                              "(clutch-sim sweep writes it)")
+    for key in INPUTS:
+        if recorded[key] != now[key]:
+            raise ConfigFileError(f"{source}: inputs: the {key} file changed since the sweep "
+                                  "began: its runs would not be the table's")
 
 
 def _file(base: Path, value: object, source: str, key: str) -> Path:
@@ -242,7 +278,7 @@ def distribution(entry: object, where: str):
     or {grid: [..]}."""
     if not isinstance(entry, dict) or len(entry) != 1:
         raise ConfigFileError(f"{where}: must be one of {{uniform: [a, b]}}, {{normal: {{mean, "
-                              "std, min, max}}}, {choice: [...]}, {grid: [...]}")
+                              "std, min, max}}, {choice: [...]}, {grid: [...]}")
     (kind, value), = entry.items()
     if kind == "uniform":
         if not (isinstance(value, list) and len(value) == 2 and all(map(_is_number, value))

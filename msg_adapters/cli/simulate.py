@@ -54,6 +54,10 @@ def run(args: argparse.Namespace) -> int:
     params = load_params(params_file(args.params, scenario))
     run_params = scenario_params(params, scenario)  # a bad scenario: refused before any file
     controller = closed_loop(args, params, scenario)
+    if args.record and run_params.impairments:  # before any file
+        raise ConfigFileError(f"--record: impairments.{run_params.impairments.items[0].name}: "
+                              "a run with impairments is not recorded yet (its bag would hold "
+                              "the exact states): use --csv, which has both")
     driveline = run_params.driveline
     summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(driveline)
     observers = [lambda tick: summary.add(tick.sample)]
@@ -61,10 +65,6 @@ def run(args: argparse.Namespace) -> int:
     if csv_sink:
         observers.append(csv_sink)
     recorder = None
-    if args.record and run_params.impairments:
-        raise ConfigFileError(f"--record: impairments.{run_params.impairments.items[0].name}: "
-                              "a run with impairments is not recorded yet (its bag would hold "
-                              "the exact states): use --csv, which has both")
     if args.record:
         recorder = start_recorder(args, run_params, scenario, closed=controller is not None)
         observers.append(recorder.headless_observer())

@@ -9,6 +9,7 @@ from types import SimpleNamespace
 
 import yaml
 
+from clutch_sim.bag.metadata import METADATA_FILE_NAME
 from clutch_sim.config.params_file import ConfigFileError
 from clutch_sim.sweep.pool import run_in_pool
 from clutch_sim.sweep.runner import RunResult, run_one
@@ -43,6 +44,7 @@ def _positive_int(text: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec)  # the whole spec is checked before anything is written
+    run_on_cluster = cluster_engine(spec, args)  # and the engine, before DIR exists
     out = Path(args.out)
     prepare_directory(out, spec, args.resume)
     nominal, scenario = spec.nominal, spec.scenario
@@ -62,12 +64,15 @@ def run(args: argparse.Namespace) -> int:
                 bar.advance_to(len(table.rows) * scenario.duration_s)
                 interrupt.observe(None)  # Ctrl-C: stop here, between runs
 
-            run_runs(spec, todo, args, on_result, task)
+            if run_on_cluster is not None:
+                run_on_cluster(spec, todo, args.scheduler, on_result)
+            else:
+                run_in_pool(spec, todo, args.workers, on_result, task)
     except KeyboardInterrupt:
-        table.finish()
         raise KeyboardInterrupt(f"{out / RESULTS_FILE} holds {len(table.rows)} of {count} "
                                 "runs; --resume completes it") from None
-    table.finish()
+    finally:
+        table.finish()  # sorted, whatever stopped the sweep
     failed = [index for index, cells in sorted(table.rows.items()) if cells[-1]]
     if spec.keep == "failed":
         keep_failed_bags(spec, failed, out / BAGS_DIR, args)
@@ -85,6 +90,7 @@ def prepare_directory(out: Path, spec: SweepSpec, resume: bool) -> None:
     if out.exists() and not resume:
         raise ConfigFileError(f"--out {out}: exists (--resume completes the sweep in it)")
     if resume and spec_path.exists() and spec_path.read_text(encoding="utf-8") != resolved:
+        load_spec(spec_path)  # the same spec, but a file it names has changed: say which
         raise ConfigFileError(f"--resume: {spec_path} is another sweep's spec")
     if resume and not spec_path.exists() and out.exists() and any(out.iterdir()):
         raise ConfigFileError(f"--resume: {out} holds no {SPEC_FILE}: not a sweep's directory")
@@ -92,20 +98,20 @@ def prepare_directory(out: Path, spec: SweepSpec, resume: bool) -> None:
     spec_path.write_text(resolved, encoding="utf-8")
 
 
-def run_runs(spec: SweepSpec, indices: list[int], args: argparse.Namespace, on_result,
-             task) -> None:
-    if args.scheduler:
-        if task is not run_one:
-            raise ConfigFileError("--scheduler: keep: all records on this machine only "
-                                  "(keep: none or failed)")
-        try:
-            from clutch_sim.sweep.dask_engine import run_on_cluster
-        except ImportError as error:
-            raise ConfigFileError(f"--scheduler: the Dask engine cannot load ({error}); "
-                                  "pip install .[cluster]") from None
-        run_on_cluster(spec, indices, args.scheduler, on_result)
-    else:
-        run_in_pool(spec, indices, args.workers, on_result, task)
+def cluster_engine(spec: SweepSpec, args: argparse.Namespace):
+    """The Dask engine's run_on_cluster with --scheduler (None: the pool), refused before
+    anything is written when it cannot run this sweep."""
+    if not args.scheduler:
+        return None
+    if spec.keep == "all":
+        raise ConfigFileError("--scheduler: keep: all records on this machine only "
+                              "(keep: none or failed)")
+    try:
+        from clutch_sim.sweep.dask_engine import run_on_cluster
+    except ImportError as error:
+        raise ConfigFileError(f"--scheduler: the Dask engine cannot load ({error}); "
+                              "pip install .[cluster]") from None
+    return run_on_cluster
 
 
 def keep_failed_bags(spec: SweepSpec, failed: list[int], bags_dir: Path,
@@ -113,7 +119,9 @@ def keep_failed_bags(spec: SweepSpec, failed: list[int], bags_dir: Path,
     """Record the failed runs again, in the pool (a run that killed its worker does so
     again): runs are deterministic, so each bag is the run of its row. Cheaper than
     recording every run to keep a few."""
-    missing = [index for index in failed if not (bags_dir / str(index)).exists()]
+    # A bag without its metadata.yaml was cut short (its recording killed): record it again.
+    missing = [index for index in failed
+               if not (bags_dir / str(index) / METADATA_FILE_NAME).exists()]
     if missing:
         task = functools.partial(recorded_run, bags_dir=bags_dir)
         run_in_pool(spec, missing, args.workers, lambda _result: None, task)

@@ -16,6 +16,7 @@ from clutch_sim.run.headless import run_scenario
 from clutch_sim.run.impairment_run import ImpairedCsv, StateImpairments
 from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.scenario import parse_scenario
+from clutch_sim.sim_time import to_s
 from support import CONFIG, run_cli
 
 ENGAGEMENT = {"duration": 0.5, "initial": {"base_speed": 200.0},
@@ -242,3 +243,25 @@ def test_a_dropped_joint_states_reaches_no_controller():
     delivered = [n for n in range(200) if not stream.draw()[1] < rate]
     assert [state.stamp_ns // 1_000_000 for state in states] == delivered
     assert 100 < len(delivered) < 200
+
+
+def test_a_delayed_joint_states_reaches_the_controller_with_its_samples_stamp():
+    states, exact = closed_loop_states(impaired("bus", "joint_states", delay=0.003))
+    for n, state in enumerate(states):
+        source = max(n - 3, 0)  # the queue starts full of the first sample
+        assert state.stamp_ns == source * 1_000_000 and state.time_s == to_s(state.stamp_ns)
+        assert state.base_speed_rad_s == exact[source].base_speed_rad_s
+        assert state.clutch.slip_rad_s == exact[n].slip_rad_s  # slip is its own topic
+
+
+def test_after_a_reset_the_scenarios_inputs_apply_again():
+    # The reset puts the plant back on its defaults: a constant input is sent again, with
+    # or without a link on it.
+    scenario = {"duration": 0.2, "initial": {"base_speed": 200.0},
+                "inputs": {"normal_force": [[0.0, 500.0]]},
+                "events": [{"time": 0.1, "action": "reset"}]}
+    for overrides in ({}, impaired("link", "normal_force", drop_rate=1e-12)):
+        _, rows = csv_rows(overrides, scenario)
+        after = [row for row in rows if row["time"] > 0.1 + 1e-9]
+        assert after and all(row["normal_force"] == 500.0 for row in after), overrides
+        assert after[-1]["base_speed"] < after[0]["base_speed"] < 200.0  # it brakes again

@@ -8,6 +8,7 @@ import textwrap
 import pytest
 import yaml
 
+from clutch_sim.bag import BagError
 from clutch_sim.sweep.pool import run_in_pool
 from clutch_sim.sweep.runner import RunResult, run_one
 from clutch_sim.sweep.sampling import run_count
@@ -142,7 +143,7 @@ def test_a_plant_stop_is_a_failed_row_with_the_metrics_up_to_it(tmp_path):
     spec = sweep_spec(tmp_path, {"limits.max_temperature": {"grid": [310.0, 5000.0]},
                                  "plant.follower_inertia": {"grid": [0.2]}})
     stopped, finished = run_one(spec, 0), run_one(spec, 1)
-    assert stopped.failure.startswith("plant stopped: ")
+    assert stopped.failure.startswith("plant stopped at t = 0.0")
     assert "temperature" in stopped.failure
     assert stopped.metrics["stopped"] is True
     assert stopped.metrics["peak_temperature"] > NOMINAL["thermal"]["initial_temperature"]
@@ -166,7 +167,7 @@ def test_a_controller_raising_fails_its_run_with_its_message(tmp_path, controlle
                       scenario="duration: 0.1\ninitial: {base_speed: 200.0}\n",
                       controller=controllers, controller_params={"mode": "raise", "at_s": 0.0})
     result = run_one(spec, 0)
-    assert result.failure.startswith(f"ControllerError: controller {controllers} raised at "
+    assert result.failure.startswith(f"controller {controllers} raised at "
                                      "t = 0.05 s: RuntimeError: the test controller gives up")
     assert "\n" not in result.failure
 
@@ -213,3 +214,15 @@ def test_a_table_resumed_after_a_kill_stays_readable_if_killed_again(tmp_path):
     table.finish()
     assert path.read_text() == ("index,x,failure\n0,0.25,\n1,0.125,\n2,0.5,\n"
                                 "3,1.0,plant stopped: hot\n")
+
+
+def test_a_bag_that_cannot_be_written_is_the_callers_error_not_the_runs(tmp_path):
+    # The run itself is fine: its row must not say otherwise, and the caller (sweep-rerun,
+    # keep: all) reports the bag.
+    spec = sweep_spec(tmp_path, {"plant.follower_inertia": {"grid": [0.2]}})
+
+    def refusing_recorder(bag_path, run_params, scenario, closed):
+        raise BagError(f"bag directory {bag_path} already exists")
+
+    with pytest.raises(BagError, match="already exists"):
+        run_one(spec, 0, tmp_path / "bag", start_recorder=refusing_recorder)

@@ -10,7 +10,7 @@ from clutch_sim.config.params_file import ConfigFileError
 from clutch_sim.run.controller_loop import ControllerError
 from clutch_sim.sweep.sampling import run_count, run_values
 from clutch_sim.sweep.spec import Grid, Normal, load_spec
-from support import ROOT
+from support import CONFIG, ROOT
 
 PARAMS = ROOT / "config" / "cone_clutch.yaml"
 EXAMPLE_CONTROLLER = "clutch_sim.control.closed_loop:engagement_controller"
@@ -145,3 +145,29 @@ def test_a_truncated_normal_stays_within_min_and_max(tmp_path):
     assert sum(draws) / len(draws) > 0.2
     assert min(draws) < 0.16 and max(draws) > 0.29
 
+
+
+def test_keeping_bags_of_a_run_with_impairments_is_refused(tmp_path):
+    # A bag of such a run would hold the exact states: not recorded yet (docs/impairments.md).
+    (tmp_path / "scenario.yaml").write_text("duration: 0.1\n")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(yaml.safe_dump({
+        "params": str(CONFIG / "impairments" / "realistic_sensors.yaml"),
+        "scenario": "scenario.yaml", "keep": "failed"}))
+    with pytest.raises(ConfigFileError, match=r"keep: failed: impairments.base_speed_sensor: "
+                                              r"a run with impairments is not recorded yet"):
+        load_spec(spec)
+
+
+def test_a_resolved_spec_refuses_a_file_changed_since_the_sweep_began(tmp_path):
+    spec = load_spec(write_spec(tmp_path, vary={"friction.kinetic_coefficient": {
+        "uniform": [0.25, 0.35]}}))
+    assert set(spec.inputs) == {"params", "scenario", "controller"}
+    assert spec.inputs["controller"] is None and len(spec.inputs["scenario"]) == 64
+    resolved = tmp_path / "resolved.yaml"
+    resolved.write_text(yaml.safe_dump(spec.to_yaml(), sort_keys=False))
+    assert load_spec(resolved) == spec  # unchanged: the same spec
+    (tmp_path / "scenario.yaml").write_text(OPEN_LOOP.replace("1500.0", "900.0"))
+    with pytest.raises(ConfigFileError, match=r"inputs: the scenario file changed since the "
+                                              r"sweep began"):
+        load_spec(resolved)
