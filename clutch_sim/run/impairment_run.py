@@ -65,8 +65,10 @@ class StateImpairments:
         touched = list(self.value_signals)
         touched += [signal for *_, topic_signals_ in self._links for signal in topic_signals_]
         self.signals = tuple(dict.fromkeys(touched))
+        # The signals of a topic that drops messages (a delay alone drops none).
         self.dropping_signals = frozenset(
-            signal for *_, topic_signals_ in self._links for signal in topic_signals_)
+            signal for _, _, link, topic_signals_ in self._links
+            if link.impairment.drop_rate > 0.0 for signal in topic_signals_)
 
     def __bool__(self) -> bool:
         return bool(self._streams)

@@ -87,15 +87,15 @@ def test_noise_has_its_standard_deviation_and_no_mean():
 
 
 def test_a_delayed_and_held_estimate_lags_and_steps_exactly():
-    _, rows = csv_rows(impaired("estimate", "clutch_torque", field="data", hold_periods=10,
-                                delay=0.005))
+    header, rows = csv_rows(impaired("estimate", "clutch_torque", field="data",
+                                     hold_periods=10, delay=0.005))
     truth, published = column(rows, "clutch_torque.truth"), column(rows, "clutch_torque")
     for n, value in enumerate(published):
         # Held at every 10th period's value, and 5 periods late; the queue starts full of
         # the first sample (period 0).
         source = max(n - 5, 0)
         assert value == truth[10 * (source // 10)], n
-    assert column(rows, "clutch_torque.dropped") == [0.0] * PERIODS
+    assert "clutch_torque.dropped" not in header  # a delay alone drops nothing
     assert max(truth) > 0.0
 
 
