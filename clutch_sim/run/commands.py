@@ -63,6 +63,14 @@ def command_refusals(params: Mapping[str, object]) -> dict[str, str]:
     return refusals
 
 
+def accepted_commands(params: Mapping[str, object]) -> dict[str, float]:
+    """The commands the plant takes, in input order, with their defaults: every one of
+    command_defaults but those it refuses whatever their value (command_refusals)."""
+    refused = command_refusals(params)
+    return {name: value for name, value in command_defaults(params).items()
+            if name not in refused}
+
+
 def inputs_factory(params: Mapping[str, object]) -> Callable[[list[float]], tuple]:
     """How the plant takes its inputs: the single clutch's Inputs (the actuator command
     last, if any), a driveline's tuple."""

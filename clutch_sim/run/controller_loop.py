@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Protocol
 
 from clutch_sim.config.parameters import Params
-from clutch_sim.run.commands import command_defaults, command_refusals
+from clutch_sim.run.commands import accepted_commands
 from clutch_sim.run.plant_state import PlantState
 from clutch_sim.run.scenario import Scenario, ScenarioError
 
@@ -86,8 +86,7 @@ class ControllerInLoop:
                  scenario: Scenario):
         self.controller, self.reference = controller, reference
         self.command_names = tuple(controller.command_names)
-        takes = [name for name in command_defaults(params)
-                 if name not in command_refusals(params)]
+        takes = list(accepted_commands(params))
         for name in self.command_names:
             if name not in takes:
                 raise ControllerError(f"controller {reference} commands {name!r}, which this "

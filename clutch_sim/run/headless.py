@@ -4,7 +4,7 @@ import gc
 
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.stop import PlantStop
-from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.commands import accepted_commands, command_defaults
 from clutch_sim.run.controller_loop import ControllerInLoop
 from clutch_sim.run.impairment_run import RESET, CommandImpairments, StateImpairments, as_received
 from clutch_sim.run.impairment_topics import JOINT_STATES, check_impairments
@@ -74,11 +74,12 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
     # its pressure or travel: a scenario giving it was refused above), with their defaults.
     # Closed loop, those the controller commands are its own.
     commanded = () if controller is None else controller.command_names
-    defaults = {name: value for name, value in session.commands.defaults.items()
-                if name not in session.commands.refusals and name not in commanded}
+    defaults = {name: value for name, value in accepted_commands(session.params).items()
+                if name not in commanded}
     # Closed loop the plant starts on the defaults, as a triggered node does: only a
-    # scenario input that departs from its default is sent.
-    last_sent = {} if controller is None else dict(defaults)
+    # scenario input that departs from its default is sent (after a reset too).
+    on_start = {} if controller is None else defaults
+    last_sent = dict(on_start)
     tick = session.tick() if controller is not None else None
     _check_stop(session, tick)
     for _ in range(periods + (1 if controller is None else 0)):
@@ -89,7 +90,7 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
             session.request(Event(event.action))
             if event.action == RESET:  # the plant is back on its defaults: send again
                 links.reset(time_s)
-                last_sent = {} if controller is None else dict(defaults)
+                last_sent = dict(on_start)
         through_links = {}
         for name, value in scenario.inputs_at(time_s, defaults).items():
             if name in links.names:

@@ -18,7 +18,7 @@ from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.impairment_topics import JOINT_STATES, TEMPERATURE_TOPIC
 from clutch_sim.run.plant_state import CLUTCH_FIELDS, SINGLE_CLUTCH, PlantState, kelvin
 from clutch_sim.run.session import Tick
-from clutch_sim.run.signals import BOOL_TOPICS, KELVIN_AT_ZERO_CELSIUS, signals
+from clutch_sim.run.signals import BOOL_TOPICS, signals
 from clutch_sim.sim_time import to_ns, to_s
 
 # A JointState field -> the signal suffix of a shaft's value (signals(): `<shaft>.speed`).
@@ -311,7 +311,7 @@ class ImpairedCsv:
 def _cell(signal: str, value: float) -> str:
     """A published value as the CSV writes its column: temperatures in kelvin, booleans 0/1."""
     if signal.rpartition("/")[2] == "temperature_c":
-        return repr(value + KELVIN_AT_ZERO_CELSIUS)
+        return repr(kelvin(value))
     if signal.rpartition("/")[2] in BOOL_TOPICS:
         return repr(int(value))
     return repr(value)

@@ -4,7 +4,7 @@ set's impairments against its plant: topics, fields and joints by name (issue 25
 from clutch_sim.config.impairments import JOINT_STATE_FIELDS, VALUE_EFFECTS, value_effects
 from clutch_sim.config.joints import shaft_joints
 from clutch_sim.config.values import ParameterError
-from clutch_sim.run.commands import command_defaults, command_refusals
+from clutch_sim.run.commands import accepted_commands
 from clutch_sim.run.recording_names import is_node_role, state_roles
 from clutch_sim.run.signals import BOOL_TOPICS
 
@@ -41,9 +41,7 @@ def impairable_topics(params) -> dict[str, str]:
     (Float64)."""
     states = {role: kind for role, kind in state_topic_types(params).items()
               if not is_node_role(role)}
-    refused = command_refusals(params)
-    return {**states, **{name: FLOAT64 for name in command_defaults(params)
-                         if name not in refused}}
+    return {**states, **dict.fromkeys(accepted_commands(params), FLOAT64)}
 
 
 def check_impairments(params) -> None:

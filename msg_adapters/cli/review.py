@@ -2,11 +2,11 @@
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 from clutch_sim.analysis.recorded_run import RecordedRun, load_run
 from clutch_sim.analysis.review import Review, review
+from msg_adapters.cli.plot_argument import check_plot_argument
 from msg_adapters.cli.progress import ProgressBar
 
 HELP = "summarise a recorded run"
@@ -21,14 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.plot:
-        from clutch_sim.analysis.review_plot import check_image_path  # matplotlib: 0.6 s
-
-        try:
-            check_image_path(args.plot)  # before the bags are read
-        except ValueError as error:
-            print(f"clutch-sim review: error: --plot {error}", file=sys.stderr)
-            return 2
+    check_plot_argument(args.plot)  # before the bags are read
     recorded = load_run(args.bag)
     other_run = load_run(args.compare) if args.compare else None
     result = _reviewed(recorded, args)

@@ -5,8 +5,8 @@ import argparse
 import json
 from pathlib import Path
 
-from clutch_sim.config.params_file import ConfigFileError
 from clutch_sim.sweep.review import review_sweep
+from msg_adapters.cli.plot_argument import check_plot_argument
 
 HELP = "summarise a sweep's table of results"
 
@@ -19,13 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.plot:
-        from clutch_sim.analysis.review_plot import check_image_path  # matplotlib: 0.6 s
-
-        try:
-            check_image_path(args.plot)  # before the table is read
-        except ValueError as error:
-            raise ConfigFileError(f"--plot {error}") from None
+    check_plot_argument(args.plot)  # before the table is read
     result = review_sweep(args.sweep)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2))
