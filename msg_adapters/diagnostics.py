@@ -55,10 +55,24 @@ def _recording_level(recording_error: str, lost_after_chunk: int, periods: int
     return DiagnosticStatus.OK, "ok"
 
 
+def _impairments_status(name: str, impairments: list[tuple[str, int, int]]
+                        ) -> DiagnosticStatus:
+    """WARN throughout an impaired run: what the controller is given is not the plant's
+    exact state. Per message link, the messages it dropped and its queue length."""
+    values = {}
+    for impairment, dropped, queue_length in impairments:
+        values[f"{impairment}.dropped"] = dropped
+        values[f"{impairment}.queue_length"] = queue_length
+    return _status(name, DiagnosticStatus.WARN, "impaired run", values)
+
+
 def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth, mode: str,
                         stopped_reason: str, recording_error: str,
-                        actuators: tuple = ()) -> DiagnosticArray:
-    """`actuators`: each clutch's ActuatorSample (None: ideal), as listed; () for none."""
+                        actuators: tuple = (), impairments: list | None = None
+                        ) -> DiagnosticArray:
+    """`actuators`: each clutch's ActuatorSample (None: ideal), as listed; () for none.
+    `impairments`: in an impaired run, (impairment, messages dropped, queue length) of each
+    message link, state and command (None: not impaired)."""
     node_path = node.get_fully_qualified_name()
     prefix = f"{node_path}: "
     ok, warn = DiagnosticStatus.OK, DiagnosticStatus.WARN
@@ -101,6 +115,8 @@ def diagnostics_message(node, sample, commands: CommandHealth, loop: LoopHealth,
     recording = _status(prefix + "recording", *recording_level, {
                             "overruns_after_chunk_last_window": window.overruns_after_chunk,
                             "overruns_after_chunk": loop.marked_overruns})
-    message = DiagnosticArray(status=[*statuses, inputs, loop_status, recording])
+    impaired = ([] if impairments is None
+                else [_impairments_status(prefix + "impairments", impairments)])
+    message = DiagnosticArray(status=[*statuses, inputs, loop_status, recording, *impaired])
     message.header.stamp = node.get_clock().now().to_msg()
     return message

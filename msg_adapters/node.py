@@ -28,20 +28,29 @@ from clutch_sim.config.parameters import ParameterError, unknown_parameter, vali
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.headless import settle_heap
+from clutch_sim.run.impairment_run import CommandImpairments
+from clutch_sim.run.impairment_topics import check_impairments
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, joint_inputs, read_joint_commands
 from clutch_sim.run.loop_health import LoopHealth
-from clutch_sim.run.recording_names import EVENTS_TOPIC, is_node_role
+from clutch_sim.run.recording_names import (
+    EVENTS_TOPIC,
+    IMPAIRMENTS_DROPPED,
+    impairment_roles,
+    is_node_role,
+)
 from clutch_sim.run.session import Event, Session
 from clutch_sim.sim_time import to_ns
 from msg_adapters.diagnostics import diagnostics_message
 from msg_adapters.lockstep_loop import LockstepLoop
+from msg_adapters.messages.impaired_states import ImpairedStates
 from msg_adapters.messages.state_messages import StateEncoder, publish_order, state_qos, state_types
 from msg_adapters.realtime_loop import RealtimeLoop
-from msg_adapters.recorder import Recorder
+from msg_adapters.recorder import Recorder, command_dropped_notes, sensor_stuck_notes
 from msg_adapters.ros_parameters import (
     current_values,
     declare_all,
     declare_driveline,
+    declare_impairments,
     plain_value,
 )
 from msg_adapters.ros_program import (
@@ -76,8 +85,9 @@ Subscribes (std_msgs/Float64) normal_force, shift_force, drive_torque, load_torq
 Publishes joint_states, clutch_torque, slip, applied_normal_force, power, shift_position,
   locked, engaged, faulted, temperature, /diagnostics; /clock with sim.publish_clock.
 Services (std_srvs/Trigger): ~/step (lockstep), ~/reset, ~/reset_fault, ~/trigger_fault.
-A driveline's or an actuator's parameters add topics of their own. SIGINT or SIGTERM stops
-the node, closing its recording (record.enabled). Reference: docs/node.md."""
+A driveline's or an actuator's parameters add topics of their own; impairments add
+~/impairments/dropped and ~/truth/impairments/<name> (docs/impairments.md). SIGINT or
+SIGTERM stops the node, closing its recording (record.enabled). Reference: docs/node.md."""
 
 
 class ClutchSimNode(Node):
@@ -87,10 +97,12 @@ class ClutchSimNode(Node):
         super().__init__(NODE_NAME, **node_options)
         overrides = {name: p.value for name, p in self._parameter_overrides.items()}
         declare_all(self, overrides)
-        self._driveline_names = declare_driveline(self, overrides)
-        self.params = validate(current_values(self, self._driveline_names, set(overrides)))
+        self.params = validate(current_values(self, declare_driveline(self, overrides),
+                                              set(overrides),
+                                              declare_impairments(self, overrides)))
         self.mode = self.params["sim.mode"]
         self._refuse_unknown_overrides()
+        check_impairments(self.params)  # their topics, fields and joints, by name
         # An initial state outside a table with extrapolation 'error' is refused here, at
         # start, like a bad parameter (TableRangeError), before any bag is created.
         self.session = Session(self.params)
@@ -98,6 +110,8 @@ class ClutchSimNode(Node):
         self.time_offset_ns = 0  # set by start()
         self._state_encoder: StateEncoder | None = None
         self.recorder: Recorder | None = None
+        self._impaired_states: ImpairedStates | None = None  # set by start() if impaired
+        self.command_impairments = CommandImpairments(self.params)
         self._trigger_topic = self._checked_trigger_topic()
         reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         for name in self.session.commands.names:
@@ -119,6 +133,13 @@ class ClutchSimNode(Node):
         if self.params["sim.publish_clock"]:
             self._state_publishers["clock"] = self.create_publisher(ClockMessage, "/clock",
                                                                     self._state_qos)
+        # An impaired run's own topics; the exact values only with impairments.publish_truth.
+        self._impairment_roles = impairment_roles(self.params)
+        for role in self._impairment_roles:
+            if role == IMPAIRMENTS_DROPPED or self.params.impairments.publish_truth:
+                kind = DiagnosticArray if role == IMPAIRMENTS_DROPPED else Float64
+                self._state_publishers[role] = self.create_publisher(kind, f"~/{role}",
+                                                                     self._state_qos)
         self._publish_order = [(role, self._state_publishers[role])
                                for role in publish_order(self._state_publishers)]
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics",
@@ -143,12 +164,24 @@ class ClutchSimNode(Node):
         # loop's first period starts right after) plus the simulated time, so the run lines
         # up with the rest of the system. With /clock, and in lockstep, stamps are the
         # simulated time (docs/node.md: Time).
-        if self.mode == "realtime" and not self.params["sim.publish_clock"]:
+        with_ros_time = self.mode == "realtime" and not self.params["sim.publish_clock"]
+        # The bag first: creating it is the slow part of the start, and the loop's first
+        # period follows the ROS time taken after it.
+        self.recorder = (self._start_recorder(deferred_time=with_ros_time)
+                         if self.params["record.enabled"] else None)
+        if with_ros_time:
             self.time_offset_ns = self.get_clock().now().nanoseconds
+            if self.recorder is not None:
+                self.recorder.start_timeline(self.time_offset_ns)
         self._state_encoder = StateEncoder(self.params, self.get_name(),
                                            with_clock=self.params["sim.publish_clock"],
                                            stamp_offset_ns=self.time_offset_ns)
-        self.recorder = self._start_recorder() if self.params["record.enabled"] else None
+        if self.params.impairments:
+            self._impaired_states = ImpairedStates(self.params, self._state_encoder,
+                                                   self.time_offset_ns)
+        # The exact values are encoded for the bag, and for their topics if published.
+        self._impaired_truth = (self.recorder is not None
+                                or self.params.impairments.publish_truth)
         # A lockstep node publishes only in answer to ~/step, so every message a controller
         # receives belongs to a call it made; a triggered one publishes it for the
         # controller's first command.
@@ -158,10 +191,6 @@ class ClutchSimNode(Node):
         """A parameters file or -p naming no parameter is refused as the validator refuses
         it, not silently ignored (rclpy keeps overrides it was never asked to declare)."""
         for name, parameter in self._parameter_overrides.items():
-            if is_impairment_name(name):  # parsed and checked, applied headless only so far
-                raise ParameterError(name, parameter.value, "the node does not apply "
-                                     "impairments yet (clutch-sim simulate --csv does): remove "
-                                     "the impairments section to run the node")
             if not (self.has_parameter(name) or name.startswith("qos_overrides.")):
                 raise unknown_parameter(name, parameter.value)
 
@@ -194,9 +223,14 @@ class ClutchSimNode(Node):
     def _command_callback(self, name: str):
         triggers = name == self._trigger_topic
 
+        impaired = name in self.command_impairments.names
+
         def on_command(message: Float64) -> None:
-            self.session.receive(name, message.data)  # judged again when the tick applies it
-            self._warn_if_rejected(name, message.data)
+            if impaired:  # through its link: judged when the link delivers it
+                self.command_impairments.receive(name, message.data)
+            else:
+                self.session.receive(name, message.data)  # judged again when applied
+                self._warn_if_rejected(name, message.data)
             if triggers:
                 self.tick(commands_first=True)
         return on_command
@@ -234,15 +268,39 @@ class ClutchSimNode(Node):
         """Advance `periods` publish periods, apply what arrived (before the advance with
         `commands_first`), record, publish once. A stopped plant keeps publishing its last
         finite state, stamped with the time."""
+        notes = self._deliver_commands(periods, commands_first) if self.command_impairments else []
         tick = self.session.tick(periods, commands_first)
         if tick.stop:
             self.get_logger().error(f"{tick.stop}; ~/reset restarts it")
-        states = self._state_encoder.encode(tick.sample, tick.actuator_speeds_m_s, tick.actuators)
+        states = self._state_encoder.encode(tick.sample, tick.actuator_speeds_m_s,
+                                            tick.actuators)
+        if self._impaired_states is not None:
+            impaired = self._impaired_states
+            states = impaired.tick(tick, states, with_truth=self._impaired_truth)
+            notes += sensor_stuck_notes(impaired.stuck_now)
         if publish:  # first: a triggered controller waits for them, the bag can wait
             for role, publisher in self._publish_order:
-                publisher.publish(states[role])  # bytes, as they are
+                if role in states:  # not a topic an impairment dropped this period
+                    publisher.publish(states[role])  # bytes, as they are
         if self.recorder is not None:
-            self.recorder.record_tick(tick, states)
+            self.recorder.record_tick(tick, states, notes)
+
+    def _deliver_commands(self, periods: int, commands_first: bool) -> list[dict]:
+        """End the command links' periods this tick passes (one per period; a triggered
+        tick's, applied before its advance, once) and hand what they deliver to the session;
+        the bag's `command_dropped` notes."""
+        session = self.session
+        if self.mode == "triggered" and not commands_first:
+            return []  # the state a triggered controller answers: no command period
+        # Applied before the advance (triggered), or at each period boundary the tick passes.
+        times_s = [session.time_s] if commands_first else session.boundary_times_s(periods)
+        notes = []
+        for time_s in times_s:
+            for name, value in self.command_impairments.period(time_s):
+                session.receive(name, value)
+                self._warn_if_rejected(name, value)
+            notes += command_dropped_notes(self.command_impairments.dropped)
+        return notes
 
     # Services: requests take effect at the next tick, like commands ----------------------
     def _on_step(self, request, response):
@@ -267,6 +325,7 @@ class ClutchSimNode(Node):
 
     def _on_reset(self, request, response):
         self.session.request(Event("reset"))
+        self.command_impairments.reset(self.session.time_s)  # what waits is discarded
         response.success = True
         response.message = "initial state and no fault from the next tick; time goes on"
         return response
@@ -294,12 +353,17 @@ class ClutchSimNode(Node):
         """Validate the whole set with the changes; refuse with the validator's text."""
         values = {change.name: plain_value(change.value) for change in changes
                   if change.name in PARAMETERS_BY_NAME
-                  or (is_driveline_name(change.name) and change.value is not None)}
+                  or ((is_driveline_name(change.name) or is_impairment_name(change.name))
+                      and change.value is not None)}
         try:
             self.params = self.params.replace(values)
         except ParameterError as error:
             return SetParametersResult(successful=False, reason=str(error))
         self.session.request(Event("parameters", values))
+        if any(is_impairment_name(name) for name in values):  # from the next period on
+            self.command_impairments.update(self.params.impairments)
+            if self._impaired_states is not None:
+                self._impaired_states.impairments.update(self.params.impairments)
         return SetParametersResult(successful=True)
 
     # Diagnostics --------------------------------------------------------------------------
@@ -308,27 +372,40 @@ class ClutchSimNode(Node):
         message = diagnostics_message(self, self.session.last_sample,
                                       self.session.commands.health,
                                       self.loop_health, self.mode, self.stopped_reason,
-                                      recording_error, self.session.last_actuators)
+                                      recording_error, self.session.last_actuators,
+                                      self._impairment_statistics())
         self._diagnostics_publisher.publish(message)
         if self.recorder is not None:
             self.recorder.record_message("diagnostics", message, self.session.time_s)
 
+    def _impairment_statistics(self) -> list[tuple[str, int, int]] | None:
+        """(impairment, dropped, queue length) of each message link; None if not impaired."""
+        if not self.params.impairments:
+            return None
+        state_links = (self._impaired_states.statistics()
+                       if self._impaired_states is not None else [])
+        return state_links + [(link.impairment.name, link.dropped_count, link.queue_length)
+                              for link in self.command_impairments.links]
+
     # Recording ----------------------------------------------------------------------------
-    def _start_recorder(self) -> Recorder:
+    def _start_recorder(self, deferred_time: bool) -> Recorder:
         """A Recorder for every topic this node uses (BagError if it cannot start: the node
-        does not start either)."""
+        does not start either); with `deferred_time`, its time offset is given later
+        (Recorder.start_timeline)."""
         path = self.params["record.path"] or datetime.now().strftime(
             "clutch_sim_%Y_%m_%d-%H_%M_%S")
         topics = {name: self.resolve_topic_name(name)
                   for name in (*self.session.commands.names, JOINT_COMMANDS_TOPIC)}
         topics.update({role: publisher.topic_name
                        for role, publisher in self._state_publishers.items()})
-        topics[EVENTS_TOPIC] = f"{self.get_fully_qualified_name()}/{EVENTS_TOPIC}"
+        node_path = self.get_fully_qualified_name()
+        topics.update({role: f"{node_path}/{role}"
+                       for role in (EVENTS_TOPIC, *self._impairment_roles)})
         topics["diagnostics"] = "/diagnostics"
         extra_types = {"diagnostics": DiagnosticArray, "clock": ClockMessage}
         recorder = Recorder(path, overwrite=self.params["record.overwrite"],
                             topic_names=topics, extra_types=extra_types, params=self.params,
-                            time_offset_ns=self.time_offset_ns,
+                            time_offset_ns=None if deferred_time else 0,
                             state_qos=qos_profile(durability="transient_local",
                                                   depth=self._state_qos.depth),
                             run_info={"source": "node", "mode": self.mode,

@@ -13,6 +13,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import yaml
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
@@ -21,10 +22,13 @@ from clutch_sim import __version__
 from clutch_sim.bag import BagError, BagWriter, qos_profile
 from clutch_sim.config.parameters import Params
 from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.impairment_run import CommandImpairments
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.recording_names import (
+    COMMAND_DROPPED_ACTION,
     COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
+    IMPAIRMENTS_DROPPED,
     METADATA_CLUTCHES,
     METADATA_PARAMETERS,
     METADATA_RUN,
@@ -32,11 +36,15 @@ from clutch_sim.run.recording_names import (
     METADATA_STATISTICS,
     PLANT_STOPPED_ACTION,
     RUN_TIME_OFFSET_NS,
+    SENSOR_STUCK_ACTION,
+    impairment_roles,
+    impairment_truth_roles,
 )
 from clutch_sim.run.session import Tick, TickObserver
 from clutch_sim.sim_time import split_ns, to_ns
 from msg_adapters.messages import cdr
 from msg_adapters.messages.definitions import message_definition, type_description_hash
+from msg_adapters.messages.impaired_states import ImpairedStates
 from msg_adapters.messages.state_messages import StateEncoder, state_types
 
 
@@ -52,22 +60,39 @@ class Recorder:
     def __init__(self, bag_dir: str | Path, *, overwrite: bool, topic_names: dict[str, str],
                  extra_types: dict | None = None, params: Params, run_info: dict[str, str],
                  scenario_document: dict | None = None, frame_id: str = "clutch_sim",
-                 time_offset_ns: int = 0, state_qos: dict | None = None):
+                 time_offset_ns: int | None = 0, state_qos: dict | None = None):
         """`frame_id` is the Temperature frame of headless runs' states (see
         headless_observer). Messages are logged at the simulated time plus `time_offset_ns`
-        (a realtime node's ROS time at start), which the run's metadata keeps. `state_qos`
+        (a realtime node's ROS time at start), which the run's metadata keeps; None: given
+        by `start_timeline()` before the first tick (a realtime node takes its time once
+        the bag, the slow part of its start, is ready, so its stamps are the ticks'). `state_qos`
         (clutch_sim.bag.qos_profile) is what the state topics were offered with, recorded
         for players (default: reliable, volatile, depth 10, as every other topic). Raises
         BagError when the bag cannot be created or its first records written (a bag it
         created is removed again)."""
         self._params, self._frame_id = params, frame_id
         self.time_offset_ns = time_offset_ns
+        self._run_info = run_info
         self.writer = BagWriter(bag_dir, overwrite=overwrite)
         self.error = ""
         self._pending: list[tuple[int, bytes, int, int]] = []  # BagWriter.write_batch's
-        try:
-            self._start(topic_names, extra_types or {}, params, run_info, scenario_document,
+        with self._discarded_on_failure():
+            self._start(topic_names, extra_types or {}, params, scenario_document,
                         state_qos or qos_profile(depth=10))
+            if time_offset_ns is not None:
+                self._add_run_record()
+
+    def start_timeline(self, time_offset_ns: int) -> None:
+        """The offset deferred at construction, and the run's metadata record with it."""
+        self.time_offset_ns = time_offset_ns
+        with self._discarded_on_failure():
+            self._add_run_record()
+
+    @contextlib.contextmanager
+    def _discarded_on_failure(self):
+        """Raise BagError for the bag's first records failing, its directory removed."""
+        try:
+            yield
         except OSError as error:  # e.g. a full disk: said with the bag it is about
             self._discard()
             raise BagError(f"cannot write bag {self.bag_dir}: {error.strerror}") from None
@@ -82,16 +107,17 @@ class Recorder:
             self.writer.close()
         shutil.rmtree(self.bag_dir, ignore_errors=True)
 
-    def _start(self, topic_names, extra_types, params, run_info, scenario_document,
-               state_qos) -> None:
+    def _start(self, topic_names, extra_types, params, scenario_document, state_qos) -> None:
         states = state_types(params)
         types = {**{name: Float64 for name in command_defaults(params)},
                  JOINT_COMMANDS_TOPIC: JointState, **states, EVENTS_TOPIC: String,
-                 **extra_types}
+                 **{role: Float64 for role in impairment_truth_roles(params)},
+                 IMPAIRMENTS_DROPPED: DiagnosticArray, **extra_types}
         self._channels = {}
+        published_as_states = {*states, *impairment_roles(params)}  # with the states' QoS
         for role, topic in topic_names.items():
             kind = type_name(types[role])
-            offered = state_qos if role in states else qos_profile(depth=10)
+            offered = state_qos if role in published_as_states else qos_profile(depth=10)
             self._channels[role] = self.writer.add_topic(
                 topic, kind, message_definition(kind), [offered],
                 type_description_hash=type_description_hash(kind))
@@ -104,17 +130,21 @@ class Recorder:
         if scenario_document is not None:
             self.writer.add_metadata(METADATA_SCENARIO,
                                      {"yaml": yaml.safe_dump(scenario_document, sort_keys=False)})
+
+    def _add_run_record(self) -> None:
         self.writer.add_metadata(METADATA_RUN, {
             "version": __version__, "started_at": datetime.now(UTC).isoformat(),
-            RUN_TIME_OFFSET_NS: str(self.time_offset_ns), **run_info})
+            RUN_TIME_OFFSET_NS: str(self.time_offset_ns), **self._run_info})
 
     @property
     def bag_dir(self) -> Path:
         return self.writer.bag_dir
 
-    def record_tick(self, tick: Tick, states: dict[str, bytes]) -> None:
+    def record_tick(self, tick: Tick, states: dict[str, bytes], notes: list[dict] = ()) -> None:
         """Queue what a tick applied (at its time) and the states it published, `states` as
-        StateEncoder.encode gives them."""
+        StateEncoder.encode gives them (an impaired run's as published, with its own topics:
+        ImpairedStates.period); `notes`: more payloads for the events topic (an impaired
+        run's `sensor_stuck`, `command_dropped`)."""
         if self.error:
             return
         time_ns = self.time_offset_ns + to_ns(tick.time_s)
@@ -125,12 +155,12 @@ class Recorder:
                        **({"clutch": event.clutch} if event.clutch else {})}
             queue.append((channels[EVENTS_TOPIC], cdr.encode_string(json.dumps(payload)),
                           time_ns, time_ns))
-        notes = [{"action": COMMAND_REJECTED_ACTION, "command": name,
-                  **({} if value is None else {"value": repr(value)}), "reason": reason}
-                 for name, value, reason in tick.rejected]
+        outcomes = [{"action": COMMAND_REJECTED_ACTION, "command": name,
+                     **({} if value is None else {"value": repr(value)}), "reason": reason}
+                    for name, value, reason in tick.rejected]
         if tick.stop:
-            notes.append({"action": PLANT_STOPPED_ACTION, "reason": tick.stop})
-        for payload in notes:
+            outcomes.append({"action": PLANT_STOPPED_ACTION, "reason": tick.stop})
+        for payload in (*outcomes, *notes):
             queue.append((channels[EVENTS_TOPIC], cdr.encode_string(json.dumps(payload)),
                           time_ns, time_ns))
         for message in tick.messages:
@@ -151,15 +181,23 @@ class Recorder:
         for role, data in states.items():
             queue.append((channels[role], data, time_ns, time_ns))
 
-    def headless_observer(self) -> TickObserver:
-        """A tick observer for runs without a node: record each tick and write it at once."""
+    def headless_observer(self, links: CommandImpairments | None = None) -> TickObserver:
+        """A tick observer for runs without a node: record each tick and write it at once;
+        an impaired run's as a node records it (its states as published, with their truth;
+        `links`, the run's command impairments, tell each tick's dropped commands)."""
         encoder = StateEncoder(self._params, self._frame_id,
                                with_clock="clock" in self._channels,
                                stamp_offset_ns=self.time_offset_ns)
+        impaired = (ImpairedStates(self._params, encoder, self.time_offset_ns)
+                    if self._params.impairments else None)
 
         def record(tick: Tick) -> None:
-            self.record_tick(tick, encoder.encode(tick.sample, tick.actuator_speeds_m_s,
-                                                  tick.actuators))
+            states = encoder.encode(tick.sample, tick.actuator_speeds_m_s, tick.actuators)
+            notes = command_dropped_notes(links.dropped) if links else []
+            if impaired is not None:
+                states = impaired.tick(tick, states, with_truth=True)
+                notes += sensor_stuck_notes(impaired.stuck_now)
+            self.record_tick(tick, states, notes)
             self.write_pending()
         return record
 
@@ -193,3 +231,13 @@ class Recorder:
             self.writer.close()
         except (BagError, OSError) as error:
             self.error = self.error or f"closing {self.writer.bag_dir} failed: {error}"
+
+
+def command_dropped_notes(impairments: list[str]) -> list[dict]:
+    """The events payloads of the commands the named impairments dropped in a period."""
+    return [{"action": COMMAND_DROPPED_ACTION, "impairment": name} for name in impairments]
+
+
+def sensor_stuck_notes(impairments: list[str]) -> list[dict]:
+    """The events payloads of the named impairments' sensors sticking."""
+    return [{"action": SENSOR_STUCK_ACTION, "impairment": name} for name in impairments]

@@ -12,6 +12,10 @@ from clutch_sim.config.driveline import (
     is_graph_name,
     is_replaced_name,
 )
+from clutch_sim.config.impairments import KEYS as IMPAIRMENT_KEYS
+from clutch_sim.config.impairments import NAMES as IMPAIRMENT_NAMES
+from clutch_sim.config.impairments import PUBLISH_TRUTH, is_impairment_name
+from clutch_sim.config.impairments import SECTION as IMPAIRMENTS
 from clutch_sim.config.joints import (
     EFFORT_COMMAND_JOINTS,
     POSITION_COMMAND_JOINTS,
@@ -105,21 +109,48 @@ def declare_driveline(node, overrides: dict[str, object]) -> list[str]:
     return declared
 
 
+# An impairment's keys fixed at start (its stream and queue are made then), and the section's
+# own; the rest are live.
+_IMPAIRMENT_FIXED = ("topic", "field", "joint", "seed", "delay")
+
+
+def declare_impairments(node, overrides: dict[str, object]) -> list[str]:
+    """Declare the `impairments.*` parameters (docs/impairments.md): those given, and, not
+    given, every other key of each listed impairment, so `ros2 param set` can give a live
+    one (bias, noise_std, quantization, hold_periods, stuck_at, drop_rate). All dynamically
+    typed; names, publish_truth, topic, field, joint, seed and delay read-only. Returns
+    every name declared."""
+    given = [name for name in overrides if is_impairment_name(name)]
+    listed = _names(overrides.get(IMPAIRMENT_NAMES, []))
+    settable = [f"{IMPAIRMENTS}.{name}.{key}" for name in listed for key in IMPAIRMENT_KEYS]
+    declared = given + [name for name in settable if name not in overrides]
+    for name in declared:
+        key = name.rsplit(".", 1)[-1]
+        fixed = name in (IMPAIRMENT_NAMES, PUBLISH_TRUTH) or key in _IMPAIRMENT_FIXED
+        node.declare_parameter(name, overrides.get(name), ParameterDescriptor(
+            name=name, dynamic_typing=True, read_only=fixed,
+            description="impairments section (docs/impairments.md): "
+            + ("read-only while running" if fixed else "takes effect at the next period")))
+    return declared
+
+
 def _names(listed: object) -> list[str]:
     """The names of a driveline list as given (the validator refuses a malformed one)."""
     return [n for n in listed if isinstance(n, str)] if isinstance(listed, list) else []
 
 
-def current_values(node, driveline_names: list[str] = (),
-                   given: set[str] = frozenset()) -> dict[str, object]:
+def current_values(node, driveline_names: list[str] = (), given: set[str] = frozenset(),
+                   impairment_names: list[str] = ()) -> dict[str, object]:
     """The node's parameter values for the validator. With a driveline, the single-clutch
-    parameters it replaces are left out unless `given` (then the validator refuses them)."""
+    parameters it replaces are left out unless `given` (then the validator refuses them).
+    `driveline_names`, `impairment_names`: those sections' names declared (the unset ones
+    are left out: the top-level value or no effect holds)."""
     values = {spec.name: plain_value(node.get_parameter(spec.name).value) for spec in PARAMETERS
               if not (driveline_names and is_replaced_name(spec.name)
                       and spec.name not in given)}
-    for name in driveline_names:
+    for name in (*driveline_names, *impairment_names):
         value = node.get_parameter(name).value
-        if value is not None:  # not set: the top-level value (or the default) holds
+        if value is not None:
             values[name] = plain_value(value)
     return values
 

@@ -3,6 +3,7 @@ id per test, and the project's commands run as real processes with hard timeouts
 
 import fcntl
 import itertools
+import math
 import os
 import pty
 import re
@@ -244,3 +245,20 @@ class TerminalRun:
         self.process.kill()
         self.process.communicate(timeout=10)
         raise AssertionError(f"{what}: {self.shown!r}")
+
+
+# The example engagement controller against a triggered plant: a command applies over the
+# next period (test_engagement_controller.py, test_engagement_impaired.py).
+TRIGGERED_LEAD_S = 0.0005
+
+
+def noisy_settings(params) -> dict:
+    """What the controller is told of the impairments: the measured slip's noise (the two
+    speeds' noise and their quantisation, a uniform error of q^2 / 12 each, independent) and
+    the command link's delay, added to the triggered lead (the command acts that much later)."""
+    items = {item.name: item for item in params.impairments.items}
+    variance = sum(items[name].noise_std ** 2 + items[name].quantization ** 2 / 12.0
+                   for name in ("base_speed_sensor", "follower_speed_sensor"))
+    link_delay_s = items["force_link"].delay_periods / params["sim.publish_rate"]
+    return {"slip_noise_rad_s": math.sqrt(variance),
+            "feedforward_lead_s": TRIGGERED_LEAD_S + link_delay_s}

@@ -2,8 +2,10 @@
 commands and events it applied and the state it published, streamed block by block.
 
 A block is a batch of the bag (clutch_sim.bag.stream) as arrays: one entry per tick (a
-recorded joint_states message), every signal a float64 column, and the few ticks that
-took inputs listed beside. Reviewing or re-simulating an hour costs a few blocks of memory.
+time with any state, truth or event message: a dropped joint_states loses no tick), every
+signal a float64 column, and the few ticks that took inputs listed beside. Reviewing or
+re-simulating an hour costs a few blocks of memory. An impaired run's signals are the
+plant's exact values (clutch_sim.analysis.exact_states), what it published beside.
 """
 
 import json
@@ -14,8 +16,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from clutch_sim.analysis.exact_states import ExactStates, PublishedStates
 from clutch_sim.bag import BagError
-from clutch_sim.bag.columns import decode_columns, decodes
+from clutch_sim.bag.columns import decode_columns, decodes, header_stamps_ns
 from clutch_sim.bag.stream import BagStream, TopicMessages
 from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import ParameterError, Params, validate
@@ -23,6 +26,7 @@ from clutch_sim.model.plant import Sample
 from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, read_joint_commands
 from clutch_sim.run.recording_names import (
+    COMMAND_DROPPED_ACTION,
     COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
     METADATA_PARAMETERS,
@@ -31,6 +35,8 @@ from clutch_sim.run.recording_names import (
     METADATA_STATISTICS,
     PLANT_STOPPED_ACTION,
     RUN_TIME_OFFSET_NS,
+    SENSOR_STUCK_ACTION,
+    impairment_roles,
     run_topic_names,
     state_roles,
 )
@@ -44,7 +50,7 @@ from clutch_sim.run.signals import (
     signal_names,
     spring_roles,
 )
-from clutch_sim.sim_time import to_s
+from clutch_sim.sim_time import to_ns, to_s
 
 DEFAULT_NAMESPACE = "/clutch"
 DEFAULT_NODE = "clutch_sim"
@@ -77,6 +83,7 @@ class TickBlock:
     commands: dict[int, list[tuple[str, object]]] = field(default_factory=dict)
     events: dict[int, list[Event]] = field(default_factory=dict)
     rejected: dict[int, list[str]] = field(default_factory=dict)
+    published: PublishedStates | None = None  # an impaired run's, as published
 
     def __len__(self) -> int:
         return len(self.time_ns)
@@ -124,9 +131,8 @@ class RecordedRun:
         on_chunk = None if progress is None else (
             lambda log_ns: progress(to_s(log_ns - self.time_offset_ns)))
         for batch in self.stream.batches(reader.topics, progress=on_chunk):
-            block = reader.block(batch)
-            if len(block):
-                yield block
+            yield from (block for block in reader.blocks(batch) if len(block))
+        yield from (block for block in reader.finish() if len(block))
 
     def messages(self, topic: str) -> Iterator[tuple[int, object]]:
         """(log_time_ns, decoded message) of one topic, streamed: for the few messages of
@@ -138,6 +144,13 @@ class RecordedRun:
             for time_ns, payload in zip(messages.log_time_ns.tolist(), messages.payloads,
                                         strict=True):
                 yield time_ns, self.stream.decode(topic, payload)
+
+    def topic_names_for(self, params: Params) -> dict[str, str]:
+        """The run's topic names by role, with those other parameters add (another
+        impairment's truth), for a re-simulation recorded with them."""
+        return {**recorded_topic_names(self.info.get("namespace", DEFAULT_NAMESPACE),
+                                       self.info.get("node", DEFAULT_NODE), params),
+                **self.topic_names}
 
     @property
     def ticks(self) -> list[RecordedTick]:
@@ -238,7 +251,7 @@ def load_run(bag_dir: str | Path, *, need_parameters: str = "") -> RecordedRun:
     info = stream.metadata[METADATA_RUN]
     scenario_text = stream.metadata.get(METADATA_SCENARIO, {}).get("yaml")
     namespace = info.get("namespace", DEFAULT_NAMESPACE)
-    names = run_topic_names(namespace, info.get("node", DEFAULT_NODE), params)
+    names = recorded_topic_names(namespace, info.get("node", DEFAULT_NODE), params)
     joint_commands = f"{namespace.rstrip('/')}/{JOINT_COMMANDS_TOPIC}"
     if stream.message_counts.get(joint_commands):  # a node run that took ros2_control commands
         names[JOINT_COMMANDS_TOPIC] = joint_commands
@@ -246,6 +259,14 @@ def load_run(bag_dir: str | Path, *, need_parameters: str = "") -> RecordedRun:
                        yaml.safe_load(scenario_text) if scenario_text else None,
                        stream.metadata.get(METADATA_STATISTICS, {}), names,
                        _missing(stream, names, params))
+
+
+def recorded_topic_names(namespace: str, node_name: str, params: Params) -> dict[str, str]:
+    """run_topic_names with an impaired run's own topics (impairment_roles), as a run
+    records them."""
+    node_path = f"{namespace.rstrip('/')}/{node_name}/"
+    return {**run_topic_names(namespace, node_name, params),
+            **{role: node_path + role for role in impairment_roles(params)}}
 
 
 def _foreign_run(stream: BagStream) -> RecordedRun:
@@ -267,7 +288,8 @@ def _missing(stream: BagStream, names: dict[str, str], params: Params) -> list[s
 
 
 class _BlockReader:
-    """Turns the bag's batches into TickBlocks."""
+    """Turns the bag's batches into TickBlocks: `blocks(batch)` gives those it can finish
+    (an impaired run's delayed topics need later batches), `finish()` the rest."""
 
     def __init__(self, run: RecordedRun):
         self._run = run
@@ -278,25 +300,69 @@ class _BlockReader:
         self._commands = {names[name]: name for name in command_defaults(self._params)}
         self._joint_commands = names.get(JOINT_COMMANDS_TOPIC, "")
         self._events = names[EVENTS_TOPIC]
-        self._joint_states = names[JOINT_STATES]
-        self.topics = [*self._roles, *self._commands, self._events] + (
+        self._exact = (ExactStates(self._params, names, run.stream.topics,
+                                   to_ns(1.0 / self._params["sim.publish_rate"]))
+                       if self._params.impairments else None)
+        impaired = self._exact.topics if self._exact else []
+        # Every message of a tick has its log time: a dropped state leaves the others.
+        self._tick_topics = [*self._roles, self._events, *impaired]
+        self.topics = [*self._roles, *self._commands, self._events, *impaired] + (
             [self._joint_commands] if self._joint_commands else [])
         self._signal_names = signal_names(self._params)
 
-    def block(self, batch: dict[str, TopicMessages]) -> TickBlock:
+    def blocks(self, batch: dict[str, TopicMessages]) -> Iterator[TickBlock]:
         offset_ns = self._run.time_offset_ns
-        joint_states = batch.get(self._joint_states)
-        log_ticks = (np.unique(joint_states.log_time_ns) if joint_states is not None
-                     else np.zeros(0, np.int64))
-        columns, complete = {}, np.ones(len(log_ticks), bool)
+        log_ticks = np.unique(np.concatenate(
+            [np.zeros(0, np.int64)] + [batch[t].log_time_ns for t in self._tick_topics
+                                       if t in batch]))
+        columns, present = {}, {}
         for topic, role in self._roles.items():
-            here, values = _at_ticks(log_ticks, batch.get(topic), self._columns(topic, batch))
-            complete &= here
-            columns[role] = values
-        block = TickBlock(log_ticks - offset_ns, self._signals(columns, len(log_ticks)),
-                          complete)
+            present[role], columns[role] = _at_ticks(log_ticks, batch.get(topic),
+                                                     self._columns(topic, batch))
+        block = TickBlock(log_ticks - offset_ns, {}, np.ones(len(log_ticks), bool))
         self._add_inputs(block, batch, log_ticks)
-        return block
+        if self._exact is None:
+            for here in present.values():
+                block.complete &= here
+            block.signals = self._signals(columns, len(log_ticks))
+            yield block
+            return
+        block.published = self._published(batch, log_ticks, present, columns)
+        delayed = {role: (batch[topic].log_time_ns, self._columns(topic, batch))
+                   for topic, role in self._roles.items()
+                   if role in self._exact.delays_ns and topic in batch}
+        self._exact.add(block, log_ticks, block.published, delayed, block.events)
+        yield from self._finished(final=False)
+
+    def finish(self) -> Iterator[TickBlock]:
+        return self._finished(final=True) if self._exact is not None else iter(())
+
+    def _finished(self, final: bool) -> Iterator[TickBlock]:
+        for block, columns, complete in self._exact.ready(final):
+            block.signals, block.complete = self._signals(columns, len(block)), complete
+            yield block
+
+    def _published(self, batch, log_ticks: np.ndarray, present: dict[str, np.ndarray],
+                   columns: dict[str, dict[str, np.ndarray]]) -> PublishedStates:
+        """What the ticks published (ExactStates rebuilds the exact values from it)."""
+        stamps = {}
+        for topic, role in self._roles.items():
+            messages = batch.get(topic)
+            if messages is not None and self._run.stream.topics[topic] in _STAMPED_TYPES:
+                stamps[role] = np.full(len(log_ticks), -1, np.int64)
+                index, on_tick = _positions(log_ticks, messages.log_time_ns)
+                stamps[role][index[on_tick]] = header_stamps_ns(
+                    messages.rows, messages.payloads)[on_tick]
+        truth = {}
+        for topic, (name, _, _) in self._exact.truth.items():
+            truth[name] = _at_ticks(log_ticks, batch.get(topic), self._columns(topic, batch)
+                                    )[1].get("data", np.full(len(log_ticks), np.nan))
+        dropped = {}
+        messages = batch.get(self._exact.dropped_topic)
+        if messages is not None:
+            ticks = _tick_indices(log_ticks, messages.log_time_ns, self._run)
+            dropped = dict(zip(ticks, messages.payloads, strict=True))
+        return PublishedStates(present, columns, stamps, truth, dropped)
 
     def _columns(self, topic: str, batch) -> dict[str, np.ndarray]:
         messages = batch.get(topic)
@@ -373,13 +439,19 @@ class _BlockReader:
         ticks = _tick_indices(log_ticks, messages.log_time_ns, self._run)
         for tick, payload in zip(ticks, messages.payloads, strict=True):
             event = json.loads(self._run.stream.decode(self._events, payload).data)
-            if event["action"] == PLANT_STOPPED_ACTION:
-                continue  # what the plant did, not a request: re-simulation stops by itself
+            if event["action"] in (PLANT_STOPPED_ACTION, SENSOR_STUCK_ACTION,
+                                   COMMAND_DROPPED_ACTION):
+                # What the plant or an impairment did, not a request: re-simulation stops
+                # and sticks by itself, and the commands are recorded as applied.
+                continue
             if event["action"] == COMMAND_REJECTED_ACTION:
                 block.rejected.setdefault(tick, []).append(event["command"])
                 continue  # a rejected command changed nothing
             block.events.setdefault(tick, []).append(
                 Event(event["action"], event.get("changes", {}), event.get("clutch", "")))
+
+
+_STAMPED_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/msg/Temperature")
 
 
 def _at_ticks(log_ticks: np.ndarray, messages: TopicMessages | None,
@@ -390,12 +462,18 @@ def _at_ticks(log_ticks: np.ndarray, messages: TopicMessages | None,
     at_ticks = {name: np.full(len(log_ticks), np.nan) for name in columns}
     if messages is None or not len(log_ticks):
         return here, at_ticks
-    index = np.minimum(np.searchsorted(log_ticks, messages.log_time_ns), len(log_ticks) - 1)
-    on_tick = log_ticks[index] == messages.log_time_ns
+    index, on_tick = _positions(log_ticks, messages.log_time_ns)
     here[index[on_tick]] = True
     for name, values in columns.items():
         at_ticks[name][index[on_tick]] = values[on_tick]
     return here, at_ticks
+
+
+def _positions(log_ticks: np.ndarray, log_time_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tick index of each log time (of some tick, `log_ticks` not empty), and whether
+    it is that tick's."""
+    index = np.minimum(np.searchsorted(log_ticks, log_time_ns), len(log_ticks) - 1)
+    return index, log_ticks[index] == log_time_ns
 
 
 def _tick_indices(log_ticks: np.ndarray, log_time_ns: np.ndarray, run: RecordedRun) -> list[int]:

@@ -126,3 +126,16 @@ def _values(type_name: str, rows: np.ndarray, offset: int) -> np.ndarray:
     if type_name == "std_msgs/msg/Bool":
         return (rows[:, offset] != 0).astype(np.float64)
     return rows[:, offset:offset + 8].copy().view("<f8").ravel()
+
+
+def header_stamps_ns(rows: np.ndarray | None, payloads: list[bytes]) -> np.ndarray:
+    """The header stamp (int32 s, uint32 ns after the 4-byte encapsulation header) of each
+    little-endian CDR message with a std_msgs/Header first (JointState, Temperature), ns."""
+    if rows is not None:
+        stamps = rows[:, _HEADER_SIZE:_HEADER_SIZE + _STAMP_SIZE].copy()
+    else:
+        stamps = np.frombuffer(b"".join(p[_HEADER_SIZE:_HEADER_SIZE + _STAMP_SIZE]
+                                        for p in payloads), np.uint8).reshape(-1, _STAMP_SIZE)
+    seconds = stamps[:, :4].copy().view("<i4").ravel().astype(np.int64)
+    nanoseconds = stamps[:, 4:].copy().view("<u4").ravel().astype(np.int64)
+    return seconds * 1_000_000_000 + nanoseconds

@@ -47,7 +47,8 @@ def scenario_params(params: Params, scenario: Scenario) -> Params:
 
 
 def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
-                 controller: ControllerInLoop | None = None) -> Session:
+                 controller: ControllerInLoop | None = None,
+                 links: CommandImpairments | None = None) -> Session:
     """Step through the scenario, one tick per publish period including t = 0.
 
     Open loop, at each tick the scenario's inputs at that instant are the commands (sent
@@ -59,6 +60,8 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
     with impairments (docs/impairments.md) is sent every period, whoever gives it, through
     its link: what the link delivers is applied when it delivers it; a controller is given
     the states as impaired (as_received), and none of a period whose joint_states dropped.
+    `links`: the command impairments to run the commands through (default: new ones of the
+    parameters), for an observer to read the `dropped` of the tick it is given.
     Returns the session at the end of the run; raises PlantStop, after the observers have
     seen the tick that stopped, when the plant cannot go on.
     """
@@ -67,7 +70,8 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
     if controller is not None:
         state_of = PlantStateBuilder(session.params)
         sensed = StateImpairments(session.params)  # what the controller is given
-    links = CommandImpairments(session.params)  # sent every period, each period's value
+    if links is None:
+        links = CommandImpairments(session.params)  # sent every period, each period's value
     periods = round(scenario.duration_s / session.period_s)
     pending = list(scenario.events)
     # The commands the plant takes (not a clutch's normal force when an actuator model takes
@@ -103,7 +107,8 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
             if sensed:
                 published = sensed.period(tick)
                 state = as_received(state, published, sensed.truth(published),
-                                    sensed.stamps_ns.get(JOINT_STATES))
+                                    sensed.stamps_ns.get(JOINT_STATES),
+                                    frozenset(sensed.dropped_topics))
             # A dropped joint_states reaches no controller: none answers it.
             answered = not sensed or JOINT_STATES not in sensed.dropped_topics
             for name, value in controller.commands(state) if answered else ():
@@ -112,7 +117,9 @@ def run_scenario(params: Params, scenario: Scenario, *observers: TickObserver,
                 else:
                     session.receive(name, value)
         if links:
-            for name, value in links.period(time_s, through_links):
+            for name, value in through_links.items():
+                links.receive(name, value)
+            for name, value in links.period(time_s):
                 session.receive(name, value)
         tick = session.tick(commands_first=controller is not None)
         _check_stop(session, tick)

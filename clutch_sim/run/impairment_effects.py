@@ -49,6 +49,7 @@ class ValueChain:
         self._held: float | bool = 0.0
         self._stuck_armed = impairment.stuck_at_s is not None
         self._stuck: float | bool | None = None  # the value the sensor is stuck at
+        self.stuck_period: int | None = None  # the period it stuck in (None: not stuck)
         self._last_finite: float | bool = 0.0
 
     @property
@@ -69,7 +70,7 @@ class ValueChain:
         new hold count, and a stuck_at_s later than `time_s` fires again (an earlier or
         equal one has fired and does not)."""
         stuck_at_s = self.impairment.stuck_at_s
-        self._stuck = None
+        self._stuck = self.stuck_period = None
         self._stuck_armed = stuck_at_s is not None and stuck_at_s > time_s
         self._hold_start_index = None
 
@@ -94,7 +95,7 @@ class ValueChain:
         value = self._held
         if self._stuck_armed and time_s >= settings.stuck_at_s - STUCK_TIME_TOLERANCE_S:
             self._stuck_armed = False
-            self._stuck = value
+            self._stuck, self.stuck_period = value, period_index
         if self._stuck is not None:
             value = self._stuck
         if not math.isfinite(value):

@@ -7,18 +7,24 @@ or another impairment never shifts its values. The plant runs on exact values th
 only the published copy and the received commands are impaired.
 """
 
+import math
 from dataclasses import dataclass, replace
 
 from clutch_sim.config.impairments import Impairment
 from clutch_sim.config.joints import shaft_joints
-from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.impairment_effects import CommandLink, MessageLink, ValueChain
 from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.impairment_topics import JOINT_STATES, TEMPERATURE_TOPIC
 from clutch_sim.run.plant_state import CLUTCH_FIELDS, SINGLE_CLUTCH, PlantState, kelvin
 from clutch_sim.run.session import Tick
-from clutch_sim.run.signals import BOOL_TOPICS, signals
+from clutch_sim.run.signals import (
+    ACTUATOR_SIGNALS,
+    BOOL_TOPICS,
+    FLOAT_TOPICS,
+    SPRING_TOPICS,
+    temperature_c,
+)
 from clutch_sim.sim_time import to_ns, to_s
 
 # A JointState field -> the signal suffix of a shaft's value (signals(): `<shaft>.speed`).
@@ -38,56 +44,93 @@ class Published:
 
 
 class StateImpairments:
-    """The state impairments of a run: each period, the published values of the signals
-    they touch (by signal name, as clutch_sim.run.signals names them)."""
+    """The state impairments of a run, period by period (by signal name, as
+    clutch_sim.run.signals names them).
+
+    Each period `impair(tick)` draws every stream once and gives the value chains' impaired
+    values (`chains` order; the exact ones in `exact`); then `send()` takes each message
+    link's message of the period (`links` order: whatever the caller queues, a dict of
+    values or a message's bytes) and gives what it publishes, None where it drops.
+    `period(tick)` does both on the signals' values, for the CSV and a headless controller;
+    the node does both on its encoded messages (msg_adapters.messages.impaired_states)."""
 
     def __init__(self, params):
-        driveline = params.driveline
-        self._names = {} if driveline is None else {
-            "shaft_names": [s.name for s in driveline.shafts],
-            "clutch_names": [c.name for c in driveline.clutches],
-            "spring_names": [s.name for s in driveline.springs]}
-        self._single_joints = None if driveline is not None else shaft_joints(params)
         commands = command_topic_names(params)
         items = [item for item in params.impairments.items if item.topic not in commands]
         self._streams = [ImpairmentStream(item.seed, item.name) for item in items]
-        self._chains = [(k, signal_of(params, item), ValueChain(item))
-                        for k, item in enumerate(items) if item.has_value_effects]
-        self._links = [(k, item.topic, MessageLink(item), topic_signals(params, item.topic))
-                       for k, item in enumerate(items) if item.has_message_effects]
+        streams = dict(zip(items, self._streams, strict=True))
+        self.chains = [ValueChain(item) for item in items if item.has_value_effects]
+        self.chain_signals = tuple(signal_of(params, chain.impairment) for chain in self.chains)
+        # Each chain with its stream and the reader of its exact value.
+        self._chain_plan = [(chain, streams[chain.impairment], signal_reader(params, signal))
+                            for chain, signal in zip(self.chains, self.chain_signals,
+                                                     strict=True)]
+        self.links = [MessageLink(item) for item in items if item.has_message_effects]
+        self.link_topics = tuple(link.impairment.topic for link in self.links)
+        self._link_streams = [streams[link.impairment] for link in self.links]
+        self._link_signals = [topic_signals(params, topic) for topic in self.link_topics]
+        linked = [signal for names in self._link_signals for signal in names]
+        self._readers = {signal: signal_reader(params, signal)
+                         for signal in (*self.chain_signals, *linked)}
+        self.exact: list[float] = []  # each chain's exact value this period
+        self.stuck_now: list[str] = []  # the impairments whose sensor stuck this period
         self._last_sent: dict[str, dict[str, float]] = {}
         self.dropped_topics: set[str] = set()  # the topics the last period dropped
         self.stamps_ns: dict[str, int] = {}  # the stamp each delayed topic published last
         self._period = 0
         # The signals with value effects, then every signal whose message is delayed or
         # dropped: those whose published value may differ from the exact one.
-        self.value_signals = tuple(signal for _, signal, _ in self._chains)
-        touched = list(self.value_signals)
-        touched += [signal for *_, topic_signals_ in self._links for signal in topic_signals_]
-        self.signals = tuple(dict.fromkeys(touched))
+        self.value_signals = self.chain_signals
+        self.signals = tuple(dict.fromkeys((*self.value_signals, *linked)))
         # The signals of a topic that drops messages (a delay alone drops none).
         self.dropping_signals = frozenset(
-            signal for _, _, link, topic_signals_ in self._links
-            if link.impairment.drop_rate > 0.0 for signal in topic_signals_)
+            signal for link, names in zip(self.links, self._link_signals, strict=True)
+            if link.impairment.drop_rate > 0.0 for signal in names)
 
     def __bool__(self) -> bool:
         return bool(self._streams)
 
+    def impair(self, tick: Tick) -> list[float]:
+        """Draw the period's numbers and give each value chain's impaired value of the
+        tick's sample (a ~/reset among the tick's events first resets chains and links)."""
+        if tick.events and any(event.action == RESET for event in tick.events):
+            self.reset(tick.time_s)
+        for stream in self._streams:
+            stream.next_period()
+        sample, actuators, time_s, period = tick.sample, tick.actuators, tick.time_s, self._period
+        self.exact = exact = []
+        values = []
+        for chain, stream, read in self._chain_plan:
+            value = read(sample, actuators)
+            exact.append(value)
+            # The normal only where it is used (the stream moved on regardless).
+            normal = stream.normal() if chain.impairment.noise_std else 0.0
+            values.append(chain.impair(period, time_s, value, normal))
+        self.stuck_now = [chain.impairment.name for chain in self.chains
+                          if chain.stuck_period == period]
+        self._period = period + 1
+        return values
+
+    def send(self, messages: list) -> list:
+        """What each message link publishes this period, given this period's messages
+        (after `impair`): the message, a delayed one, or None for a dropped slot."""
+        return [link.send(message, stream.uniform())
+                for link, stream, message in zip(self.links, self._link_streams, messages,
+                                                 strict=True)]
+
     def period(self, tick: Tick) -> dict[str, Published]:
-        """The impaired signals of this tick's period."""
-        if any(event.action == RESET for event in tick.events):
-            self._reset(tick.time_s)
-        exact = published_values(tick, self._names)
-        draws = [stream.draw() for stream in self._streams]
-        values = {signal: exact[signal] for signal in self.signals}
-        for k, signal, chain in self._chains:
-            values[signal] = chain.impair(self._period, tick.time_s, exact[signal], draws[k][0])
-        dropped, self.dropped_topics = set(), set()
+        """The impaired signals of this tick's period, as values."""
+        exact = {signal: read(tick.sample, tick.actuators)
+                 for signal, read in self._readers.items()}
+        values = dict(exact)
+        values.update(zip(self.chain_signals, self.impair(tick), strict=True))
         stamp_ns = to_ns(tick.time_s)
-        for k, topic, link, names in self._links:
-            # A delayed message keeps its sample's stamp.
-            message = {STAMP: stamp_ns, **{name: values[name] for name in names}}
-            sent = link.send(message, draws[k][1])
+        # A delayed message keeps its sample's stamp.
+        messages = [{STAMP: stamp_ns, **{name: values[name] for name in names}}
+                    for names in self._link_signals]
+        dropped, self.dropped_topics = set(), set()
+        for topic, names, message, sent in zip(self.link_topics, self._link_signals, messages,
+                                               self.send(messages), strict=True):
             if sent is None:
                 dropped.update(names)
                 self.dropped_topics.add(topic)
@@ -95,32 +138,69 @@ class StateImpairments:
             self._last_sent[topic] = sent
             self.stamps_ns[topic] = sent[STAMP]
             values.update({name: sent[name] for name in names})
-        self._period += 1
         return {signal: Published(values[signal], exact[signal], signal in dropped)
                 for signal in self.signals}
 
     def truth(self, published: dict[str, Published]) -> dict[str, float]:
         """The exact value of each impaired field this period, by impairment name."""
         return {chain.impairment.name: published[signal].exact
-                for _, signal, chain in self._chains}
+                for chain, signal in zip(self.chains, self.chain_signals, strict=True)}
 
-    def _reset(self, time_s: float) -> None:
-        for _, _, chain in self._chains:
+    def update(self, impairments) -> None:
+        """New live settings (Params.impairments after a parameter change)."""
+        by_name = {item.name: item for item in impairments.items}
+        for effect in (*self.chains, *self.links):
+            effect.update(by_name[effect.impairment.name])
+
+    def reset(self, time_s: float) -> None:
+        """~/reset at simulated time `time_s` (ValueChain.reset, MessageLink.reset)."""
+        for chain in self.chains:
             chain.reset(time_s)
-        for _, topic, link, _ in self._links:
+        for topic, link in zip(self.link_topics, self.links, strict=True):
             link.reset()
             self._last_sent.pop(topic, None)
             self.stamps_ns.pop(topic, None)
 
 
-def published_values(tick: Tick, names: dict) -> dict[str, float]:
-    """Every published value of the tick by signal name, with the single clutch's joint
-    efforts (its clutch torque on each shaft) as `base_effort` and `follower_effort`."""
-    values = signals(tick.sample, actuators=tick.actuators, **names)
-    if not isinstance(tick.sample, DrivelineSample):
-        values["base_effort"] = -tick.sample.clutch_torque_nm
-        values["follower_effort"] = tick.sample.clutch_torque_nm
-    return values
+def signal_reader(params, signal: str):
+    """A function (sample, actuators) -> the exact value of one signal of a tick, as
+    clutch_sim.run.signals.signals() gives it, and the single clutch's joint efforts (its
+    clutch torque on each shaft) as `base_effort` and `follower_effort`: one signal read
+    alone, every period."""
+    owner, slash, name = signal.rpartition("/")
+    driveline = params.driveline
+    if not slash:
+        if driveline is None:
+            role, _, what = name.partition("_")
+            if what == "effort":
+                sign = -1.0 if role == "base" else 1.0
+                return lambda sample, actuators: sign * sample.clutch_torque_nm
+            if what in ("angle", "speed"):
+                field = f"{role}_{SHAFT_STATE_FIELDS[what]}"
+                return lambda sample, actuators: getattr(sample, field)
+        else:
+            shaft, _, what = signal.rpartition(".")
+            index = [s.name for s in driveline.shafts].index(shaft)
+            field = SHAFT_STATE_FIELDS[what]
+            return lambda sample, actuators: getattr(sample.shafts[index], field)
+    springs = [] if driveline is None else [s.name for s in driveline.springs]
+    if owner in springs:
+        index, field = springs.index(owner), SPRING_TOPICS[name]
+        return lambda sample, actuators: getattr(sample.springs[index], field)
+    clutch = 0 if driveline is None else [c.name for c in driveline.clutches].index(owner)
+    if name in ACTUATOR_SIGNALS:
+        field = ACTUATOR_SIGNALS[name]
+        return lambda sample, actuators: getattr(actuators[clutch], field)
+
+    def clutch_of(sample):
+        return sample if driveline is None else sample.clutches[clutch]
+    if name == "temperature_c":
+        return lambda sample, actuators: temperature_c(clutch_of(sample))
+    if name in BOOL_TOPICS:
+        field = BOOL_TOPICS[name]
+        return lambda sample, actuators: float(getattr(clutch_of(sample), field))
+    field = FLOAT_TOPICS[name]
+    return lambda sample, actuators: getattr(clutch_of(sample), field)
 
 
 def signal_of(params, item: Impairment) -> str:
@@ -155,9 +235,10 @@ def command_topic_names(params) -> set[str]:
 
 
 class CommandImpairments:
-    """The command impairments of a run: each period every impaired command's value (the
-    scenario's or a controller's, sent every period) goes through its value effects and its
-    link, and what the link delivers is applied."""
+    """The command impairments of a run: the impaired commands received in a period (the
+    node's, as they arrive; headless, the scenario's or a controller's value, sent every
+    period) go through their value effects with the period's normal draw and are dropped or
+    queued by their link with its uniform; what the links deliver is applied."""
 
     def __init__(self, params):
         commands = command_topic_names(params)
@@ -165,33 +246,54 @@ class CommandImpairments:
         self._streams = [ImpairmentStream(item.seed, item.name) for item in self._items]
         self._chains = [ValueChain(item) if item.has_value_effects else None
                         for item in self._items]
-        self._links = [CommandLink(item) for item in self._items]
+        self.links = [CommandLink(item) for item in self._items]
         self.names = frozenset(item.topic for item in self._items)
+        self._arrived: dict[str, list[float]] = {item.topic: [] for item in self._items}
         self._period = 0
-        self.dropped: list[str] = []  # the impairments that dropped a command this period
+        self.dropped: list[str] = []  # the impairments that dropped a command last period
 
     def __bool__(self) -> bool:
         return bool(self._items)
 
-    def period(self, time_s: float, sent: dict[str, float]) -> list[tuple[str, float]]:
-        """The (command, value) pairs to apply at this period, from the values `sent` now
-        (by command name; every impaired command should have one each period)."""
+    def receive(self, name: str, value: float) -> None:
+        """A command of an impaired topic, received in the current period."""
+        self._arrived[name].append(value)
+
+    def period(self, time_s: float) -> list[tuple[str, float]]:
+        """End the current period (at simulated time `time_s`): the (command, value) pairs
+        its links deliver now, in the order received. Every command received in one period
+        has that period's draws: one message a period, as a controller sends, is judged
+        alone."""
         applied, self.dropped = [], []
         for item, stream, chain, link in zip(self._items, self._streams, self._chains,
-                                             self._links, strict=True):
-            normal, uniform = stream.draw()
-            if item.topic in sent:
-                value = sent[item.topic]
-                if chain is not None:
-                    value = chain.impair(self._period, time_s, value, normal)
-                if link.receive(value, self._period, uniform):
+                                             self.links, strict=True):
+            stream.next_period()  # used or not
+            arrived, self._arrived[item.topic] = self._arrived[item.topic], []
+            for value in arrived:
+                # A non-finite command passes the value effects as it is (their finite
+                # fallback is for published values): the plant rejects and counts it.
+                if chain is not None and math.isfinite(value):
+                    value = chain.impair(self._period, time_s, value, stream.normal())
+                if link.receive(value, self._period, stream.uniform()):
                     self.dropped.append(item.name)
             applied += [(item.topic, value) for value in link.due(self._period)]
         self._period += 1
         return applied
 
+    def update(self, impairments) -> None:
+        """New live settings (Params.impairments after a parameter change)."""
+        by_name = {item.name: item for item in impairments.items}
+        for chain, link in zip(self._chains, self.links, strict=True):
+            link.update(by_name[link.impairment.name])
+            if chain is not None:
+                chain.update(by_name[chain.impairment.name])
+
     def reset(self, time_s: float) -> None:
-        for chain, link in zip(self._chains, self._links, strict=True):
+        """~/reset: the commands waiting in the links are discarded (those received since
+        the last period too)."""
+        for arrived in self._arrived.values():
+            arrived.clear()
+        for chain, link in zip(self._chains, self.links, strict=True):
             if chain is not None:
                 chain.reset(time_s)
             link.reset()
@@ -205,10 +307,12 @@ SINGLE_SHAFT_ROLES = ("base", "follower")
 
 
 def as_received(state: PlantState, published: dict[str, Published], truth: dict[str, float],
-                joint_states_stamp_ns: int | None = None) -> PlantState:
+                joint_states_stamp_ns: int | None = None,
+                dropped: frozenset[str] = frozenset()) -> PlantState:
     """`state` with each impaired signal as published (a dropped message's: the last one
-    published), the impairments' exact values under `truth`, by impairment name, and with a
-    delayed joint_states its sample's stamp (a state's time is its joint_states')."""
+    published, its topic in `dropped`), the impairments' exact values under `truth`, by
+    impairment name, and with a delayed joint_states its sample's stamp (a state's time is
+    its joint_states')."""
     if joint_states_stamp_ns is not None:
         state = replace(state, time_s=to_s(joint_states_stamp_ns),
                         stamp_ns=joint_states_stamp_ns)
@@ -226,7 +330,8 @@ def as_received(state: PlantState, published: dict[str, Published], truth: dict[
         clutch = owner if slash else SINGLE_CLUTCH
         field, value = _clutch_field(topic, sent.value)
         clutches[clutch] = replace(clutches[clutch], **{field: value})
-    return replace(state, shafts=shafts, clutches=clutches, springs=springs, truth=truth)
+    return replace(state, shafts=shafts, clutches=clutches, springs=springs, truth=truth,
+                   dropped=dropped)
 
 
 def _shaft_signal(signal: str, shaft_names: list[str]) -> tuple[str | None, str]:

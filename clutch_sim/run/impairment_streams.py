@@ -7,13 +7,14 @@ The recipe is a reproducibility contract; changing any step changes every impair
    `seed` an integer in [0, 2**64), the name's UTF-8 bytes as the spawn key (so equal seeds on
    two impairments give different streams), and a `numpy.random.PCG64` bit generator on it.
    Both algorithms are fixed by numpy's stability policy for bit generators and seeding.
-2. Each publish period of simulated time, t = 0 included, `draw()` takes exactly three raw
-   64-bit outputs r0, r1, r2 of `PCG64.random_raw`, whatever is used of them (fetched in
-   blocks of 256 periods: the same sequence).
-3. Uniforms in [0, 1): u_i = (r_i >> 11) * 2**-53, exact in binary64.
+2. Each publish period of simulated time, t = 0 included, takes exactly three raw 64-bit
+   outputs r0, r1, r2 of `PCG64.random_raw`, whatever is used of them (fetched in blocks of
+   up to 256 periods: the same sequence; a transform no one uses is not computed).
+3. Uniforms in [0, 1): u_i = (r_i >> 11) * 2**-53, exact in binary64 (so numpy, which
+   computes a block's at once, gives the same bits as Python would).
 4. normal = sqrt(-2 ln(1 - u0)) * cos(2 pi u1) (Box-Muller, cosine branch only; 1 - u0 in
-   (0, 1] so the logarithm is finite), computed with Python's `math` in binary64;
-   uniform = u2.
+   (0, 1] so the logarithm is finite), computed with Python's `math` in binary64, 2 pi as
+   the double 2.0 * math.pi; uniform = u2.
 
 numpy's Generator transforms (`standard_normal`, `random`) are not used: their algorithms
 may change between numpy versions. ~/reset does not restart a stream: simulated time runs
@@ -21,39 +22,57 @@ on, and so do the draws.
 """
 
 import math
+import zlib
 
 import numpy as np
 
 DRAWS_PER_PERIOD = 3  # two for the normal, one for the uniform
 SEED_LIMIT = 2**64
 BUFFERED_PERIODS = 256  # raw outputs taken in blocks: the same sequence, one numpy call
-
-
-def uniform_from_raw(raw: int) -> float:
-    """The top 53 bits of a raw 64-bit output as a uniform in [0, 1)."""
-    return (raw >> 11) * 2.0**-53
+_TWO_PI = 2.0 * math.pi
 
 
 class ImpairmentStream:
-    """The random stream of the impairment `name`, seeded with `seed`."""
+    """The random stream of the impairment `name`, seeded with `seed`. Each period:
+    `next_period()`, then its `normal()` and `uniform()` as needed (or `draw()`, both)."""
+
+    __slots__ = ("_bit_generator", "_k", "_next", "_uniforms")
 
     def __init__(self, seed: int, name: str):
         if not 0 <= seed < SEED_LIMIT:
             raise ValueError(f"impairment {name!r}: seed {seed} is not in [0, 2**64)")
         sequence = np.random.SeedSequence(entropy=seed, spawn_key=tuple(name.encode("utf-8")))
         self._bit_generator = np.random.PCG64(sequence)
-        self._raws: list[int] = []
-        self._next = 0  # index in _raws of the next period's first raw output
+        # The first block is shorter by a share fixed by the name, so that the streams of a
+        # run fetch their blocks in different periods (the same sequence either way).
+        first_periods = BUFFERED_PERIODS - zlib.crc32(name.encode("utf-8")) % (
+            BUFFERED_PERIODS // 2)
+        self._uniforms = self._block(first_periods)  # u_i of the block fetched last (step 3)
+        self._next = 0  # index in _uniforms of the next period's first
+        self._k = -DRAWS_PER_PERIOD  # index of the current period's first
+
+    def _block(self, periods: int) -> list[float]:
+        raws = self._bit_generator.random_raw(DRAWS_PER_PERIOD * periods)
+        return ((raws >> np.uint64(11)).astype(np.float64) * 2.0**-53).tolist()
+
+    def next_period(self) -> None:
+        """On to the next publish period's numbers: call it once every period, used or not."""
+        k = self._next
+        if k == len(self._uniforms):
+            self._uniforms, k = self._block(BUFFERED_PERIODS), 0
+        self._k, self._next = k, k + DRAWS_PER_PERIOD
+
+    def normal(self) -> float:
+        """The current period's standard normal."""
+        uniforms, k = self._uniforms, self._k
+        return math.sqrt(-2.0 * math.log(1.0 - uniforms[k])) * math.cos(
+            _TWO_PI * uniforms[k + 1])
+
+    def uniform(self) -> float:
+        """The current period's uniform in [0, 1)."""
+        return self._uniforms[self._k + 2]
 
     def draw(self) -> tuple[float, float]:
-        """One publish period's (normal, uniform): a standard normal and a uniform in [0, 1).
-        Call it once every period, used or not."""
-        if self._next == len(self._raws):
-            block = self._bit_generator.random_raw(DRAWS_PER_PERIOD * BUFFERED_PERIODS)
-            self._raws = block.tolist()
-            self._next = 0
-        raw_radius, raw_angle, raw_uniform = self._raws[self._next:self._next + DRAWS_PER_PERIOD]
-        self._next += DRAWS_PER_PERIOD
-        radius = math.sqrt(-2.0 * math.log(1.0 - uniform_from_raw(raw_radius)))
-        normal = radius * math.cos(2.0 * math.pi * uniform_from_raw(raw_angle))
-        return normal, uniform_from_raw(raw_uniform)
+        """The next period's (normal, uniform)."""
+        self.next_period()
+        return self.normal(), self.uniform()

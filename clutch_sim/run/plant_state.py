@@ -165,6 +165,9 @@ class PlantState(SingleClutchView):
     # The exact value of each impaired field, by impairment name (docs/impairments.md); the
     # values above are as received.
     truth: Mapping[str, float] = field(default_factory=dict, kw_only=True)
+    # The state topics (roles: `joint_states`, `c1/clutch_torque`) whose message this period
+    # dropped: their values are the last ones received.
+    dropped: frozenset[str] = field(default_factory=frozenset, kw_only=True)
 
 
 @dataclass(frozen=True, eq=False)

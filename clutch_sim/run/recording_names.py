@@ -27,6 +27,13 @@ EVENTS_TOPIC = "events"
 # non-finite number never goes into a bag).
 PLANT_STOPPED_ACTION = "plant_stopped"
 COMMAND_REJECTED_ACTION = "command_rejected"
+# Impairments (docs/impairments.md): a sensor stuck, a received command dropped by its link.
+SENSOR_STUCK_ACTION = "sensor_stuck"
+COMMAND_DROPPED_ACTION = "command_dropped"
+# The exact value of each impaired state field (std_msgs/Float64), and each period the state
+# topics it dropped (diagnostic_msgs/DiagnosticArray), the node's own topics.
+IMPAIRMENT_TRUTH_PREFIX = f"{TRUTH_PREFIX}impairments/"
+IMPAIRMENTS_DROPPED = "impairments/dropped"
 STATE_TOPICS = ("joint_states", "temperature", *FLOAT_TOPICS, *BOOL_TOPICS)
 CLUTCH_STATE_TOPICS = tuple(topic for topic in STATE_TOPICS if topic != "joint_states")
 
@@ -50,7 +57,22 @@ def state_roles(params=None) -> tuple[str, ...]:
 
 def is_node_role(role: str) -> bool:
     """Whether the role is a topic of the node's own namespace (~/...)."""
-    return role == EVENTS_TOPIC or role.startswith(TRUTH_PREFIX)
+    return role in (EVENTS_TOPIC, IMPAIRMENTS_DROPPED) or role.startswith(TRUTH_PREFIX)
+
+
+def impairment_truth_roles(params) -> tuple[str, ...]:
+    """`truth/impairments/<name>` of each impairment of a state field, in `names` order."""
+    commands = command_defaults(params)
+    return tuple(IMPAIRMENT_TRUTH_PREFIX + item.name for item in params.impairments.items
+                 if item.field and item.topic not in commands)
+
+
+def impairment_roles(params) -> tuple[str, ...]:
+    """The topics an impaired run adds (none without impairments): each impaired state
+    field's truth, then `impairments/dropped`."""
+    if not params.impairments:
+        return ()
+    return (*impairment_truth_roles(params), IMPAIRMENTS_DROPPED)
 
 
 def run_topic_names(namespace: str, node_name: str, params=None) -> dict[str, str]:

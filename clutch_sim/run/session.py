@@ -70,6 +70,10 @@ class Tick:
     stop: str = ""  # why the plant stopped at this tick ('' if it did not stop here)
     # Rejected commands (name, value, why); a refused joint_commands message has value None.
     rejected: list[tuple[str, float | None, str]] = field(default_factory=list)
+    # A tick of several periods in a session that samples every period (state impairments:
+    # their delayed and held values need every period's sample): a tick of one period, with
+    # nothing applied, at each period boundary it passed before its own.
+    earlier_periods: tuple["Tick", ...] = ()
 
     @property
     def commands(self) -> list[tuple[str, float]]:
@@ -104,6 +108,7 @@ class Session:
         self.last_actuator_speeds_m_s = _checked_speeds(self.plant) if self._with_actuators else ()
         self._with_models = has_actuator_model(params)
         self.last_actuators = _checked_actuators(self.plant) if self._with_models else ()
+        self.samples_every_period = has_state_impairments(params)
 
     def _new_commands(self) -> CommandInputs:
         timeout_s = self._timeout_override
@@ -119,10 +124,16 @@ class Session:
 
     def next_tick_time_s(self) -> float:
         """The time the next one-period tick will sample at."""
+        return self.boundary_times_s(1)[-1]
+
+    def boundary_times_s(self, periods: int) -> list[float]:
+        """The period boundaries a tick of `periods` periods passes, its own time last (the
+        first tick's: the start)."""
         if self.ticks == 0:
-            return self.time_s
-        return time_at_step_s(self.plant.steps + self._held_steps + self.steps_per_period,
-                              self.plant.step_rate_hz)
+            return [self.time_s]
+        steps = self.plant.steps + self._held_steps
+        return [time_at_step_s(steps + k * self.steps_per_period, self.plant.step_rate_hz)
+                for k in range(1, periods + 1)]
 
     def receive(self, name: str, value: float) -> None:
         """A command value, applied at the next tick (a non-finite value, or one beyond its
@@ -153,7 +164,13 @@ class Session:
         applied = self._apply_pending() if commands_first else None
         if commands_first:
             self._hold_inputs()  # over the advance
-        self._advance(periods * self.steps_per_period)
+        earlier = ()
+        if periods > 1 and self.samples_every_period:
+            earlier = tuple(self._advance_period() for _ in range(periods - 1))
+            periods_left = 1
+        else:
+            periods_left = periods
+        self._advance(periods_left * self.steps_per_period)
         self.ticks += 1
         events, messages, rejected = applied or self._apply_pending()
         self._hold_inputs(sample=True)
@@ -163,10 +180,22 @@ class Session:
             sample = sample._replace(time_s=time_s)  # the last finite state, stamped now
         stop = self.stopped_reason if self.stopped_reason and not was_stopped else ""
         tick = Tick(time_s, periods, messages, events, sample, self.last_actuator_speeds_m_s,
-                    self.last_actuators, stop, rejected)
+                    self.last_actuators, stop, rejected, earlier)
         for observer in self.observers:
             observer(tick)
         return tick
+
+    def _advance_period(self) -> Tick:
+        """One period on with the inputs held, sampled at its end (nothing applied)."""
+        self._advance(self.steps_per_period)
+        if not self.stopped_reason:
+            try:
+                self._sample()
+            except PlantStop as error:
+                self._stop(error)
+        time_s = self.time_s
+        return Tick(time_s, 1, [], [], self.last_sample._replace(time_s=time_s),
+                    self.last_actuator_speeds_m_s, self.last_actuators)
 
     def _hold_inputs(self, sample: bool = False) -> None:
         """The inputs of the commands now held by the plant from now on, and with `sample`
@@ -176,13 +205,17 @@ class Session:
         try:
             self.plant.set_inputs(self.commands.inputs(self.time_s))
             if sample:
-                self.last_sample = _checked(self.plant.sample(), self.plant)
-                if self._with_actuators:
-                    self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
-                if self._with_models:
-                    self.last_actuators = _checked_actuators(self.plant)
+                self._sample()
         except PlantStop as error:
             self._stop(error)
+
+    def _sample(self) -> None:
+        """The plant's outputs now, checked finite (StateLimitError names one that is not)."""
+        self.last_sample = _checked(self.plant.sample(), self.plant)
+        if self._with_actuators:
+            self.last_actuator_speeds_m_s = _checked_speeds(self.plant)
+        if self._with_models:
+            self.last_actuators = _checked_actuators(self.plant)
 
     def _apply_pending(self) -> tuple[list[Event], list[AppliedMessage], list[tuple]]:
         """Apply the pending events, then the commands in arrival order, at the current
@@ -256,6 +289,12 @@ class Session:
             self.commands.refusals = command_refusals(self.params)
         else:
             raise ValueError(f"unknown event action {event.action!r}")
+
+
+def has_state_impairments(params: Params) -> bool:
+    """Whether an impairment acts on a state topic (not on a command the plant takes)."""
+    commands = command_defaults(params)
+    return any(item.topic not in commands for item in params.impairments.items)
 
 
 def has_actuator_model(params: Params) -> bool:

@@ -10,6 +10,7 @@ from clutch_sim.config.parameters import ParameterError, Params
 from clutch_sim.model.stop import PlantStop
 from clutch_sim.run.controller_loop import ControllerError, ControllerInLoop, make_controller
 from clutch_sim.run.headless import run_scenario, scenario_params
+from clutch_sim.run.impairment_run import CommandImpairments
 from clutch_sim.run.scenario import Scenario, ScenarioError
 from clutch_sim.run.session import Tick
 from clutch_sim.sweep.metrics import RunMetrics
@@ -17,7 +18,7 @@ from clutch_sim.sweep.sampling import run_values
 from clutch_sim.sweep.spec import CONTROLLER_PREFIX, SweepSpec
 
 # start_recorder(bag_path, run_params, scenario, closed) -> an object with
-# headless_observer() and close(), for a run with the scenario's initial state applied
+# headless_observer(links) and close(), for a run with the scenario's initial state applied
 # (run_params) and a controller in the loop or not (closed): the bag recorder lives with ROS's
 # serialisation (msg_adapters), so the caller that wants a bag hands it in.
 StartRecorder = Callable[[Path, Params, Scenario, bool], object]
@@ -64,7 +65,7 @@ def run_one(spec: SweepSpec, index: int, bag_path: str | Path | None = None, *,
         return RunResult(index, values, failure=_reason(error))
     metrics = RunMetrics(params, spec.metrics)
     observers = [metrics, _deadline(spec.timeout_s)]
-    recorder = None
+    recorder = links = None
     if bag_path is not None:
         try:
             run_params = scenario_params(params, scenario)
@@ -73,9 +74,10 @@ def run_one(spec: SweepSpec, index: int, bag_path: str | Path | None = None, *,
         # A bag that cannot be written is the caller's trouble (BagError, OSError), not
         # the run's: it is not a row's failure.
         recorder = start_recorder(Path(bag_path), run_params, scenario, controller is not None)
-        observers.insert(0, recorder.headless_observer())
+        links = CommandImpairments(run_params)  # the bag's command_dropped events
+        observers.insert(0, recorder.headless_observer(links))
     try:
-        run_scenario(params, scenario, *observers, controller=controller)
+        run_scenario(params, scenario, *observers, controller=controller, links=links)
         return RunResult(index, values, metrics.values(stopped=False))
     except PlantStop as stop:
         return RunResult(index, values, metrics.values(stopped=True), failure=str(stop))

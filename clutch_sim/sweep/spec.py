@@ -172,10 +172,6 @@ def load_spec(path: str | Path) -> SweepSpec:
     _check_inputs_unchanged(document.get("inputs"), spec.inputs, source)
     check_names(spec, nominal, scenario, source)
     scenario_params(nominal, scenario)  # the scenario against the plant, before any run
-    if spec.keep != "none" and nominal.impairments:
-        raise ConfigFileError(f"{source}: keep: {spec.keep}: impairments."
-                              f"{nominal.impairments.items[0].name}: a run with impairments is "
-                              "not recorded yet (its bag would hold the exact states)")
     if controller:
         # Refused here, not in every run: a controller that cannot load, does not fit the
         # plant or commands an input the scenario gives.

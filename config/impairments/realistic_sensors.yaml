@@ -2,8 +2,9 @@
 # from toothed wheels (a 0.2 rad/s bias, 0.5 rad/s of noise, quantised to 1 rpm), a torque
 # estimate updated every 10 ms and 5 ms late, and a 2 ms command link losing 0.1 % of the
 # normal force commands. Everything else is the default clutch (config/cone_clutch.yaml).
-# Headless runs only so far (clutch-sim simulate --params this --scenario S --csv OUT.csv);
-# the node refuses impairments until it applies them.
+# The node: clutch_sim_node --ros-args --params-file this; headless: clutch-sim simulate
+# --params this --scenario S --csv OUT.csv. The example controller meets them when told
+# (docs/engagement_controller.md: With impaired signals).
 /**:
   ros__parameters:
     impairments:

@@ -67,6 +67,7 @@ def _start_recorder(args, recorded, params):
     for written_by_the_recorder in ("started_at", RUN_TIME_OFFSET_NS):
         info.pop(written_by_the_recorder, None)
     # On the recorded timeline, so the two bags line up.
-    return Recorder(args.record, overwrite=args.overwrite, topic_names=recorded.topic_names,
+    return Recorder(args.record, overwrite=args.overwrite,
+                    topic_names=recorded.topic_names_for(params),
                     params=params, run_info=info, scenario_document=recorded.scenario_document,
                     time_offset_ns=recorded.time_offset_ns)

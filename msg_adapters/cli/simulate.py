@@ -8,10 +8,11 @@ from pathlib import Path
 import yaml
 
 from clutch_sim.analysis.summary import DrivelineSummaryBuilder, SummaryBuilder
-from clutch_sim.config.params_file import ConfigFileError, load_params
+from clutch_sim.config.params_file import load_params
 from clutch_sim.run.controller_loop import ControllerError, ControllerInLoop, make_controller
 from clutch_sim.run.csv_output import CsvSink, write_parameters_beside
 from clutch_sim.run.headless import run_scenario, scenario_params, settle_heap
+from clutch_sim.run.impairment_run import CommandImpairments
 from clutch_sim.run.scenario import Scenario, load_scenario
 from clutch_sim.run.session import Tick, TickObserver
 from msg_adapters.cli.interrupt import StopBetweenTicks
@@ -54,10 +55,6 @@ def run(args: argparse.Namespace) -> int:
     params = load_params(params_file(args.params, scenario))
     run_params = scenario_params(params, scenario)  # a bad scenario: refused before any file
     controller = closed_loop(args, params, scenario)
-    if args.record and run_params.impairments:  # before any file
-        raise ConfigFileError(f"--record: impairments.{run_params.impairments.items[0].name}: "
-                              "a run with impairments is not recorded yet (its bag would hold "
-                              "the exact states): use --csv, which has both")
     driveline = run_params.driveline
     summary = SummaryBuilder() if driveline is None else DrivelineSummaryBuilder(driveline)
     observers = [lambda tick: summary.add(tick.sample)]
@@ -65,16 +62,17 @@ def run(args: argparse.Namespace) -> int:
     if csv_sink:
         observers.append(csv_sink)
     recorder = None
+    links = CommandImpairments(run_params)  # the recorder logs the commands they drop
     if args.record:
         recorder = start_recorder(args, run_params, scenario, closed=controller is not None)
-        observers.append(recorder.headless_observer())
+        observers.append(recorder.headless_observer(links))
     settle_heap()
     try:
         with ProgressBar(scenario.duration_s, unit="s", quiet=args.quiet,
                          description=f"simulate {Path(args.scenario).name}") as bar, \
                 StopBetweenTicks() as interrupt:
             run_scenario(params, scenario, *observers, progress_observer(bar), interrupt.observe,
-                         controller=controller)
+                         controller=controller, links=links)
     except BaseException as error:
         kept = []
         if csv_sink:
@@ -143,11 +141,11 @@ def progress_observer(bar: ProgressBar) -> TickObserver:
 def start_recorder(args, params, scenario, closed: bool = False):
     """The bag of a headless run: lockstep, or with a controller in the loop triggered (each
     tick's commands applied before its advance, as re-simulation reads it)."""
-    from clutch_sim.run.recording_names import run_topic_names
+    from clutch_sim.analysis.recorded_run import recorded_topic_names
     from msg_adapters.recorder import Recorder
 
     return Recorder(args.record, overwrite=args.overwrite,
-                    topic_names=run_topic_names(SIMULATE_NAMESPACE, NODE_NAME, params),
+                    topic_names=recorded_topic_names(SIMULATE_NAMESPACE, NODE_NAME, params),
                     params=params,
                     run_info={"source": "simulate",
                               "mode": "triggered" if closed else "lockstep",

@@ -24,10 +24,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     spec = load_spec(Path(args.dir) / SPEC_FILE)
-    if spec.nominal.impairments:
-        raise ConfigFileError(f"--record: impairments.{spec.nominal.impairments.items[0].name}: "
-                              "a run with impairments is not recorded yet (its bag would hold "
-                              "the exact states)")
     if not 0 <= args.index < run_count(spec):
         raise ConfigFileError(f"--index {args.index}: the sweep's runs are 0 to "
                               f"{run_count(spec) - 1}")

@@ -26,6 +26,7 @@ __all__ = [
     "TemperatureEncoder",
     "encode_bool",
     "encode_clock",
+    "encode_diagnostic_array",
     "encode_float64",
     "encode_joint_state",
     "encode_string",
@@ -88,12 +89,14 @@ def encode_clock(sec: int, nanosec: int) -> bytes:
 class TemperatureEncoder:
     """sensor_msgs/msg/Temperature encoder for one fixed header frame_id."""
 
-    __slots__ = ("_frame", "_struct", "frame_id")
+    __slots__ = ("_frame", "_struct", "frame_id", "temperature_offset")
 
     def __init__(self, frame_id: str = ""):
         self.frame_id = frame_id
         self._frame, offset = _string_field(frame_id, 8)
         self._struct = Struct(f"<4siI{len(self._frame)}s{_pad(offset, 8)}xdd")
+        # The byte offset of `temperature` in the message (the variance follows it).
+        self.temperature_offset = self._struct.size - 16
 
     def encode(self, sec: int, nanosec: int, temperature: float, variance: float) -> bytes:
         """Message stamped sec (s) + nanosec (ns); temperature in degC, variance in degC^2
@@ -108,7 +111,8 @@ class JointStateEncoder:
     compiled into one struct.Struct per combination of their lengths and cached.
     """
 
-    __slots__ = ("_block", "_offset", "_structs", "as_published", "frame_id", "names")
+    __slots__ = ("_array_offsets", "_block", "_offset", "_structs", "as_published", "frame_id",
+                 "names")
 
     def __init__(self, names: Sequence[str] = (), frame_id: str = "",
                  as_published: bool = True):
@@ -129,6 +133,15 @@ class JointStateEncoder:
         self._block = b"".join(pieces)
         self._offset = offset  # after the block, counted from the byte after the header
         self._structs: dict[tuple[int, int, int], Struct] = {}
+        self._array_offsets: dict[tuple[int, int, int], tuple[int, int, int]] = {}
+
+    def array_offsets(self, counts: tuple[int, int, int]) -> tuple[int, int, int]:
+        """The byte offsets in the message (its header included) of the first position,
+        velocity and effort, with arrays of these lengths (an empty array's: where it would
+        start)."""
+        if counts not in self._array_offsets:
+            self._layout(counts)
+        return self._array_offsets[counts]
 
     def _layout(self, counts: tuple[int, int, int]) -> Struct:
         """Struct for arrays of these lengths: count, alignment to 8 only before elements
@@ -136,11 +149,13 @@ class JointStateEncoder:
         every array, even empty)."""
         written = estimated = self._offset
         fmt = [f"<4siI{len(self._block)}s"]
+        starts = []
         for count in counts:
             fmt.append("I")
             written += 4
+            pad = _pad(written, 8) if count else 0
+            starts.append(len(HEADER) + written + pad)
             if count:
-                pad = _pad(written, 8)
                 fmt.append(f"{pad}x{count}d")
                 written += pad + 8 * count
             estimated += 4
@@ -149,6 +164,7 @@ class JointStateEncoder:
             fmt.append(f"{estimated - written}x")
         struct = Struct("".join(fmt))
         self._structs[counts] = struct
+        self._array_offsets[counts] = tuple(starts)
         return struct
 
     def encode(self, sec: int, nanosec: int, positions: Sequence[float] = (),
@@ -159,6 +175,26 @@ class JointStateEncoder:
         struct = self._structs.get(counts) or self._layout(counts)
         return struct.pack(HEADER, sec, nanosec, self._block, counts[0], *positions,
                            counts[1], *velocities, counts[2], *efforts)
+
+
+def encode_diagnostic_array(sec: int, nanosec: int,
+                            statuses: Sequence[tuple[int, str, str, str]] = ()) -> bytes:
+    """diagnostic_msgs/msg/DiagnosticArray stamped sec (s) + nanosec (ns), an empty frame_id,
+    one DiagnosticStatus per (level, name, message, hardware_id), each without values."""
+    pieces = [_CLOCK.pack(HEADER, sec, nanosec)]
+    frame, offset = _string_field("", 8)
+    pieces.append(frame)
+    pieces.append(bytes(_pad(offset, 4)) + _UINT32.pack(len(statuses)))
+    offset += len(pieces[-1])
+    for level, name, message, hardware_id in statuses:
+        pieces.append(bytes((level,)))
+        offset += 1
+        for text in (name, message, hardware_id):
+            field, offset = _string_field(text, offset)
+            pieces.append(field)
+        pieces.append(bytes(_pad(offset, 4)) + _UINT32.pack(0))  # no key-values
+        offset += len(pieces[-1])
+    return b"".join(pieces)
 
 
 _joint_state_encoders: dict[tuple[str, tuple[str, ...], bool], JointStateEncoder] = {}

@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
 
 from clutch_sim.config.driveline import clutch_prefixes
+from clutch_sim.config.impairments import JOINT_STATE_FIELDS
 from clutch_sim.config.joints import actuator_joints, shaft_joints
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
@@ -136,6 +137,22 @@ class StateEncoder:
         if self._with_clock:
             states["clock"] = cdr.encode_clock(sec, nanosec)
         return states
+
+    def field_layout(self, role: str, field: str, joint: str = "") -> tuple[int, str]:
+        """(byte offset, struct format) of a numeric field in the role's encoded message:
+        a Float64's or Bool's `data`, a Temperature's `temperature` (its `variance`
+        follows), a JointState's `position`, `velocity` or `effort` of `joint`."""
+        if role == "joint_states":
+            joint_names = self._joint_encoder.names
+            counts = (len(joint_names),) * 3
+            first = self._joint_encoder.array_offsets(counts)[JOINT_STATE_FIELDS.index(field)]
+            return first + 8 * joint_names.index(joint), "<d"
+        owner, _, topic = role.rpartition("/")
+        if topic == "temperature":
+            encoder = (self._temperature_encoder if self._clutches is None
+                       else dict(self._clutches)[owner])
+            return encoder.temperature_offset, "<d"
+        return len(cdr.HEADER), "<?" if topic in BOOL_TOPICS else "<d"
 
     @staticmethod
     def _encode_clutch(states: dict[str, bytes], prefix: str, clutch, temperature_encoder,

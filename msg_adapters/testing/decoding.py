@@ -56,6 +56,7 @@ class _Field:
 
 
 _STAMP = _Field(_STAMP_OFFSET, 2, "I")  # sec (>= 0 here), nanosec
+_FLOAT64 = _Field(_HEADER_BYTES, 1, "d")  # std_msgs/Float64's data
 
 
 class _Cursor:
@@ -113,10 +114,13 @@ def owner_of(role: str) -> tuple[str, str]:
 class StateDecoder:
     """Decodes the periods of one plant, whose state roles are `roles` (as state_types
     names them), whose shafts are `shaft_names` (joint_states may list actuators after
-    them) and whose springs are `spring_names`."""
+    them), whose springs are `spring_names` and whose impairments' exact values are on
+    `truth_roles` (impairment name -> its Float64 role)."""
 
-    def __init__(self, roles, shaft_names: tuple[str, ...], spring_names: tuple[str, ...] = ()):
+    def __init__(self, roles, shaft_names: tuple[str, ...], spring_names: tuple[str, ...] = (),
+                 truth_roles: dict[str, str] | None = None):
         self.shaft_names = tuple(shaft_names)
+        self.truth_roles = dict(truth_roles or {})
         self.clutch_roles: dict[str, dict[str, str]] = {}  # clutch -> field -> role
         self.spring_roles: dict[str, dict[str, str]] = {name: {} for name in spring_names}
         for role in roles:
@@ -146,7 +150,7 @@ class StateDecoder:
                                                   else "d"))
         for fields in self.spring_roles.values():
             for role in fields.values():
-                self._fields[role] = _Field(_HEADER_BYTES, 1, "d")  # Float64
+                self._fields[role] = _FLOAT64
         # Per clutch, its topics in ClutchState's field order (those it has), and how each
         # value converts: one pass per period.
         self._plans = [(clutch, [(field, roles[field], records[roles[field]],
@@ -156,9 +160,11 @@ class StateDecoder:
                                  for field in _CLUTCH_FIELD_ORDER if field in roles])
                        for clutch, roles in self.clutch_roles.items()]
 
-    def state(self, records: dict[str, TopicRecords], indexes: dict[str, int]) -> PlantState:
+    def state(self, records: dict[str, TopicRecords], indexes: dict[str, int],
+              dropped: frozenset[str] = frozenset()) -> PlantState:
         """The period whose record in each topic is at `indexes` (read in place: a test
-        that steps period by period decodes every period)."""
+        that steps period by period decodes every period); `dropped`: the topics it dropped
+        (their records at `indexes`: the last ones before it)."""
         if self._joints is None:
             self._layout(records)
         joints = records["joint_states"]
@@ -178,8 +184,12 @@ class StateDecoder:
             field: self._fields[role].read(records[role].data,
                                            indexes[role] * records[role].record_size)[0]
             for field, role in fields.items()}) for spring, fields in self.spring_roles.items()}
+        truth = {name: _FLOAT64.read(records[role].data,
+                                     indexes[role] * records[role].record_size)[0]
+                 for name, role in self.truth_roles.items()}
         stamp_ns = sec * NS_PER_S + nanosec
-        return PlantState(to_s(stamp_ns), shafts, clutches, springs, stamp_ns=stamp_ns)
+        return PlantState(to_s(stamp_ns), shafts, clutches, springs, stamp_ns=stamp_ns,
+                          truth=truth, dropped=dropped)
 
     def history(self, records: dict[str, TopicRecords], rows: dict[str, np.ndarray]) -> History:
         """The periods whose records in each topic are at `rows` (one array per topic)."""

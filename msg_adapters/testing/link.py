@@ -25,9 +25,9 @@ from std_srvs.srv import Trigger
 
 import msg_adapters.ros_env  # noqa: F401  (sets AMENT_PREFIX_PATH before rclpy.init)
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
-from clutch_sim.run.recording_names import is_node_role
+from clutch_sim.run.recording_names import IMPAIRMENTS_DROPPED, is_node_role
 from msg_adapters.messages import cdr
-from msg_adapters.testing.records import TopicRecords
+from msg_adapters.testing.records import DropLog, TopicRecords
 
 # Deep enough that nothing the node publishes is dropped before it is taken (a reader's
 # history grows as needed; a deep one costs nothing until used).
@@ -61,14 +61,17 @@ def _participant_settings():
 class PlantLink:
     """Talks to the node `<namespace>/<node_name>` on `domain_id`.
 
-    `state_types`: state role -> message type; `commands`: the Float64 command names;
+    `state_types`: state role -> message type (an impaired run's truth topics too);
+    `drops`: an impaired run's DropLog, filled from `~/impairments/dropped`; `commands`: the
+    Float64 command names;
     `services`: the node's std_srvs/Trigger services by relative name (e.g. 'step',
     'c1/trigger_fault'); `transient_local`: subscribe to the states transient-local, to get
     what the node published before the subscriptions matched (a triggered node's state at
     t = 0); volatile matches the node's publishers whatever their durability."""
 
     def __init__(self, domain_id: int, namespace: str, node_name: str,
-                 state_types: dict[str, type], commands, services, transient_local: bool):
+                 state_types: dict[str, type], commands, services, transient_local: bool,
+                 drops: DropLog | None = None):
         self.namespace = namespace.rstrip("/")
         self.service_prefix = f"{self.namespace}/{node_name}"
         self.context = rclpy.Context()
@@ -95,6 +98,12 @@ class PlantLink:
             (self.node.create_subscription(kind, self.topic_name(role), _unused,
                                            state_qos, raw=True), self.records[role])
             for role, kind in state_types.items()]
+        self.drops = drops
+        self._droppable = frozenset() if drops is None else drops.droppable
+        if drops is not None:
+            self._subscriptions.append((self.node.create_subscription(
+                DiagnosticArray, self.topic_name(IMPAIRMENTS_DROPPED), _unused, state_qos,
+                raw=True), drops))
         self.diagnostics_received = 0
         self._diagnostics = self.node.create_subscription(
             DiagnosticArray, "/diagnostics", _unused, COMMAND_QOS, raw=True)
@@ -109,11 +118,14 @@ class PlantLink:
         readers = [*self._subscriptions, (self._diagnostics, None)]  # None: only counted
         self._readers = {sub.handle.pointer: (sub.handle, sub.msg_type, records)
                          for sub, records in readers}
-        # joint_states is every period's last message, /diagnostics the readiness proof.
-        self._joints = next(reader for reader in self._readers.values()
-                            if reader[2] is self.records["joint_states"])
-        self._others = [reader for reader in self._readers.values()
-                        if reader is not self._joints and reader[2] is not None]
+        # The period's pace: joint_states, every period's last message; in an impaired run
+        # ~/impairments/dropped, the one never dropped. /diagnostics: the readiness proof.
+        pace = drops if drops is not None else self.records["joint_states"]
+        self._pace = next(reader for reader in self._readers.values() if reader[2] is pace)
+        # The others, with the role that says how far each is taken.
+        roles = {id(records): role for role, records in self.records.items()}
+        self._others = [(*reader, roles[id(reader[2])]) for reader in self._readers.values()
+                        if reader is not self._pace and reader[2] is not None]
         self._diagnostics_reader = self._readers[self._diagnostics.handle.pointer]
 
     def topic_name(self, role: str) -> str:
@@ -126,18 +138,25 @@ class PlantLink:
         rclpy.try_shutdown(context=self.context)
 
     # Receiving ----------------------------------------------------------------------------
+    def _dropping_target(self, role: str) -> int:
+        """The sequence number a topic that drops messages has reached by the drop log's
+        newest known period (every other topic's: the pace topic's)."""
+        return self.drops.published_by(role, self.drops.known) or 0
+
     def wait(self, timeout_ns: int, services=None) -> bool:
-        """Wait, at most `timeout_ns`, for joint_states (every period's last message),
-        /diagnostics, a topic that lags behind joint_states, or an answer of `services`
-        (None: any); then take_all() takes the rest. One wake-up per period instead of one
-        per message (each costs tens of microseconds). Returns whether anything came."""
+        """Wait, at most `timeout_ns`, for the pace topic (joint_states or
+        ~/impairments/dropped), /diagnostics, a topic that lags behind it, or an answer of
+        `services` (None: any); then take_all() takes the rest. One wake-up per period
+        instead of one per message (each costs tens of microseconds). Returns whether
+        anything came."""
         wait_set = self._wait_set
         wait_set.clear_entities()
-        newest = self._joints[2].last_seq
-        wait_set.add_subscription(self._joints[0])
+        newest = self._pace[2].last_seq
+        wait_set.add_subscription(self._pace[0])
         wait_set.add_subscription(self._diagnostics_reader[0])
-        for handle, _, records in self._others:
-            if records.last_seq < newest:
+        for handle, _, records, role in self._others:
+            if records.last_seq < (newest if role not in self._droppable
+                                   else self._dropping_target(role)):
                 wait_set.add_subscription(handle)
         for name in self.clients if services is None else services:
             wait_set.add_client(self.clients[name].handle)
@@ -146,14 +165,16 @@ class PlantLink:
                     or wait_set.get_ready_entities("client"))
 
     def take_all(self, services=None) -> None:
-        """Take joint_states, then every other topic's messages up to the period joint_states
-        has reached (so no take comes back empty when all are in), and the answers of
-        `services` (None: any)."""
-        self._take_messages(*self._joints)
+        """Take the pace topic, then every other topic's messages up to the period it has
+        reached (so no take comes back empty when all are in), and the answers of `services`
+        (None: any)."""
+        self._take_messages(*self._pace)
         self._take_messages(*self._diagnostics_reader)
-        newest = self._joints[2].last_seq
-        for handle, kind, records in self._others:
-            while records.last_seq < newest:
+        newest = self._pace[2].last_seq
+        for handle, kind, records, role in self._others:
+            target = (newest if role not in self._droppable
+                      else self._dropping_target(role))
+            while records.last_seq < target:
                 taken = handle.take_message(kind, True)
                 if taken is None:
                     break

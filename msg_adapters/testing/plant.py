@@ -13,13 +13,17 @@ from pathlib import Path
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
+from clutch_sim.config.impairments import PUBLISH_TRUTH
 from clutch_sim.config.joints import shaft_joints
 from clutch_sim.config.params_file import load_params
 from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.impairment_run import StateImpairments
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.plant_state import History, PlantState
+from clutch_sim.run.recording_names import IMPAIRMENT_TRUTH_PREFIX, impairment_truth_roles
 from msg_adapters.messages.state_messages import state_types
 from msg_adapters.ros_parameters import override_argument
 from msg_adapters.testing.decoding import StateDecoder
@@ -27,7 +31,7 @@ from msg_adapters.testing.domain_ids import lease_domain_id
 from msg_adapters.testing.link import PlantLink
 from msg_adapters.testing.processes import ManagedProcess, ros_child_env
 from msg_adapters.testing.receivers import BackgroundReceiver, Receiver
-from msg_adapters.testing.records import Periods
+from msg_adapters.testing.records import DropLog, Periods
 
 MODES = ("lockstep", "triggered", "realtime")
 NODE_NAME = "clutch_sim"
@@ -80,7 +84,8 @@ class SimulatedPlant:
         self.mode, self.namespace = mode, namespace.rstrip("/") or "/"
         self.timeout_s, self.stop_timeout_s = timeout_s, stop_timeout_s
         self.bag = None if bag is None else Path(bag)
-        node_overrides = {**(overrides or {}), "sim.mode": mode}
+        # The exact values of impaired fields for state.truth (no topic without impairments).
+        node_overrides = {PUBLISH_TRUTH: True, **(overrides or {}), "sim.mode": mode}
         if self.bag is not None:
             if self.bag.exists():
                 raise FileExistsError(f"bag directory {self.bag} already exists")
@@ -112,15 +117,23 @@ class SimulatedPlant:
 
     def _start(self, params_file, node_overrides, controller, controller_env) -> None:
         types = state_types(self.params)
+        # An impaired run's: the truth topics (with publish_truth) and the drop log.
+        truth_roles = ({role.removeprefix(IMPAIRMENT_TRUTH_PREFIX): role
+                        for role in impairment_truth_roles(self.params)}
+                       if self.params[PUBLISH_TRUTH] else {})
+        drops = (DropLog(link.impairment.topic for link in StateImpairments(self.params).links
+                         if link.impairment.drop_rate > 0.0)
+                 if self.params.impairments else None)
         services = ["step", "reset", "reset_fault", "trigger_fault",
                     *(f"{c}/{s}" for c in self.clutch_names for s in ("trigger_fault",
                                                                        "reset_fault"))]
         # Ours first: discovery runs while the node's interpreter starts.
-        self._link = PlantLink(self.domain_id, self.namespace, NODE_NAME, types,
+        self._link = PlantLink(self.domain_id, self.namespace, NODE_NAME,
+                               {**types, **dict.fromkeys(truth_roles.values(), Float64)},
                                self.command_names, services,
-                               transient_local=self.mode == "triggered")
-        self._periods = Periods(self._link.records)
-        self._decoder = StateDecoder(types, self.shaft_names, self.spring_names)
+                               transient_local=self.mode == "triggered", drops=drops)
+        self._periods = Periods(self._link.records, drops)
+        self._decoder = StateDecoder(types, self.shaft_names, self.spring_names, truth_roles)
         self._latest: tuple[int, PlantState] | None = None
         env = ros_child_env(self.domain_id)
         command = [sys.executable, "-m", "msg_adapters.node", "--ros-args", "-r",
@@ -227,23 +240,38 @@ class SimulatedPlant:
     def state(self) -> PlantState:
         """The newest period every state topic has delivered."""
         with self._receiver.reading():
-            indexes = self._periods.latest()
-            if indexes is None:
+            latest = self._periods.latest()
+            if latest is None:
                 raise LookupError("no state received yet" + (
                     ": a lockstep plant publishes its first at the first step()"
                     if self.mode == "lockstep" else ""))
-            if self._latest is None or self._latest[0] != indexes["joint_states"]:
-                self._latest = (indexes["joint_states"],
-                                self._decoder.state(self._link.records, indexes))
+            period, indexes = latest
+            if self._latest is None or self._latest[0] != period:
+                self._latest = (period, self._decode(period, indexes))
             return self._latest[1]
+
+    def _decode(self, period: int, indexes: dict[str, int]) -> PlantState:
+        drops = self._link.drops
+        dropped = frozenset() if drops is None else drops.dropped_in(period)
+        return self._decoder.state(self._link.records, indexes, dropped)
 
     def history(self) -> History:
         """Every period received (every state topic's message of it), as numpy arrays,
         with how many periods between its first and last row it lacks."""
         with self._receiver.reading():
-            rows = self._periods.all()
+            periods, rows = self._periods.all()
             history = self._decoder.history(self._link.records, rows)
-            return replace(history, missed_periods=self._periods.missed(rows))
+            return replace(history, missed_periods=Periods.missed(periods))
+
+    def dropped_topics(self) -> dict[int, frozenset[str]]:
+        """An impaired run's `~/impairments/dropped` of every period received: the period's
+        stamp (ns) -> the state topics (roles: `joint_states`, `c1/clutch_torque`) the node
+        dropped then; {} without impairments."""
+        drops = self._link.drops
+        if drops is None:
+            return {}
+        with self._receiver.reading():
+            return dict(zip(drops.stamps_ns, drops.dropped, strict=True))
 
     def wait_for(self, predicate, timeout_s: float = 10.0) -> PlantState:
         """The first state, from the newest one on, for which `predicate(state)` holds
@@ -258,7 +286,7 @@ class SimulatedPlant:
                 checked[0] = seq
                 indexes = self._periods.indexes(seq)
                 if indexes is not None:
-                    state = self._decoder.state(self._link.records, indexes)
+                    state = self._decode(seq, indexes)
                     if predicate(state):
                         found.append(state)
                         return True

@@ -75,9 +75,21 @@ RUNS = [
     (["bag_write.py", "--messages", "2000", "--repeats", "1"],
      [r"^ +12-byte payload: write +[\d.]+ us/message \((meets|MISSES)\), write_batch of 14 +"
       r"[\d.]+ us/message \((meets|MISSES)\), longest batch +[\d.]+ us$"], 10),
+    # Both cases, each with all four nodes; the impaired ones as their parameters say.
     (["node_tick.py", "--ticks", "1000"],
-     [r"^  recording: median +[\d.]+ us, p99 +[\d.]+ us, longest +[\d.]+ us$",
-      r"^  recording adds -?[\d.]+ us per tick \(medians\)$"], 10),
+     [r"^node tick, publish 1000 Hz, step 10000 Hz, 1000 ticks each in blocks of 1000:$",
+      r"^node tick at 10000 Hz \(publish = step\), 1000 ticks each in blocks of 1000:$",
+      r"^  impaired nodes: base_speed_sensor, follower_speed_sensor, torque_estimate \(delays "
+      r"in periods 0, 0, 5\); publish_truth: impaired no, impaired\+truth yes$",
+      r"^  impaired\+truth: median +[\d.]+ us, p99 +[\d.]+ us, longest +[\d.]+ us$",
+      r"^  recording / plain: [\d.]+ \(median of per-block ratios\), [\d.]+ \(ratio of "
+      r"medians\); [+-][\d.]+ us per tick \(median of per-block differences\)$",
+      r"^  impaired\+truth / impaired: [\d.]+ \(median of per-block ratios\)",
+      r"^three state impairments, truth not published, (meets|MISSES) the <= 10% target at "
+      r"publish 1000 Hz, step 10000 Hz: ratio [\d.]+ \(median of per-block ratios\), "
+      r"[+-][\d.]+ us per tick$",
+      r"^impairments\.publish_truth adds [+-][\d.]+ us per tick at publish 1000 Hz, step "
+      r"10000 Hz: ratio [\d.]+ to impaired, [\d.]+ to plain$"], 20),
     (["bare_node.py", "--duration", "1", "--warmup", "0.2", "--fifo-prio", "0"],
      [r'^\{.*"fifo": false, .*"ticks": [1-9]\d*, .*\}$'], 10),
     (["stall_probe.py", "--duration", "1", "--warmup", "0.2", "--fifo-prio", "0"],

@@ -11,14 +11,16 @@ import pytest
 from std_msgs.msg import Float64
 
 from clutch_sim.analysis.recorded_run import load_run
+from clutch_sim.config.params_file import load_params
 from clutch_sim.control.engagement import EngagementSettings
 from clutch_sim.model.geometry import effective_radius_m
 from node_harness import Controller
-from support import ChildProcess, NodeProcess, unique_domain_id
+from support import CONFIG, ChildProcess, NodeProcess, noisy_settings, unique_domain_id
 
 pytestmark = pytest.mark.xdist_group("wall_clock")  # setup.cfg: never beside a benchmark
 
 SETTINGS = EngagementSettings()
+REALISTIC = CONFIG / "impairments" / "realistic_sensors.yaml"
 # Realtime on a loaded machine: a late state or command holds the force a little longer, so
 # the lock may come later than the profile's end; four engagement times is generous.
 LOCK_WITHIN_S = 4 * SETTINGS.engagement_time_s
@@ -75,14 +77,17 @@ def test_the_controller_locks_a_realtime_plant_from_the_demo_start(tmp_path):
 TRIGGERED_PERIODS = 600  # 0.6 s: the 0.3 s engagement and its hold
 
 
-def _triggered_engagement(clutch_plant) -> list:
+def _triggered_engagement(clutch_plant, params_file=None, *settings: str) -> list:
     """The controller in the loop of a triggered plant, as a controller team would run it:
     the fixture starts both, the controller's commands drive time. Every period as the
-    plant recorded it (a subscriber beside a loop this fast may miss some on a loaded
-    machine; the bag has them all)."""
-    plant = clutch_plant(overrides={"initial.base_speed": 200.0}, mode="triggered",
-                         controller=controller_command(
-                             "-r", "__ns:=/clutch", "-p", "feedforward_lead_s:=0.0005"))
+    plant recorded it, its exact values (a subscriber beside a loop this fast may miss some
+    on a loaded machine; the bag has them all). `settings`: the controller's -p arguments
+    (default: the triggered lead)."""
+    settings = settings or ("feedforward_lead_s:=0.0005",)
+    arguments = [argument for setting in settings for argument in ("-p", setting)]
+    plant = clutch_plant(params_file, overrides={"initial.base_speed": 200.0},
+                         mode="triggered",
+                         controller=controller_command("-r", "__ns:=/clutch", *arguments))
     plant.wait_for(lambda state: state.time_s >= TRIGGERED_PERIODS * 1e-3, timeout_s=60.0)
     plant.stop()
     return load_run(plant.bag).samples()[:TRIGGERED_PERIODS + 1]
@@ -106,3 +111,30 @@ def test_the_controller_engages_smoothly_and_repeats_bit_for_bit_triggered(clutc
     torque = np.array([s.clutch_torque_nm for s in first])
     assert np.abs(np.diff(torque[:lock + 1])).max() <= bound_nm
     assert first[lock].base_speed_rad_s == pytest.approx(COMMON_SPEED_RAD_S, rel=1e-9)
+
+
+def _lock_up(samples) -> tuple[float, float]:
+    """(the lock time, the largest torque change per period up to and including it), the
+    clutch locked from then on."""
+    locked = [s.locked for s in samples]
+    lock = locked.index(True)
+    assert all(locked[lock:])
+    torque = np.array([s.clutch_torque_nm for s in samples[:lock + 1]])
+    return samples[lock].time_s, np.abs(np.diff(torque)).max()
+
+
+def test_with_realistic_sensors_the_controller_locks_on_time_and_smoothly_triggered(
+        clutch_plant):
+    """Issue 25's bar: with config/impairments/realistic_sensors.yaml (noisy, quantised
+    speeds; a 2 ms link dropping 0.1 % of the commands) the controller, told its slip noise
+    and the link's delay (test_engagement_impaired.py: noisy_settings), locks within 20 ms of
+    its lock on exact signals, within the same jerk bound: its lock detection does not fire
+    on noise. The plant's exact values come from its bag."""
+    exact_lock_s, _ = _lock_up(_triggered_engagement(clutch_plant))
+    params = load_params(REALISTIC, {"initial.base_speed": 200.0})
+    told = noisy_settings(params)
+    lock_s, step_nm = _lock_up(_triggered_engagement(
+        clutch_plant, REALISTIC, *(f"{name}:={value!r}" for name, value in told.items())))
+    assert abs(lock_s - exact_lock_s) <= 0.02
+    c_nm_n = 0.3 * effective_radius_m(0.150, 0.100, 12.0)
+    assert step_nm <= c_nm_n * (SETTINGS.force_rate_limit_n_s * 1e-3 + 1.0) * 1.001

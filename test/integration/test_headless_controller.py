@@ -1,7 +1,8 @@
 """The example engagement controller in the loop without ROS (clutch_sim.run.controller_loop)
 against the same controller as its own node through the clutch_plant fixture in triggered
-lockstep: the same states, float for float, and the same commands; and `clutch-sim
-simulate --controller` from the command line."""
+lockstep: the same states, float for float (with impairments: as received, with their
+truth), and the same commands; and `clutch-sim simulate --controller` from the command
+line."""
 
 import subprocess
 import sys
@@ -20,13 +21,17 @@ from support import ROOT
 
 PERIODS = 600  # 0.6 s at 1 kHz: the engagement and its hold
 FACTORY = "clutch_sim.control.closed_loop:engagement_controller"
-# By actuator: the plant's overrides and the controller's settings, as in the node tests
-# (test_engagement_controller.py, test_kiss_point_adaptation.py).
+REALISTIC_SENSORS = ROOT / "config/impairments/realistic_sensors.yaml"
+# By actuator, and with the shipped impairments: the plant's parameters file and overrides
+# and the controller's settings, as in the node tests (test_engagement_controller.py,
+# test_kiss_point_adaptation.py).
 CASES = {
-    "ideal": ({"initial.base_speed": 200.0}, {"feedforward_lead_s": 0.0005}),
-    "hydraulic": ({"initial.base_speed": 200.0, "actuator.model": "hydraulic"},
+    "ideal": (None, {"initial.base_speed": 200.0}, {"feedforward_lead_s": 0.0005}),
+    "hydraulic": (None, {"initial.base_speed": 200.0, "actuator.model": "hydraulic"},
                   {"actuator": "hydraulic", "feedforward_lead_s": 0.0005,
                    "command_latency_s": 0.0}),
+    "realistic_sensors": (REALISTIC_SENSORS, {"initial.base_speed": 200.0},
+                          {"feedforward_lead_s": 0.0005}),
 }
 
 
@@ -43,13 +48,25 @@ def _node_arguments(settings: dict) -> list[str]:
     return [sys.executable, "-m", "msg_adapters.engagement_controller", *arguments]
 
 
-def _headless(overrides: dict, settings: dict):
-    """(the PlantState of every tick, the recorded-run samples, the commands by tick time)
-    of the controller headless."""
-    params = load_params(None, overrides)
+class _Given:
+    """A controller that keeps every state it is given."""
+
+    def __init__(self, controller):
+        self.controller, self.command_names, self.states = (
+            controller, controller.command_names, [])
+
+    def commands(self, state):
+        self.states.append(state)
+        return self.controller.commands(state)
+
+
+def _headless(params_file, overrides: dict, settings: dict):
+    """(the PlantState of every tick, the PlantStates the controller is given: as received,
+    the recorded-run samples, the commands by tick time) of the controller headless."""
+    params = load_params(params_file, overrides)
     scenario = parse_scenario({"duration": PERIODS / 1000.0})
-    controller = ControllerInLoop(engagement_controller(params, settings), FACTORY, params,
-                                  scenario)
+    given = _Given(engagement_controller(params, settings))
+    controller = ControllerInLoop(given, FACTORY, params, scenario)
     builder, states, samples, commands = PlantStateBuilder(params), [], [], []
 
     def observe(tick) -> None:
@@ -58,17 +75,24 @@ def _headless(overrides: dict, settings: dict):
         commands.extend((to_ns(tick.time_s), name, value) for name, value in tick.commands)
 
     run_scenario(params, scenario, observe, controller=controller)
-    return states, samples, commands
+    return states, given.states, samples, commands
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_headless_and_triggered_node_give_the_same_states_float_for_float(clutch_plant, case):
-    overrides, settings = CASES[case]
-    states, samples, commands = _headless(overrides, settings)
+    params_file, overrides, settings = CASES[case]
+    states, given, samples, commands = _headless(params_file, overrides, settings)
     assert len(states) == PERIODS + 1 and states[-1].stamp_ns == PERIODS * 1_000_000
+    assert len(given) == PERIODS  # every state but the last is answered
     assert any(state.clutch.locked for state in states)  # it engaged: the check means much
+    impaired = params_file is not None
+    # Impaired, what the controller is given differs from the exact state, and carries
+    # each impaired field's exact value (the shipped file's speeds and torque).
+    assert all((state != exact) == impaired
+               for state, exact in zip(given, states[:-1], strict=True))
+    assert all(len(state.truth) == (3 if impaired else 0) for state in given)
 
-    plant = clutch_plant(overrides=overrides, mode="triggered",
+    plant = clutch_plant(params_file, overrides=overrides, mode="triggered",
                          controller=_node_arguments(settings), timeout_s=60.0)
     received = []
 
@@ -78,8 +102,9 @@ def test_headless_and_triggered_node_give_the_same_states_float_for_float(clutch
 
     plant.wait_for(keep, timeout_s=120.0)
     plant.stop()
-    # Every state the fixture received, as it decoded it, is the headless one of its stamp.
-    by_stamp = {state.stamp_ns: state for state in states}
+    # Every state the fixture received, as it decoded it, is the one the headless controller
+    # is given at its stamp (all but the last, which none answers).
+    by_stamp = {state.stamp_ns: state for state in given}
     matched = [state for state in received if state.stamp_ns in by_stamp]
     assert len(matched) >= PERIODS // 2  # a loaded machine may drop a few, not most
     for state in matched:
@@ -106,7 +131,7 @@ def test_simulate_with_a_controller_runs_it_in_the_loop_and_records_a_triggered_
                        "--controller-param", "feedforward_lead_s=0.0005",
                        "--record", str(tmp_path / "bag"))
     assert result.returncode == 0, result.stderr
-    _, headless_samples, _ = _headless(*CASES["ideal"])
+    _, _, headless_samples, _ = _headless(*CASES["ideal"])
     run = load_run(tmp_path / "bag")
     assert run.info["mode"] == "triggered"  # re-simulation applies commands before advancing
     assert _published(run.samples()) == _published(headless_samples)

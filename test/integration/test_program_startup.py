@@ -115,13 +115,21 @@ def test_a_node_refuses_to_start_when_its_bag_exists(tmp_path):
     assert (bag / "notes.txt").read_text() == "an earlier run's"
 
 
-def test_a_node_refuses_impairments_until_it_applies_them():
-    # Running without them would test a controller against exact signals unawares.
-    line = refusal(run("clutch_sim_node", "--ros-args", "--params-file",
-                       str(CONFIG / "impairments" / "realistic_sensors.yaml")),
-                   "clutch_sim_node")
-    assert line.startswith("clutch_sim_node: invalid parameters: parameter 'impairments.")
-    assert "the node does not apply impairments yet" in line
+@pytest.mark.parametrize(("overrides", "culprit", "why"), [
+    (["impairments.names:=[s]", "impairments.s.topic:=joint_state", "impairments.s.bias:=1.0",
+      "impairments.s.field:=data"], "parameter 'impairments.s.topic' = 'joint_state'",
+     "is no state or command topic of this plant"),
+    (["impairments.names:=[s]", "impairments.s.topic:=joint_states",
+      "impairments.s.field:=velocity", "impairments.s.joint:=engine", "impairments.s.bias:=1.0"],
+     "parameter 'impairments.s.joint' = 'engine'", "base_shaft"),
+    (["sim.mode:=triggered", "impairments.names:=[s]", "impairments.s.topic:=joint_states",
+      "impairments.s.drop_rate:=0.1"], "parameter 'impairments.s.drop_rate'", "triggered"),
+])
+def test_a_node_refuses_impairments_it_cannot_apply_by_name(overrides, culprit, why):
+    arguments = [argument for override in overrides for argument in ("-p", override)]
+    line = refusal(run("clutch_sim_node", "--ros-args", *arguments), "clutch_sim_node")
+    assert line.startswith(f"clutch_sim_node: invalid parameters: {culprit}"), line
+    assert why in line
 
 
 def test_a_node_refuses_to_start_when_its_bag_cannot_be_created(tmp_path):

@@ -3,6 +3,7 @@ byte for byte the same whatever the number of workers and however often the swee
 stopped and resumed; the kept bags reproduced by sweep-rerun; the review's figure."""
 
 import csv
+import json
 import signal
 import subprocess
 import time
@@ -10,7 +11,10 @@ import time
 import pytest
 import yaml
 from mcap.reader import make_reader
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
 
+from clutch_sim.run.impairment_streams import ImpairmentStream
 from support import ROOT, child_env, cli_command, run_cli
 
 PARAMS = ROOT / "config" / "cone_clutch.yaml"
@@ -256,3 +260,34 @@ def test_sweep_review_summarises_and_plots_the_table(reference, tmp_path):
     figure = sweep_figure(load_sweep_table(out), "sweep")
     metric_columns = 8  # lock_time .. stopped, final_speeds as two
     assert len(figure.axes) == metric_columns * len(OPEN_LOOP_VARY)
+
+
+def test_an_impaired_sweep_keeps_bags_with_their_dropped_commands(tmp_path):
+    """A kept bag of an impaired run holds its impaired states and the commands its link
+    dropped, one `command_dropped` event each (the link's stream says which periods), and
+    sweep-rerun gives it again, message for message."""
+    params = tmp_path / "impaired.yaml"
+    params.write_text(yaml.safe_dump({"/**": {"ros__parameters": {"impairments": {
+        "names": ["force_link", "speed"],
+        "force_link": {"topic": "normal_force", "drop_rate": 0.2, "delay": 0.002, "seed": 5},
+        "speed": {"topic": "joint_states", "field": "velocity", "joint": "base_shaft",
+                  "noise_std": 0.5, "seed": 6}}}}}))
+    spec = write_spec(tmp_path, params=str(params), runs=1, keep="all",
+                      vary={"friction.kinetic_coefficient": {"grid": [0.3]}})
+    out = tmp_path / "out"
+    done = sweep(spec, out, "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    kept = bag_messages(out / "bags" / "0")
+    events = [json.loads(deserialize_message(data, String).data)
+              for topic, _, _, data in kept if topic.endswith("/events")]
+    dropped = [event for event in events if event["action"] == "command_dropped"]
+    stream = ImpairmentStream(5, "force_link")
+    expected = sum(stream.draw()[1] < 0.2 for _ in range(201))  # one command every period
+    assert len(dropped) == expected > 10
+    assert {event["impairment"] for event in dropped} == {"force_link"}
+    assert any(topic.endswith("/truth/impairments/speed") for topic, *_ in kept)
+    again = tmp_path / "again"
+    done = run_cli("sweep-rerun", str(out), "--index", "0", "--record", str(again), "--quiet",
+                   timeout_s=CLI_TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    assert bag_messages(again) == kept

@@ -10,6 +10,7 @@ from array import array
 import numpy
 import pytest
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState, Temperature
@@ -298,3 +299,56 @@ def test_non_numbers_raise():
         cdr.encode_float64("1.0")
     with pytest.raises(struct.error):
         cdr.JointStateEncoder(["a"]).encode(0, 0, [math.pi, None])
+
+
+def test_diagnostic_array():
+    rng = random.Random(SEED)
+    for count in range(4):
+        for _ in range(10):
+            sec, nanosec = rng.choice(INT32), rng.choice(UINT32)
+            statuses = [(rng.randint(0, 3), random_text(rng), random_text(rng), random_text(rng))
+                        for _ in range(count)]
+            encoded = cdr.encode_diagnostic_array(sec, nanosec, statuses)
+            message = DiagnosticArray()
+            message.header.stamp = Time(sec=sec, nanosec=nanosec)
+            reference = Reference()
+            reference.stamp(sec, nanosec)
+            reference.string("")
+            reference.put("I", count)
+            for level, name, text, hardware_id in statuses:
+                message.status.append(DiagnosticStatus(level=bytes((level,)), name=name,
+                                                       message=text, hardware_id=hardware_id))
+                reference.put("B", level)
+                for field in (name, text, hardware_id):
+                    reference.string(field)
+                reference.put("I", 0)
+            check(encoded, message, reference)
+            decoded = deserialize_message(encoded, DiagnosticArray)
+            assert (decoded.header.stamp.sec, decoded.header.stamp.nanosec) == (sec, nanosec)
+            assert [(s.level[0], s.name, s.message, s.hardware_id, list(s.values))
+                    for s in decoded.status] == [(*status, []) for status in statuses]
+
+
+def test_the_offsets_given_are_those_of_the_values_in_the_encoded_message():
+    """A value written at the offset an encoder gives reads back from that field."""
+    rng = random.Random(SEED)
+    for frame_id, names, positions, velocities, efforts in joint_state_cases():
+        encoder = cdr.JointStateEncoder(names, frame_id)
+        counts = (len(positions), len(velocities), len(efforts))
+        encoded = bytearray(encoder.encode(1, 2, positions, velocities, efforts))
+        offsets = encoder.array_offsets(counts)
+        arrays = [list(positions), list(velocities), list(efforts)]
+        for array_values, offset in zip(arrays, offsets, strict=True):
+            for index in range(len(array_values)):
+                array_values[index] = rng.uniform(-1e3, 1e3)
+                struct.pack_into("<d", encoded, offset + 8 * index, array_values[index])
+        decoded = deserialize_message(bytes(encoded), JointState)
+        assert same_floats(decoded.position, arrays[0])
+        assert same_floats(decoded.velocity, arrays[1])
+        assert same_floats(decoded.effort, arrays[2])
+    for frame_id in ASCII_TEXTS + ["\u6e29\u5ea6"]:
+        encoder = cdr.TemperatureEncoder(frame_id)
+        encoded = bytearray(encoder.encode(1, 2, 20.0, 0.0))
+        struct.pack_into("<dd", encoded, encoder.temperature_offset, 31.5, 0.25)
+        decoded = deserialize_message(bytes(encoded), Temperature)
+        assert (decoded.temperature, decoded.variance) == (31.5, 0.25)

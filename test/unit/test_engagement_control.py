@@ -2,6 +2,7 @@
 closed loop against the default plant through the session, from the demo's initial state."""
 
 import math
+from dataclasses import replace
 from typing import NamedTuple
 
 import pytest
@@ -103,6 +104,7 @@ def test_the_default_settings_are_the_default_plants():
     ({"slip_gain_n_s_rad": -1.0}, "slip_gain_n_s_rad = -1.0: must be finite and >= 0"),
     ({"force_rate_limit_n_s": math.inf}, "force_rate_limit_n_s = inf: must be finite"),
     ({"holding_force_n": 2500.0}, "holding_force_n = 2500.0: must be at most max_normal"),
+    ({"slip_noise_rad_s": -0.1}, "slip_noise_rad_s = -0.1: must be finite and >= 0"),
 ])
 def test_invalid_settings_are_refused_by_name(changes, message):
     with pytest.raises(ValueError, match=message):
@@ -203,6 +205,77 @@ def test_at_the_profile_end_the_command_turns_to_the_holding_force_whatever_the_
     for period in (299, 300, 301):  # the clock reaches 0.3 s within a rounding
         controller.command_n(period / 1000, 1.0, 0.0)  # 1 rad/s left as the profile ends
     assert controller.holding
+
+
+# ------------------------------------------------------- the law with noisy measurements
+
+NOISY = EngagementSettings(slip_noise_rad_s=0.7)
+
+
+def test_with_noise_the_error_estimate_is_the_mean_of_the_measured_errors():
+    """Where the command is the feedforward itself (no feedback gains, no contact force to
+    clamp to, no rate limit in reach, no lead: the first command, 0 N, is the feedforward then)
+    nothing but the noise moves the measured error: the estimate is the mean of every error
+    measured, the first (0: it set the profile) too."""
+    controller = started(replace(NOISY, slip_gain_n_s_rad=0.0, slip_integral_gain_n_rad=0.0,
+                                 contact_force_n=0.0, force_rate_limit_n_s=1e9,
+                                 feedforward_lead_s=0.0))
+    errors_rad_s = [0.9, -0.4, 1.3, -1.1, 0.2, 0.6]
+    for period, error_rad_s in enumerate(errors_rad_s, start=1):
+        assert on_profile(controller, period, error_rad_s) == feedforward_n(controller)
+    assert controller.error_estimate_rad_s == pytest.approx(
+        sum(errors_rad_s) / (len(errors_rad_s) + 1), abs=1e-12)
+
+
+def test_with_noise_an_error_moves_the_command_by_what_removes_it_by_the_profiles_end():
+    """One measurement 1 rad/s off moves the estimate by 1/n of it (n measurements so far),
+    and the command by the gain that would remove that over the time left, 1 / (K t_left)
+    (K = c / J_red as the settings have it), and the integral's period of that: not by
+    Kp / n, which follows the noise at the rate limit early on."""
+    on, off = started(replace(NOISY, force_rate_limit_n_s=1e9)), started(
+        replace(NOISY, force_rate_limit_n_s=1e9))
+    settings = on.settings
+    for period in range(1, 50):
+        assert on_profile(on, period) == on_profile(off, period)
+    moved_n = on_profile(off, 50, 1.0) - on_profile(on, 50)
+    time_left_s = on.profile.end_time_s - on.clock_s
+    gain_n_s_rad = 1.0 / (settings.slip_rate_per_force * time_left_s)
+    assert moved_n == pytest.approx(gain_n_s_rad * (1.0 + settings.slip_integral_gain_n_rad
+                                                    / settings.slip_gain_n_s_rad * 0.001) / 51)
+
+
+def test_with_noise_a_slip_that_reads_zero_is_no_lock():
+    """Both speeds quantised to the same step read a slip of exactly 0 now and then."""
+    controller = started(NOISY)
+    for period in range(1, 101):
+        on_profile(controller, period)
+    controller.command_n(0.101, 66.0, 66.0)
+    assert not controller.holding
+
+
+def test_with_noise_the_profiles_end_settles_at_a_small_force_before_the_holding_ramp():
+    """At the end the command stays at F_s = 0.75 R dt (the lock-up step c F_s within the jerk
+    bound) for as long as F_s takes to remove twice the aim behind, 2 sigma / sqrt(n) after n
+    measurements, then ramps at the rate limit to the holding force."""
+    controller, period = started(NOISY), 0
+    settings = controller.settings
+    while not controller.holding:
+        period += 1
+        command_n = on_profile(controller, period)
+    measurements = period  # the first and every one before this
+    settle_n = 0.75 * settings.force_rate_limit_n_s * 0.001
+    aim_rad_s = 2.0 * settings.slip_noise_rad_s / math.sqrt(measurements)
+    settle_until_s = controller.clock_s + 2.0 * aim_rad_s / (settings.slip_rate_per_force
+                                                             * settle_n)
+    assert command_n == pytest.approx(settle_n)  # a rate step from the contact force
+    expected_n = settle_n
+    while command_n < settings.holding_force_n:
+        period += 1
+        command_n = controller.command_n(period / 1000, 0.0, 0.0)
+        expected_n = (settle_n if controller.clock_s < settle_until_s
+                      else min(settings.holding_force_n,
+                               expected_n + settings.force_rate_limit_n_s * 0.001))
+        assert command_n == pytest.approx(expected_n)
 
 
 # -------------------------------------------------------------------------- the closed loop

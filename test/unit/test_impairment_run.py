@@ -10,14 +10,22 @@ import math
 import pytest
 
 from clutch_sim.config.params_file import load_params
+from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.controller_loop import ControllerInLoop
 from clutch_sim.run.csv_output import CsvRows, csv_columns
 from clutch_sim.run.headless import run_scenario
-from clutch_sim.run.impairment_run import ImpairedCsv, StateImpairments
+from clutch_sim.run.impairment_run import (
+    CommandImpairments,
+    ImpairedCsv,
+    StateImpairments,
+    signal_reader,
+)
 from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.scenario import parse_scenario
+from clutch_sim.run.session import Session
+from clutch_sim.run.signals import signals
 from clutch_sim.sim_time import to_s
-from support import CONFIG, run_cli
+from support import CONFIG
 
 ENGAGEMENT = {"duration": 0.5, "initial": {"base_speed": 200.0},
               "inputs": {"normal_force": [[0.0, 0.0], [0.3, 1500.0]]}}
@@ -191,18 +199,6 @@ def test_the_shipped_realistic_sensors_load_as_the_issue_describes():
     assert (link.delay_periods, link.drop_rate, link.field) == (2, 0.001, "")
 
 
-def test_a_run_with_impairments_is_not_recorded_yet(tmp_path):
-    scenario = tmp_path / "coast.yaml"
-    scenario.write_text("duration: 0.01\ninitial: {base_speed: 200.0}\n")
-    result = run_cli("simulate", "--params",
-                     str(CONFIG / "impairments" / "realistic_sensors.yaml"), "--scenario",
-                     str(scenario), "--record", "bag", timeout_s=60)
-    assert result.returncode == 2 and len(result.stderr.splitlines()) == 1, result.stderr
-    assert ("--record: impairments.base_speed_sensor: a run with impairments is not recorded "
-            "yet") in result.stderr
-    assert not (tmp_path / "bag").exists()
-
-
 class Recording:
     """A controller that holds the clutch open and keeps every state it is given."""
 
@@ -265,3 +261,49 @@ def test_after_a_reset_the_scenarios_inputs_apply_again():
         after = [row for row in rows if row["time"] > 0.1 + 1e-9]
         assert after and all(row["normal_force"] == 500.0 for row in after), overrides
         assert after[-1]["base_speed"] < after[0]["base_speed"] < 200.0  # it brakes again
+
+
+def test_a_non_finite_command_passes_its_value_effects_to_be_rejected_and_counted():
+    """The value effects' finite fallback (the last finite value) must not turn a
+    controller's NaN into a command the plant applies."""
+    params = load_params(None, {"impairments.names": ["force_bias"],
+                                "impairments.force_bias.topic": "normal_force",
+                                "impairments.force_bias.field": "data",
+                                "impairments.force_bias.bias": 5.0})
+    session, links = Session(params), CommandImpairments(params)
+    session.tick()
+    for value in (100.0, math.nan, math.inf):
+        links.receive("normal_force", value)
+        for name, delivered in links.period(session.time_s):
+            session.receive(name, delivered)
+        session.tick()
+    assert session.last_sample.normal_force_n == 105.0  # the biased 100 N, kept
+    assert session.commands.health.rejected == {"normal_force": 2}
+
+
+@pytest.mark.parametrize("params_file", [
+    None, "actuators/hydraulic_wet_clutch.yaml", "drivelines/dct_hydraulic.yaml",
+    "drivelines/launch_shuffle.yaml"])
+def test_each_signal_is_read_alone_as_every_signal_is_together(params_file):
+    """signal_reader against clutch_sim.run.signals.signals(), the one definition of the
+    published values, over a run's ticks: single clutch, actuator models, springs."""
+    params = load_params(None if params_file is None else CONFIG / params_file,
+                         {"initial.base_speed": 100.0} if params_file is None else {})
+    driveline = params.driveline
+    names = {} if driveline is None else {
+        "shaft_names": [s.name for s in driveline.shafts],
+        "clutch_names": [c.name for c in driveline.clutches],
+        "spring_names": [s.name for s in driveline.springs]}
+    session = Session(params)
+    session.tick()
+    for command, value in list(command_defaults(params).items())[:3]:
+        session.receive(command, value + 50.0)
+    for _ in range(30):
+        tick = session.tick()
+        every = signals(tick.sample, actuators=tick.actuators, **names)
+        if driveline is None:
+            every["base_effort"] = -tick.sample.clutch_torque_nm
+            every["follower_effort"] = tick.sample.clutch_torque_nm
+        for signal, value in every.items():
+            read = signal_reader(params, signal)(tick.sample, tick.actuators)
+            assert read == value and type(read) is type(value), signal

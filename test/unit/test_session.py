@@ -3,6 +3,7 @@
 import pytest
 
 from clutch_sim.config.parameters import validate
+from clutch_sim.config.params_file import load_params
 from clutch_sim.run.session import Event, Session
 
 
@@ -107,3 +108,27 @@ def test_a_driveline_sample_with_a_non_finite_output_is_refused_by_name():
                                        sample.clutches[1]._replace(power_w=float("inf"))))
     with pytest.raises(StateLimitError, match="output c2.power_w is inf"):
         _checked(broken, session.plant)
+
+
+def test_a_tick_of_several_periods_samples_each_boundary_when_states_are_impaired():
+    """Delayed and held impaired values need every period's sample: a five-period tick of
+    such a session carries the four boundaries before its own, each the sample a
+    period-by-period session has there (inputs held, nothing applied); without state
+    impairments it carries none."""
+    impaired = load_params(None, {"initial.base_speed": 150.0,
+                                  "impairments.names": ["torque"],
+                                  "impairments.torque.topic": "clutch_torque",
+                                  "impairments.torque.delay": 0.003})
+    plain = load_params(None, {"initial.base_speed": 150.0})
+    by_period, batched, unimpaired = Session(impaired), Session(impaired), Session(plain)
+    for session in (by_period, batched, unimpaired):
+        session.tick()
+        session.receive("normal_force", 400.0)
+        session.tick()
+    singles = [by_period.tick().sample for _ in range(5)]
+    tick = batched.tick(5)
+    assert [earlier.sample for earlier in tick.earlier_periods] == singles[:4]
+    assert [earlier.periods for earlier in tick.earlier_periods] == [1] * 4
+    assert tick.sample == singles[4]
+    plain_tick = unimpaired.tick(5)
+    assert plain_tick.earlier_periods == () and plain_tick.sample == singles[4]

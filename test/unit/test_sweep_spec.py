@@ -147,16 +147,15 @@ def test_a_truncated_normal_stays_within_min_and_max(tmp_path):
 
 
 
-def test_keeping_bags_of_a_run_with_impairments_is_refused(tmp_path):
-    # A bag of such a run would hold the exact states: not recorded yet (docs/impairments.md).
+def test_bags_of_a_run_with_impairments_may_be_kept(tmp_path):
+    # Its bag holds the states as published and their truth (docs/impairments.md, In bags).
     (tmp_path / "scenario.yaml").write_text("duration: 0.1\n")
     spec = tmp_path / "spec.yaml"
     spec.write_text(yaml.safe_dump({
         "params": str(CONFIG / "impairments" / "realistic_sensors.yaml"),
         "scenario": "scenario.yaml", "keep": "failed"}))
-    with pytest.raises(ConfigFileError, match=r"keep: failed: impairments.base_speed_sensor: "
-                                              r"a run with impairments is not recorded yet"):
-        load_spec(spec)
+    loaded = load_spec(spec)
+    assert loaded.keep == "failed" and loaded.nominal.impairments
 
 
 def test_a_resolved_spec_refuses_a_file_changed_since_the_sweep_began(tmp_path):

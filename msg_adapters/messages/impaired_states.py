@@ -1,0 +1,108 @@
+"""The node's state messages as an impaired run publishes them (issue 25).
+
+Each period the states are encoded once (StateEncoder); the value effects then write each
+impaired field's value into its message's bytes (Temperature: its variance too,
+noise_std^2), and each message link publishes, delays (the queued bytes keep their sample's
+stamp) or drops its topic's message. Beside the states: each impaired field's exact value on
+`truth/impairments/<name>` (Float64) and `impairments/dropped` (DiagnosticArray: the
+period's stamp, a WARN status per dropped topic, named by the topic, its impairment as
+hardware_id), which is never impaired.
+"""
+
+from struct import Struct
+
+from clutch_sim.run.impairment_run import StateImpairments
+from clutch_sim.run.impairment_topics import TEMPERATURE_TOPIC
+from clutch_sim.run.recording_names import IMPAIRMENTS_DROPPED, impairment_truth_roles
+from clutch_sim.run.session import Tick
+from clutch_sim.sim_time import split_ns, to_ns
+from msg_adapters.messages import cdr
+from msg_adapters.messages.state_messages import StateEncoder
+
+WARN = 1  # diagnostic_msgs/DiagnosticStatus.WARN
+_VARIANCE = Struct("<d")
+# A period without drops (most of them): `impairments/dropped` is the CDR header, the
+# period's stamp (builtin_interfaces/Time) and this rest, joined in a sixth of the time
+# encoding it takes.
+_STAMP = Struct("<iI")
+_NO_DROPS_TAIL = cdr.encode_diagnostic_array(0, 0)[len(cdr.HEADER) + _STAMP.size:]
+
+
+class ImpairedStates:
+    """The state impairments of a node's run on its encoded messages; also the empty
+    `impairments/dropped` of a run whose impairments are all on commands."""
+
+    def __init__(self, params, encoder: StateEncoder, stamp_offset_ns: int = 0):
+        self.impairments = StateImpairments(params)
+        self._encoder = encoder
+        self._stamp_offset_ns = stamp_offset_ns
+        # Where each value chain writes its value, by message: (role, [(the field's
+        # Struct.pack_into, its offset, the chain's index, a Temperature's variance offset
+        # or None)]), so a period copies each impaired message once.
+        patches: dict[str, list] = {}
+        for index, chain in enumerate(self.impairments.chains):
+            item = chain.impairment
+            offset, fmt = encoder.field_layout(item.topic, item.field, item.joint)
+            is_temperature = item.topic.rpartition("/")[2] == TEMPERATURE_TOPIC
+            patches.setdefault(item.topic, []).append(
+                (Struct(fmt).pack_into, offset, index, offset + 8 if is_temperature else None))
+        self._patches = list(patches.items())
+        self.truth_roles = impairment_truth_roles(params)
+        self._link_names = [link.impairment.name for link in self.impairments.links]
+        self.dropped_topics: list[str] = []  # the state topics the last period dropped
+
+        self.stuck_now: list[str] = []  # the impairments whose sensor stuck in the last tick
+
+    def tick(self, tick: Tick, states: dict[str, bytes], with_truth: bool) -> dict[str, bytes]:
+        """`states` (StateEncoder.encode's of this tick, changed in place) as published:
+        `period()` of each period boundary a tick of several periods passed (encoded, not
+        published), then of its own."""
+        stuck = []
+        for earlier in tick.earlier_periods:
+            self.period(earlier, self._encoder.encode(earlier.sample,
+                                                      earlier.actuator_speeds_m_s,
+                                                      earlier.actuators), with_truth=False)
+            stuck += self.impairments.stuck_now
+        states = self.period(tick, states, with_truth)
+        self.stuck_now = stuck + self.impairments.stuck_now
+        return states
+
+    def period(self, tick: Tick, states: dict[str, bytes], with_truth: bool) -> dict[str, bytes]:
+        """`states` (StateEncoder.encode's of this tick, changed in place) as published this
+        period: impaired, delayed or missing where dropped; then `impairments/dropped`, and
+        with `with_truth` each truth role."""
+        impairments = self.impairments
+        values = impairments.impair(tick)
+        for role, patches in self._patches:
+            buffer = bytearray(states[role])
+            for pack_into, offset, index, variance_offset in patches:
+                pack_into(buffer, offset, values[index])
+                if variance_offset is not None:
+                    noise_std = impairments.chains[index].impairment.noise_std  # live
+                    _VARIANCE.pack_into(buffer, variance_offset, noise_std * noise_std)
+            states[role] = bytes(buffer)
+        dropped = []
+        if impairments.links:
+            topics = impairments.link_topics
+            for topic, name, sent in zip(topics, self._link_names,
+                                         impairments.send([states[t] for t in topics]),
+                                         strict=True):
+                if sent is None:
+                    del states[topic]
+                    dropped.append((WARN, topic, "dropped", name))
+                else:
+                    states[topic] = sent
+        self.dropped_topics = [topic for _, topic, _, _ in dropped]
+        stamp = split_ns(self._stamp_offset_ns + to_ns(tick.time_s))
+        states[IMPAIRMENTS_DROPPED] = (cdr.encode_diagnostic_array(*stamp, dropped) if dropped
+                                       else cdr.HEADER + _STAMP.pack(*stamp) + _NO_DROPS_TAIL)
+        if with_truth:
+            for role, exact in zip(self.truth_roles, impairments.exact, strict=True):
+                states[role] = cdr.encode_float64(exact)
+        return states
+
+    def statistics(self) -> list[tuple[str, int, int]]:
+        """(impairment, messages dropped, queue length) of each message link."""
+        return [(link.impairment.name, link.dropped_count, link.queue_length)
+                for link in self.impairments.links]
+
