@@ -355,16 +355,34 @@ class ClutchSimNode(Node):
                   if change.name in PARAMETERS_BY_NAME
                   or ((is_driveline_name(change.name) or is_impairment_name(change.name))
                       and change.value is not None)}
+        impaired = any(is_impairment_name(name) for name in values)
         try:
-            self.params = self.params.replace(values)
+            params = self.params.replace(values)
+            if impaired:  # the live values by the start's rules, and a link to drop with
+                check_impairments(params)
+                self._check_links(params)
         except ParameterError as error:
             return SetParametersResult(successful=False, reason=str(error))
+        self.params = params
         self.session.request(Event("parameters", values))
-        if any(is_impairment_name(name) for name in values):  # from the next period on
+        if impaired:  # from the next period on
             self.command_impairments.update(self.params.impairments)
             if self._impaired_states is not None:
                 self._impaired_states.impairments.update(self.params.impairments)
         return SetParametersResult(successful=True)
+
+    def _check_links(self, params) -> None:
+        """A state impairment's message link is made at start, for one with a delay or a
+        drop_rate then: a live drop_rate elsewhere would drop nothing (ParameterError)."""
+        linked = ({link.impairment.name for link in self._impaired_states.impairments.links}
+                  if self._impaired_states is not None else set())
+        commands = self.command_impairments.names
+        for item in params.impairments.items:
+            if item.drop_rate and item.topic not in commands and item.name not in linked:
+                raise ParameterError(f"impairments.{item.name}.drop_rate", item.drop_rate,
+                                     "is live only on an impairment that had a delay or a "
+                                     "drop_rate at start (its message link is made then): "
+                                     "restart with it")
 
     # Diagnostics --------------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:

@@ -188,7 +188,8 @@ class _Published:
                      np.where(dropped != recorded.present[topic], 0.0, np.inf), time_s)
         for signal, values in self._values.items():
             role, column = self._fields[signal]
-            both = recorded.present[role] & ~self._dropped.get(role, False)
+            dropped = self._dropped.get(role)  # a topic without a link drops nothing
+            both = recorded.present[role] if dropped is None else recorded.present[role] & ~dropped
             bag = recorded.columns[role].get(column, missing)
             _deviate(comparison, f"{signal} published", np.abs(values - bag)[both], time_s[both])
         statuses = self._statuses(recorded.dropped, len(block))

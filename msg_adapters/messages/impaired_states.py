@@ -49,7 +49,6 @@ class ImpairedStates:
         self._patches = list(patches.items())
         self.truth_roles = impairment_truth_roles(params)
         self._link_names = [link.impairment.name for link in self.impairments.links]
-        self.dropped_topics: list[str] = []  # the state topics the last period dropped
 
         self.stuck_now: list[str] = []  # the impairments whose sensor stuck in the last tick
 
@@ -59,9 +58,12 @@ class ImpairedStates:
         published), then of its own."""
         stuck = []
         for earlier in tick.earlier_periods:
-            self.period(earlier, self._encoder.encode(earlier.sample,
-                                                      earlier.actuator_speeds_m_s,
-                                                      earlier.actuators), with_truth=False)
+            if self.impairments.links:  # their queues take each period's message
+                self.period(earlier, self._encoder.encode(earlier.sample,
+                                                          earlier.actuator_speeds_m_s,
+                                                          earlier.actuators), with_truth=False)
+            else:  # the chains' holds and stuck sensors need each period's value only
+                self.impairments.impair(earlier)
             stuck += self.impairments.stuck_now
         states = self.period(tick, states, with_truth)
         self.stuck_now = stuck + self.impairments.stuck_now
@@ -92,7 +94,6 @@ class ImpairedStates:
                     dropped.append((WARN, topic, "dropped", name))
                 else:
                     states[topic] = sent
-        self.dropped_topics = [topic for _, topic, _, _ in dropped]
         stamp = split_ns(self._stamp_offset_ns + to_ns(tick.time_s))
         states[IMPAIRMENTS_DROPPED] = (cdr.encode_diagnostic_array(*stamp, dropped) if dropped
                                        else cdr.HEADER + _STAMP.pack(*stamp) + _NO_DROPS_TAIL)

@@ -124,6 +124,12 @@ class SimulatedPlant:
         drops = (DropLog(link.impairment.topic for link in StateImpairments(self.params).links
                          if link.impairment.drop_rate > 0.0)
                  if self.params.impairments else None)
+        if self.mode == "realtime" and drops is not None and drops.droppable:
+            # A realtime node publishes before the fixture's readers match: the periods of a
+            # dropping topic cannot be placed without every drop log from the first.
+            raise ValueError(f"mode 'realtime': {', '.join(sorted(drops.droppable))} drop "
+                             "messages (impairments drop_rate): the fixture pairs the "
+                             "periods of such a run in lockstep or triggered mode only")
         services = ["step", "reset", "reset_fault", "trigger_fault",
                     *(f"{c}/{s}" for c in self.clutch_names for s in ("trigger_fault",
                                                                        "reset_fault"))]
@@ -242,13 +248,23 @@ class SimulatedPlant:
         with self._receiver.reading():
             latest = self._periods.latest()
             if latest is None:
-                raise LookupError("no state received yet" + (
-                    ": a lockstep plant publishes its first at the first step()"
-                    if self.mode == "lockstep" else ""))
+                raise LookupError(self._no_state_yet())
             period, indexes = latest
             if self._latest is None or self._latest[0] != period:
                 self._latest = (period, self._decode(period, indexes))
             return self._latest[1]
+
+    def _no_state_yet(self) -> str:
+        """Why there is no state to show yet."""
+        drops = self._link.drops
+        if drops is not None and drops.dropped:  # periods came, a topic not yet once
+            never = sorted(role for role in drops.droppable
+                           if not self._link.records[role].seqs)
+            return (f"no state to show yet: the first periods dropped {', '.join(never)} "
+                    "before any message of it arrived (impairments drop_rate); step again")
+        return "no state received yet" + (
+            ": a lockstep plant publishes its first at the first step()"
+            if self.mode == "lockstep" else "")
 
     def _decode(self, period: int, indexes: dict[str, int]) -> PlantState:
         drops = self._link.drops

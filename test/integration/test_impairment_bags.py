@@ -347,3 +347,27 @@ def test_an_unimpaired_bag_has_the_messages_it_had_before_impairments(files, tmp
 
 
 UNIMPAIRED_DIGEST = "678f36f8c0ce37e1314e32d313599c8fff7ebe43095c95bd4e13d5ab0603d4c8"
+
+
+def test_resimulate_checks_every_period_of_a_field_whose_topic_has_no_link(files, tmp_path):
+    """A held and biased torque estimate without a delay or drop: one ulp changed in a late
+    period of the bag is found (the comparison covers every tick, not a block's first)."""
+    params = tmp_path / "held.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    impairments:\n      names: [torque]\n"
+                      "      torque: {topic: clutch_torque, field: data, hold_periods: 3,"
+                      " bias: 0.5, seed: 1}\n")
+    bag = tmp_path / "held"
+    done = run_cli("simulate", "--params", str(params), "--scenario",
+                   str(files / "scenario.yaml"), "--record", str(bag), timeout_s=120)
+    assert done.returncode == 0, done.stderr
+    at_ns = times(read_bag(bag), f"{NS}/clutch_torque")[150]
+
+    def change(topic: str, log_time_ns: int, data: bytes) -> bytes:
+        if topic != f"{NS}/clutch_torque" or log_time_ns != at_ns:
+            return data
+        value = np.frombuffer(data, "<f8", 1, 4)[0]
+        return data[:4] + np.nextafter(value, np.inf).tobytes() + data[12:]
+    altered = copy_bag(bag, tmp_path / "altered", change)
+    assert resimulate(load_run(bag)).largest == 0.0
+    deviation = resimulate(load_run(altered)).deviations["clutch_torque published"]
+    assert deviation.largest > 0.0 and deviation.at_time_s == at_ns * 1e-9

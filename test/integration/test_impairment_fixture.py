@@ -14,6 +14,7 @@ from clutch_sim.config.impairments import PUBLISH_TRUTH
 from clutch_sim.config.params_file import load_params
 from clutch_sim.run.headless import run_scenario
 from clutch_sim.run.impairment_run import StateImpairments, as_received
+from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.impairment_topics import JOINT_STATES
 from clutch_sim.run.plant_state import PlantStateBuilder
 from clutch_sim.run.recording_names import impairment_roles
@@ -149,3 +150,28 @@ def test_a_triggered_run_with_the_shipped_impairments_repeats_bit_for_bit(clutch
     assert all(first[stamp] == second[stamp] for stamp in common)
     assert all(len(first[stamp].truth) == 3 for stamp in common)
     assert first_commands == second_commands and len(first_commands) > 100
+
+
+def test_a_realtime_plant_whose_states_drop_is_refused_by_name(clutch_plant):
+    """A realtime node publishes before the fixture's readers match: the periods of a
+    dropping topic could not be placed."""
+    with pytest.raises(ValueError, match=r"mode 'realtime': slip drop messages .* lockstep or "
+                                         r"triggered mode only"):
+        clutch_plant(overrides=overrides({"slip_link": CASES["drops"]["slip_link"]}),
+                     mode="realtime")
+
+
+def test_a_first_period_that_drops_joint_states_says_so_and_the_next_shows_a_state(
+        clutch_plant):
+    def draws(seed: int) -> list[float]:
+        stream = ImpairmentStream(seed, "joint_link")
+        return [stream.draw()[1] for _ in range(3)]
+    # Period 0 (t = 0, not published in lockstep) any, period 1 dropped, period 2 not.
+    seed = next(seed for seed in range(1000) if draws(seed)[1] < 0.2 <= draws(seed)[2])
+    plant = clutch_plant(overrides=overrides(
+        {"joint_link": {"topic": "joint_states", "drop_rate": 0.2, "seed": seed}}))
+    with pytest.raises(LookupError, match="the first periods dropped joint_states before any "
+                                          "message of it arrived"):
+        plant.step()
+    state = plant.step()
+    assert state.time_s == 2 * PERIOD_S and state.dropped == frozenset()

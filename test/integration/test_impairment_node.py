@@ -285,6 +285,12 @@ def test_live_settings_apply_from_the_next_period_and_fixed_ones_are_refused(loc
     refused = controller.set_parameter("impairments.speed_sensor.seed", ParameterValue(
         type=ParameterType.PARAMETER_INTEGER, integer_value=9))
     assert not refused.successful and "read-only" in refused.reason
+    # drop_rate on an impairment that started without a link would drop nothing.
+    no_link = controller.set_parameter("impairments.speed_sensor.drop_rate", ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=0.5))
+    assert not no_link.successful
+    assert no_link.reason.startswith("parameter 'impairments.speed_sensor.drop_rate'")
+    assert "had a delay or a drop_rate at start" in no_link.reason
     out_of_range = controller.set_parameter("impairments.speed_sensor.noise_std",
                                             ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
                                                            double_value=-1.0))
@@ -311,3 +317,43 @@ def test_diagnostics_warn_of_an_impaired_run_with_each_links_drops(lockstep_node
         10.0, "the impairments status")
     assert status().level == b"\x01" and status().message == "impaired run"
     assert {v.key: v.value for v in status().values}["force_link.queue_length"] == str(waiting)
+
+
+def test_live_values_keep_the_starts_rules(lockstep_node):
+    """A Bool takes stuck_at only; a triggered node's joint_states never drops (its
+    controller answers it): refused live as at start."""
+    link = {"impairments.names": ["lock_sensor", "joint_link"],
+            "impairments.lock_sensor.topic": "locked", "impairments.lock_sensor.field": "data",
+            "impairments.lock_sensor.stuck_at": 1.0,
+            "impairments.joint_link.topic": "joint_states",
+            "impairments.joint_link.delay": 0.002}
+    controller, _ = lockstep_node(*ros_args(link), mode="triggered",
+                                  state_topics={"joint_states": JointState})
+    biased = controller.set_parameter("impairments.lock_sensor.bias", ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=0.5))
+    assert not biased.successful and "impairments.lock_sensor" in biased.reason
+    dropping = controller.set_parameter("impairments.joint_link.drop_rate", ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=0.5))
+    assert not dropping.successful and "triggered" in dropping.reason
+
+
+def test_a_command_link_ends_a_period_at_every_boundary_of_a_batched_step(lockstep_node):
+    """Five periods a ~/step (publishing the last): a command sent before call k is
+    judged in the link's period 5(k - 1) + 1 and delivered 3 periods later, within the same
+    call, whose tick applies it at its end (a tick applies commands at its end): so the
+    state after call n has the newest command not dropped of calls 1 to n."""
+    calls, per_call = 20, 5
+    controller, _ = lockstep_node(*ros_args(FORCE_LINK), "-p",
+                                  f"sim.periods_per_step:={per_call}",
+                                  state_topics={"applied_normal_force": Float64})
+    applied = []
+    for k in range(1, calls + 1):
+        controller.publish("normal_force", 10.0 * k)
+        applied.append(controller.step()["applied_normal_force"].data)
+    dropped = dropped_periods(7, "force_link", 0.25, per_call * calls + 1)
+    judged = {k: per_call * (k - 1) + 1 for k in range(1, calls + 1)}
+    assert any(dropped[period] for period in judged.values())
+    for n, force_n in enumerate(applied, start=1):
+        delivered = [k for k in range(1, n + 1)
+                     if not dropped[judged[k]] and judged[k] + 3 <= per_call * n]
+        assert force_n == (10.0 * delivered[-1] if delivered else 0.0), n
