@@ -69,6 +69,12 @@ def ros_args(values: dict) -> list[str]:
     return arguments
 
 
+def set_double(controller, name: str, value: float):
+    """The node's answer to setting a double parameter (its SetParametersResult)."""
+    return controller.set_parameter(name, ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE, double_value=value))
+
+
 def stamp_ns(message) -> int:
     return message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
 
@@ -271,8 +277,7 @@ def test_live_settings_apply_from_the_next_period_and_fixed_ones_are_refused(loc
         states = [controller.step() for _ in range(count)]
         return [(s["joint_states"].velocity[0], s[truth].data) for s in states]
     before = steps(5)
-    result = controller.set_parameter("impairments.speed_sensor.bias", ParameterValue(
-        type=ParameterType.PARAMETER_DOUBLE, double_value=5.0))
+    result = set_double(controller, "impairments.speed_sensor.bias", 5.0)
     assert result.successful, result.reason
     after = steps(5)
     # The same noise draws (period 0's at the start): only the bias moved.
@@ -286,14 +291,11 @@ def test_live_settings_apply_from_the_next_period_and_fixed_ones_are_refused(loc
         type=ParameterType.PARAMETER_INTEGER, integer_value=9))
     assert not refused.successful and "read-only" in refused.reason
     # drop_rate on an impairment that started without a link would drop nothing.
-    no_link = controller.set_parameter("impairments.speed_sensor.drop_rate", ParameterValue(
-        type=ParameterType.PARAMETER_DOUBLE, double_value=0.5))
+    no_link = set_double(controller, "impairments.speed_sensor.drop_rate", 0.5)
     assert not no_link.successful
     assert no_link.reason.startswith("parameter 'impairments.speed_sensor.drop_rate'")
     assert "had a delay or a drop_rate at start" in no_link.reason
-    out_of_range = controller.set_parameter("impairments.speed_sensor.noise_std",
-                                            ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                           double_value=-1.0))
+    out_of_range = set_double(controller, "impairments.speed_sensor.noise_std", -1.0)
     assert not out_of_range.successful
     assert "impairments.speed_sensor.noise_std" in out_of_range.reason
 
@@ -329,11 +331,9 @@ def test_live_values_keep_the_starts_rules(lockstep_node):
             "impairments.joint_link.delay": 0.002}
     controller, _ = lockstep_node(*ros_args(link), mode="triggered",
                                   state_topics={"joint_states": JointState})
-    biased = controller.set_parameter("impairments.lock_sensor.bias", ParameterValue(
-        type=ParameterType.PARAMETER_DOUBLE, double_value=0.5))
+    biased = set_double(controller, "impairments.lock_sensor.bias", 0.5)
     assert not biased.successful and "impairments.lock_sensor" in biased.reason
-    dropping = controller.set_parameter("impairments.joint_link.drop_rate", ParameterValue(
-        type=ParameterType.PARAMETER_DOUBLE, double_value=0.5))
+    dropping = set_double(controller, "impairments.joint_link.drop_rate", 0.5)
     assert not dropping.successful and "triggered" in dropping.reason
 
 
