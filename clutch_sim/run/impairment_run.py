@@ -94,7 +94,8 @@ class StateImpairments:
         """Draw the period's numbers and give each value chain's impaired value of the
         tick's sample (a ~/reset among the tick's events first resets chains and links)."""
         if tick.events and any(event.action == RESET for event in tick.events):
-            self.reset(tick.time_s)
+            # At the plant's reset: before the advance of a triggered tick.
+            self.reset(tick.time_s if tick.applied_s is None else tick.applied_s)
         for stream in self._streams:
             stream.next_period()
         sample, actuators, time_s, period = tick.sample, tick.actuators, tick.time_s, self._period

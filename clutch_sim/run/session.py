@@ -74,6 +74,9 @@ class Tick:
     # their delayed and held values need every period's sample): a tick of one period, with
     # nothing applied, at each period boundary it passed before its own.
     earlier_periods: tuple["Tick", ...] = ()
+    # When the events and commands were applied: time_s, or with commands first (triggered)
+    # the time before the advance (None: time_s).
+    applied_s: float | None = None
 
     @property
     def commands(self) -> list[tuple[str, float]]:
@@ -161,6 +164,7 @@ class Session:
         plant holds it over these periods (the triggered lockstep mode)."""
         periods = periods if self.ticks else 0
         was_stopped = bool(self.stopped_reason)
+        applied_s = self.time_s if commands_first else None
         applied = self._apply_pending() if commands_first else None
         if commands_first:
             self._hold_inputs()  # over the advance
@@ -180,7 +184,7 @@ class Session:
             sample = sample._replace(time_s=time_s)  # the last finite state, stamped now
         stop = self.stopped_reason if self.stopped_reason and not was_stopped else ""
         tick = Tick(time_s, periods, messages, events, sample, self.last_actuator_speeds_m_s,
-                    self.last_actuators, stop, rejected, earlier)
+                    self.last_actuators, stop, rejected, earlier, applied_s)
         for observer in self.observers:
             observer(tick)
         return tick

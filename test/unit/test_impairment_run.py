@@ -22,7 +22,7 @@ from clutch_sim.run.impairment_run import (
 )
 from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.scenario import parse_scenario
-from clutch_sim.run.session import Session
+from clutch_sim.run.session import Event, Session
 from clutch_sim.run.signals import signals
 from clutch_sim.sim_time import to_s
 from support import CONFIG
@@ -307,3 +307,24 @@ def test_each_signal_is_read_alone_as_every_signal_is_together(params_file):
         for signal, value in every.items():
             read = signal_reader(params, signal)(tick.sample, tick.actuators)
             assert read == value and type(read) is type(value), signal
+
+
+def test_a_triggered_reset_keeps_a_stuck_at_at_its_tick_armed():
+    """A triggered tick applies ~/reset before its advance, at t - T: a stuck_at at t, not
+    fired yet, is later than the reset and fires in that very tick (judged at t it would be
+    disarmed and never fire)."""
+    params = load_params(None, {"initial.base_speed": 100.0, "impairments.names": ["lock"],
+                                "impairments.lock.topic": "clutch_torque",
+                                "impairments.lock.field": "data",
+                                "impairments.lock.stuck_at": 0.004})
+    session, impairments = Session(params), StateImpairments(params)
+    impairments.impair(session.tick())
+    for _ in range(3):  # to 3 ms: not stuck yet
+        impairments.impair(session.tick(commands_first=True))
+    (chain,) = impairments.chains
+    assert chain.stuck_period is None
+    session.request(Event("reset"))
+    tick = session.tick(commands_first=True)
+    assert (tick.applied_s, tick.time_s) == (0.003, 0.004)
+    impairments.impair(tick)
+    assert chain.stuck_period == 4 and impairments.stuck_now == ["lock"]
