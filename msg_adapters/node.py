@@ -400,10 +400,10 @@ class ClutchSimNode(Node):
         """(impairment, dropped, queue length) of each message link; None if not impaired."""
         if not self.params.impairments:
             return None
-        state_links = (self._impaired_states.statistics()
+        state_links = (self._impaired_states.impairments.links
                        if self._impaired_states is not None else [])
-        return state_links + [(link.impairment.name, link.dropped_count, link.queue_length)
-                              for link in self.command_impairments.links]
+        return [(link.impairment.name, link.dropped_count, link.queue_length)
+                for link in (*state_links, *self.command_impairments.links)]
 
     # Recording ----------------------------------------------------------------------------
     def _start_recorder(self, deferred_time: bool) -> Recorder:

@@ -70,8 +70,9 @@ class StateImpairments:
         self._link_streams = [streams[link.impairment] for link in self.links]
         self._link_signals = [topic_signals(params, topic) for topic in self.link_topics]
         linked = [signal for names in self._link_signals for signal in names]
-        self._readers = {signal: signal_reader(params, signal)
-                         for signal in (*self.chain_signals, *linked)}
+        # The linked signals' readers (a chain's exact value is read by `impair`).
+        self._link_readers = {signal: signal_reader(params, signal) for signal in linked
+                              if signal not in self.chain_signals}
         self.exact: list[float] = []  # each chain's exact value this period
         self.stuck_now: list[str] = []  # the impairments whose sensor stuck this period
         self._last_sent: dict[str, dict[str, float]] = {}
@@ -80,8 +81,7 @@ class StateImpairments:
         self._period = 0
         # The signals with value effects, then every signal whose message is delayed or
         # dropped: those whose published value may differ from the exact one.
-        self.value_signals = self.chain_signals
-        self.signals = tuple(dict.fromkeys((*self.value_signals, *linked)))
+        self.signals = tuple(dict.fromkeys((*self.chain_signals, *linked)))
         # The signals of a topic that drops messages (a delay alone drops none).
         self.dropping_signals = frozenset(
             signal for link, names in zip(self.links, self._link_signals, strict=True)
@@ -122,9 +122,10 @@ class StateImpairments:
     def period(self, tick: Tick) -> dict[str, Published]:
         """The impaired signals of this tick's period, as values."""
         exact = {signal: read(tick.sample, tick.actuators)
-                 for signal, read in self._readers.items()}
+                 for signal, read in self._link_readers.items()}
         values = dict(exact)
         values.update(zip(self.chain_signals, self.impair(tick), strict=True))
+        exact.update(zip(self.chain_signals, self.exact, strict=True))
         stamp_ns = to_ns(tick.time_s)
         # A delayed message keeps its sample's stamp.
         messages = [{STAMP: stamp_ns, **{name: values[name] for name in names}}
@@ -376,7 +377,7 @@ class ImpairedCsv:
 
     def __init__(self, columns: tuple[str, ...], impairments: StateImpairments):
         by_column = {csv_column(signal): signal for signal in impairments.signals
-                     if signal in impairments.value_signals or csv_column(signal) in columns}
+                     if signal in impairments.chain_signals or csv_column(signal) in columns}
         self._dropping = impairments.dropping_signals
         self._plan: list[tuple[str, object]] = []  # (what, column index or signal)
         header = []

@@ -179,9 +179,7 @@ class Session:
         events, messages, rejected = applied or self._apply_pending()
         self._hold_inputs(sample=True)
         time_s = self.time_s
-        sample = self.last_sample
-        if self.stopped_reason:
-            sample = sample._replace(time_s=time_s)  # the last finite state, stamped now
+        sample = self._stamped_sample()
         stop = self.stopped_reason if self.stopped_reason and not was_stopped else ""
         tick = Tick(time_s, periods, messages, events, sample, self.last_actuator_speeds_m_s,
                     self.last_actuators, stop, rejected, earlier, applied_s)
@@ -197,9 +195,14 @@ class Session:
                 self._sample()
             except PlantStop as error:
                 self._stop(error)
-        time_s = self.time_s
-        return Tick(time_s, 1, [], [], self.last_sample._replace(time_s=time_s),
+        return Tick(self.time_s, 1, [], [], self._stamped_sample(),
                     self.last_actuator_speeds_m_s, self.last_actuators)
+
+    def _stamped_sample(self) -> Sample | DrivelineSample:
+        """The sample of now: a stopped plant's last finite state, stamped with the time."""
+        if self.stopped_reason:
+            return self.last_sample._replace(time_s=self.time_s)
+        return self.last_sample
 
     def _hold_inputs(self, sample: bool = False) -> None:
         """The inputs of the commands now held by the plant from now on, and with `sample`

@@ -101,9 +101,3 @@ class ImpairedStates:
             for role, exact in zip(self.truth_roles, impairments.exact, strict=True):
                 states[role] = cdr.encode_float64(exact)
         return states
-
-    def statistics(self) -> list[tuple[str, int, int]]:
-        """(impairment, messages dropped, queue length) of each message link."""
-        return [(link.impairment.name, link.dropped_count, link.queue_length)
-                for link in self.impairments.links]
-
