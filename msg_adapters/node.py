@@ -43,7 +43,13 @@ from clutch_sim.sim_time import to_ns
 from msg_adapters.diagnostics import diagnostics_message
 from msg_adapters.lockstep_loop import LockstepLoop
 from msg_adapters.messages.impaired_states import ImpairedStates
-from msg_adapters.messages.state_messages import StateEncoder, publish_order, state_qos, state_types
+from msg_adapters.messages.state_messages import (
+    StateEncoder,
+    impairment_types,
+    publish_order,
+    state_qos,
+    state_types,
+)
 from msg_adapters.realtime_loop import RealtimeLoop
 from msg_adapters.recorder import Recorder, command_dropped_notes, sensor_stuck_notes
 from msg_adapters.ros_parameters import (
@@ -135,9 +141,8 @@ class ClutchSimNode(Node):
                                                                     self._state_qos)
         # An impaired run's own topics; the exact values only with impairments.publish_truth.
         self._impairment_roles = impairment_roles(self.params)
-        for role in self._impairment_roles:
+        for role, kind in impairment_types(self.params).items():
             if role == IMPAIRMENTS_DROPPED or self.params.impairments.publish_truth:
-                kind = DiagnosticArray if role == IMPAIRMENTS_DROPPED else Float64
                 self._state_publishers[role] = self.create_publisher(kind, f"~/{role}",
                                                                      self._state_qos)
         self._publish_order = [(role, self._state_publishers[role])
@@ -177,8 +182,7 @@ class ClutchSimNode(Node):
                                            with_clock=self.params["sim.publish_clock"],
                                            stamp_offset_ns=self.time_offset_ns)
         if self.params.impairments:
-            self._impaired_states = ImpairedStates(self.params, self._state_encoder,
-                                                   self.time_offset_ns)
+            self._impaired_states = ImpairedStates(self.params, self._state_encoder)
         # The exact values are encoded for the bag, and for their topics if published.
         self._impaired_truth = (self.recorder is not None
                                 or self.params.impairments.publish_truth)
@@ -277,7 +281,8 @@ class ClutchSimNode(Node):
         if self._impaired_states is not None:
             impaired = self._impaired_states
             states = impaired.tick(tick, states, with_truth=self._impaired_truth)
-            notes += sensor_stuck_notes(impaired.stuck_now)
+            if impaired.stuck_now:
+                notes += sensor_stuck_notes(impaired.stuck_now)
         if publish:  # first: a triggered controller waits for them, the bag can wait
             for role, publisher in self._publish_order:
                 if role in states:  # not a topic an impairment dropped this period

@@ -13,7 +13,6 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 import yaml
-from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, String
@@ -28,7 +27,6 @@ from clutch_sim.run.recording_names import (
     COMMAND_DROPPED_ACTION,
     COMMAND_REJECTED_ACTION,
     EVENTS_TOPIC,
-    IMPAIRMENTS_DROPPED,
     METADATA_CLUTCHES,
     METADATA_PARAMETERS,
     METADATA_RUN,
@@ -38,14 +36,13 @@ from clutch_sim.run.recording_names import (
     RUN_TIME_OFFSET_NS,
     SENSOR_STUCK_ACTION,
     impairment_roles,
-    impairment_truth_roles,
 )
 from clutch_sim.run.session import Tick, TickObserver
 from clutch_sim.sim_time import split_ns, to_ns
 from msg_adapters.messages import cdr
 from msg_adapters.messages.definitions import message_definition, type_description_hash
 from msg_adapters.messages.impaired_states import ImpairedStates
-from msg_adapters.messages.state_messages import StateEncoder, state_types
+from msg_adapters.messages.state_messages import StateEncoder, impairment_types, state_types
 
 
 def type_name(message_class) -> str:
@@ -111,8 +108,7 @@ class Recorder:
         states = state_types(params)
         types = {**{name: Float64 for name in command_defaults(params)},
                  JOINT_COMMANDS_TOPIC: JointState, **states, EVENTS_TOPIC: String,
-                 **{role: Float64 for role in impairment_truth_roles(params)},
-                 IMPAIRMENTS_DROPPED: DiagnosticArray, **extra_types}
+                 **impairment_types(params), **extra_types}
         self._channels = {}
         published_as_states = {*states, *impairment_roles(params)}  # with the states' QoS
         for role, topic in topic_names.items():
@@ -188,7 +184,7 @@ class Recorder:
         encoder = StateEncoder(self._params, self._frame_id,
                                with_clock="clock" in self._channels,
                                stamp_offset_ns=self.time_offset_ns)
-        impaired = (ImpairedStates(self._params, encoder, self.time_offset_ns)
+        impaired = (ImpairedStates(self._params, encoder)
                     if self._params.impairments else None)
 
         def record(tick: Tick) -> None:

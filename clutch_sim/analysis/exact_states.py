@@ -3,29 +3,32 @@ docs/recording_and_review.md, "Impaired runs").
 
 The bag holds the state topics as published: an impaired field's value as a controller
 received it, a delayed topic's message logged at the tick that sent it (holding the sample
-of `delay_periods` periods before), nothing on a topic in a period it dropped. Review and
-re-simulation work on the exact values, rebuilt per tick:
+of `delay_periods` periods before), nothing on a topic in a period it dropped. Beside them
+the node records the exact values every tick, and review and re-simulation work on those:
 
-- an impaired field (value effects): its `truth/impairments/<name>` message of the tick;
-- the other fields of a delayed topic: its message logged `delay_periods` periods later,
-  unknown where none is (dropped, a tick of several periods, the end of the run) or where
-  a ~/reset in between refilled the queue with a later sample;
-- the other fields of a topic in a period it dropped: unknown.
+- a topic a link delays or drops: its exact message of the tick, `truth/states/<role>`;
+- an impaired field (value effects) of another topic: its `truth/impairments/<name>`;
+- every other field: as published.
 
-A tick whose every state field is known is complete; the others keep their commands and
-events (a tick at every period despite drops) but give no sample. What was published is
-kept beside (PublishedStates), for re-simulation to compare bit for bit.
+A tick whose every state field is known is complete (all of them, in a bag the node
+finished); the others keep their commands and events but give no sample. What was
+published is kept beside (PublishedStates), for re-simulation to compare bit for bit.
 """
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 from clutch_sim.config.joints import shaft_joints
-from clutch_sim.run.impairment_run import JOINT_FIELD_SIGNALS, RESET
+from clutch_sim.run.impairment_run import JOINT_FIELD_SIGNALS
 from clutch_sim.run.impairment_topics import JOINT_STATES, TEMPERATURE_TOPIC
-from clutch_sim.run.recording_names import IMPAIRMENT_TRUTH_PREFIX, IMPAIRMENTS_DROPPED, state_roles
+from clutch_sim.run.recording_names import (
+    IMPAIRMENT_TRUTH_PREFIX,
+    IMPAIRMENTS_DROPPED,
+    STATE_TRUTH_PREFIX,
+    linked_state_roles,
+    state_roles,
+)
 
 _JOINT_FIELDS = {suffix: field for field, suffix in JOINT_FIELD_SIGNALS.items()}
 
@@ -71,102 +74,46 @@ def impairment_column(item) -> str:
     return "temperature" if item.topic.rpartition("/")[2] == TEMPERATURE_TOPIC else "data"
 
 
-@dataclass
-class _Pending:
-    log_ticks: np.ndarray
-    published: PublishedStates
-    token: object  # the caller's, handed back with the block's exact columns
-
-
 class ExactStates:
-    """Rebuilds the exact state columns of an impaired run's ticks, batch by batch. A
-    delayed topic's exact values come from later messages: `add` queues a batch, `ready`
-    hands back (token, columns by role, complete) of each batch whose later messages have
-    been read (every queued one with `final`)."""
+    """The exact state columns of an impaired run's ticks, batch by batch: `topics` are the
+    truth topics to read beside the states, `exact()` joins them with what was published."""
 
-    def __init__(self, params, names: dict[str, str], bag_topics, period_ns: float):
+    def __init__(self, params, names: dict[str, str], bag_topics):
         roles = set(state_roles(params))
         # truth topic -> (impairment name, role, column)
         self.truth = {names[IMPAIRMENT_TRUTH_PREFIX + item.name]:
                       (item.name, item.topic, impairment_column(item))
                       for item in params.impairments.items if item.field and item.topic in roles}
-        self._truth_only = {role for _, role, _ in self.truth.values() if role != JOINT_STATES}
-        self.delays_ns = {item.topic: item.delay_periods * period_ns
-                          for item in params.impairments.items
-                          if item.topic in roles and item.delay_periods > 0}
-        self._tolerance_ns = period_ns / 2  # a log time matches the nearest tick's
+        # exact copy's topic -> role, of each topic a link delays or drops
+        self.copies = {names[STATE_TRUTH_PREFIX + role]: role
+                       for role in linked_state_roles(params)}
+        self._linked = set(self.copies.values())
+        self._truth_only = {role for _, role, _ in self.truth.values()
+                            if role != JOINT_STATES and role not in self._linked}
         dropped = names[IMPAIRMENTS_DROPPED]
         self.dropped_topic = dropped if dropped in bag_topics else ""
-        self.topics = [topic for topic in self.truth if topic in bag_topics] + (
+        self.topics = [topic for topic in (*self.truth, *self.copies) if topic in bag_topics] + (
             [dropped] if self.dropped_topic else [])
-        self._pending: deque[_Pending] = deque()
-        # A delayed role's messages not yet needed by every queued batch: log times, columns.
-        self._later: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]] = {
-            role: (np.zeros(0, np.int64), {}) for role in self.delays_ns}
-        self._resets_ns = np.zeros(0, np.int64)  # log times of the ticks applying a ~/reset
-        self._read_to_ns = -1
 
-    def add(self, token, log_ticks: np.ndarray, published: PublishedStates,
-            delayed_messages: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]],
-            events: dict[int, list]) -> None:
-        """Queue a batch: its ticks, what they published, every message of each delayed
-        role in it (log times, columns) and the events by tick index."""
-        self._pending.append(_Pending(log_ticks, published, token))
-        for role, (times, columns) in delayed_messages.items():
-            self._later[role] = _joined(self._later[role], (times, columns))
-        resets = [int(log_ticks[tick]) for tick, applied in sorted(events.items())
-                  if any(event.action == RESET for event in applied)]
-        self._resets_ns = np.concatenate((self._resets_ns, np.array(resets, np.int64)))
-        if len(log_ticks):
-            self._read_to_ns = int(log_ticks[-1])
-
-    def ready(self, final: bool = False):
-        most_ns = max(self.delays_ns.values(), default=0.0)
-        while self._pending and (final or not len(self._pending[0].log_ticks) or
-                                 self._pending[0].log_ticks[-1] + most_ns <= self._read_to_ns):
-            pending = self._pending.popleft()
-            yield (pending.token, *self._exact(pending))
-
-    def _exact(self, pending: _Pending) -> tuple[dict[str, dict[str, np.ndarray]], np.ndarray]:
-        log_ticks, published = pending.log_ticks, pending.published
+    def exact(self, published: PublishedStates,
+              copies: dict[str, tuple[np.ndarray, dict[str, np.ndarray]]],
+              ticks: int) -> tuple[dict[str, dict[str, np.ndarray]], np.ndarray]:
+        """(columns by role, complete) of a batch's `ticks` ticks, from what they published
+        and each linked role's exact copy at the ticks (whether a tick has one, its columns:
+        as recorded_run reads a topic; a role missing: its values unknown)."""
         columns = {role: dict(values) for role, values in published.columns.items()}
         known = {role: present.copy() for role, present in published.present.items()}
-        for role, delay_ns in self.delays_ns.items():
-            times, later = self._later[role]
-            target_ns = log_ticks + delay_ns
-            # The message of the tick nearest to t + delay (ticks are a period apart or more).
-            index = np.minimum(np.searchsorted(times, target_ns - self._tolerance_ns),
-                               max(len(times) - 1, 0))
-            found = (times[index] <= target_ns + self._tolerance_ns) & (
-                times[index] >= target_ns - self._tolerance_ns) if len(times) else np.zeros(
-                len(log_ticks), bool)
-            # A reset at a tick in (t, t + delay] restarted the queue with a later sample.
-            found &= (np.searchsorted(self._resets_ns, target_ns + self._tolerance_ns, "right")
-                      == np.searchsorted(self._resets_ns, log_ticks, "right"))
-            columns[role] = {name: np.where(found, values[index], np.nan) if len(times)
-                             else np.full(len(log_ticks), np.nan) for name, values in later.items()}
-            known[role] = found
-            if len(log_ticks) and len(times):  # what the next batches need stays
-                keep = times > log_ticks[-1] + delay_ns
-                self._later[role] = (times[keep], {n: v[keep] for n, v in later.items()})
+        for role in self._linked:
+            known[role], columns[role] = copies.get(role, (np.zeros(ticks, bool), {}))
         for role in self._truth_only:
-            known[role] = np.ones(len(log_ticks), bool)
+            known[role] = np.ones(ticks, bool)
         for name, role, column in self.truth.values():
+            if role in self._linked:
+                continue  # its exact copy holds the field
             exact = published.truth[name]
             columns.setdefault(role, {})[column] = exact
-            known[role] = known.get(role, np.ones(len(log_ticks), bool)) & ~np.isnan(exact)
-        complete = np.ones(len(log_ticks), bool)
+            known[role] = known.get(role, np.ones(ticks, bool)) & ~np.isnan(exact)
+        complete = np.ones(ticks, bool)
         for values in known.values():
             complete &= values
         return columns, complete
-
-
-def _joined(first: tuple[np.ndarray, dict], second: tuple[np.ndarray, dict]) -> tuple:
-    """Two runs of one topic's messages (log times, columns) as one; a column one lacks is
-    NaN there."""
-    (times_a, columns_a), (times_b, columns_b) = first, second
-    names = dict.fromkeys((*columns_a, *columns_b))
-    return (np.concatenate((times_a, times_b)),
-            {name: np.concatenate((columns_a.get(name, np.full(len(times_a), np.nan)),
-                                   columns_b.get(name, np.full(len(times_b), np.nan))))
-             for name in names})

@@ -50,7 +50,7 @@ from clutch_sim.run.signals import (
     signal_names,
     spring_roles,
 )
-from clutch_sim.sim_time import to_ns, to_s
+from clutch_sim.sim_time import to_s
 
 DEFAULT_NAMESPACE = "/clutch"
 DEFAULT_NODE = "clutch_sim"
@@ -131,8 +131,9 @@ class RecordedRun:
         on_chunk = None if progress is None else (
             lambda log_ns: progress(to_s(log_ns - self.time_offset_ns)))
         for batch in self.stream.batches(reader.topics, progress=on_chunk):
-            yield from (block for block in reader.blocks(batch) if len(block))
-        yield from (block for block in reader.finish() if len(block))
+            block = reader.block(batch)
+            if len(block):
+                yield block
 
     def messages(self, topic: str) -> Iterator[tuple[int, object]]:
         """(log_time_ns, decoded message) of one topic, streamed: for the few messages of
@@ -288,8 +289,7 @@ def _missing(stream: BagStream, names: dict[str, str], params: Params) -> list[s
 
 
 class _BlockReader:
-    """Turns the bag's batches into TickBlocks: `blocks(batch)` gives those it can finish
-    (an impaired run's delayed topics need later batches), `finish()` the rest."""
+    """Turns the bag's batches into TickBlocks, one each (`block(batch)`)."""
 
     def __init__(self, run: RecordedRun):
         self._run = run
@@ -300,8 +300,7 @@ class _BlockReader:
         self._commands = {names[name]: name for name in command_defaults(self._params)}
         self._joint_commands = names.get(JOINT_COMMANDS_TOPIC, "")
         self._events = names[EVENTS_TOPIC]
-        self._exact = (ExactStates(self._params, names, run.stream.topics,
-                                   to_ns(1.0 / self._params["sim.publish_rate"]))
+        self._exact = (ExactStates(self._params, names, run.stream.topics)
                        if self._params.impairments else None)
         impaired = self._exact.topics if self._exact else []
         # Every message of a tick has its log time: a dropped state leaves the others.
@@ -310,7 +309,7 @@ class _BlockReader:
             [self._joint_commands] if self._joint_commands else [])
         self._signal_names = signal_names(self._params)
 
-    def blocks(self, batch: dict[str, TopicMessages]) -> Iterator[TickBlock]:
+    def block(self, batch: dict[str, TopicMessages]) -> TickBlock:
         offset_ns = self._run.time_offset_ns
         log_ticks = np.unique(np.concatenate(
             [np.zeros(0, np.int64)] + [batch[t].log_time_ns for t in self._tick_topics
@@ -324,23 +323,14 @@ class _BlockReader:
         if self._exact is None:
             for here in present.values():
                 block.complete &= here
-            block.signals = self._signals(columns, len(log_ticks))
-            yield block
-            return
-        block.published = self._published(batch, log_ticks, present, columns)
-        delayed = {role: (batch[topic].log_time_ns, self._columns(topic, batch))
-                   for topic, role in self._roles.items()
-                   if role in self._exact.delays_ns and topic in batch}
-        self._exact.add(block, log_ticks, block.published, delayed, block.events)
-        yield from self._finished(final=False)
-
-    def finish(self) -> Iterator[TickBlock]:
-        return self._finished(final=True) if self._exact is not None else iter(())
-
-    def _finished(self, final: bool) -> Iterator[TickBlock]:
-        for block, columns, complete in self._exact.ready(final):
-            block.signals, block.complete = self._signals(columns, len(block)), complete
-            yield block
+        else:
+            block.published = self._published(batch, log_ticks, present, columns)
+            copies = {role: _at_ticks(log_ticks, batch[topic], self._columns(topic, batch))
+                      for topic, role in self._exact.copies.items() if topic in batch}
+            columns, block.complete = self._exact.exact(block.published, copies,
+                                                        len(log_ticks))
+        block.signals = self._signals(columns, len(log_ticks))
+        return block
 
     def _published(self, batch, log_ticks: np.ndarray, present: dict[str, np.ndarray],
                    columns: dict[str, dict[str, np.ndarray]]) -> PublishedStates:

@@ -2,9 +2,9 @@
 
 `ValueChain` impairs a field's value (bias, noise, quantisation, hold, stuck sensor, in
 that order); `MessageLink` drops and delays the messages of a state topic the node
-publishes; `CommandLink` drops and delays the commands the node receives. The caller draws
-the period's (normal, uniform) from the impairment's `ImpairmentStream` every period and
-hands them in, so what is used of a draw never shifts the stream.
+publishes; `CommandLink` drops and delays the commands the node receives. A chain is handed
+the period's normal; a link looks up the period's uniform in the impairment's
+`ImpairmentStream` where it can drop: the draws are the period's, whatever is used of them.
 
 Settings are live through `update()` except `seed` and `delay_periods`, fixed at start.
 """
@@ -13,6 +13,7 @@ import math
 from collections import deque
 
 from clutch_sim.config.impairments import Impairment
+from clutch_sim.run.impairment_streams import ImpairmentStream
 
 # A stuck_at time reached within this of a period's time fires in that period: period times
 # are sums of floats, a configured 0.3 s may be the period at 0.29999999999999993 s.
@@ -90,9 +91,11 @@ class ValueChain:
                 value = settings.quantization * round(steps)
         if self._hold_start_index is None:
             self._hold_start_index = period_index
-        if (period_index - self._hold_start_index) % settings.hold_periods == 0:
+        hold_periods = settings.hold_periods
+        if hold_periods == 1 or (period_index - self._hold_start_index) % hold_periods == 0:
             self._held = value
-        value = self._held
+        else:
+            value = self._held
         if self._stuck_armed and time_s >= settings.stuck_at_s - STUCK_TIME_TOLERANCE_S:
             self._stuck_armed = False
             self._stuck, self.stuck_period = value, period_index
@@ -104,9 +107,16 @@ class ValueChain:
         return value
 
 
+def is_dropped(impairment: Impairment, stream: ImpairmentStream, period_index: int) -> bool:
+    """Whether the message of period `period_index` is dropped: the period's uniform below
+    `drop_rate` (not looked up at 0, which drops nothing)."""
+    rate = impairment.drop_rate
+    return rate > 0.0 and stream.uniform(period_index) < rate
+
+
 class MessageLink:
     """The message effects on a state topic the node publishes. Each period a sample enters
-    and is dropped with probability `drop_rate` (the period's uniform below it), then waits
+    and is dropped with probability `drop_rate` (is_dropped), then waits
     `delay_periods` periods in a FIFO that starts, and restarts after `reset()`, full of the
     first sample sent: every period from the first publishes something, except the send
     period of a dropped sample, whose slot stays empty."""
@@ -129,11 +139,12 @@ class MessageLink:
         """~/reset: the queue refills with the next sample sent."""
         self._queue = None
 
-    def send(self, sample, uniform: float):
-        """The sample to publish this period, or None if nothing is (a dropped slot)."""
+    def send(self, sample, stream: ImpairmentStream, period_index: int):
+        """The sample to publish in period `period_index`, or None if nothing is (a dropped
+        slot); `stream`: the impairment's."""
         if self._queue is None:
             self._queue = deque([sample] * self.impairment.delay_periods)
-        dropped = uniform < self.impairment.drop_rate
+        dropped = is_dropped(self.impairment, stream, period_index)
         self.dropped_count += dropped
         self._queue.append(None if dropped else sample)
         return self._queue.popleft()
@@ -141,8 +152,8 @@ class MessageLink:
 
 class CommandLink:
     """The message effects on a command topic the node receives: a command received in
-    period k is discarded with probability `drop_rate` (that period's uniform below it),
-    else applied in period k + `delay_periods`, in the order received."""
+    period k is discarded with probability `drop_rate` (is_dropped), else applied in period
+    k + `delay_periods`, in the order received."""
 
     def __init__(self, impairment: Impairment):
         self.impairment = impairment
@@ -162,10 +173,10 @@ class CommandLink:
         """~/reset: the commands waiting are discarded."""
         self._queue.clear()
 
-    def receive(self, value, period_index: int, uniform: float) -> bool:
+    def receive(self, value, stream: ImpairmentStream, period_index: int) -> bool:
         """A command received in period `period_index`; True if it is dropped (the caller
-        logs a `command_dropped` event)."""
-        if uniform < self.impairment.drop_rate:
+        logs a `command_dropped` event); `stream`: the impairment's."""
+        if is_dropped(self.impairment, stream, period_index):
             self.dropped_count += 1
             return True
         self._queue.append((period_index + self.impairment.delay_periods, value))

@@ -9,6 +9,7 @@ only the published copy and the received commands are impaired.
 
 import math
 from dataclasses import dataclass, replace
+from operator import attrgetter
 
 from clutch_sim.config.impairments import Impairment
 from clutch_sim.config.joints import shaft_joints
@@ -47,10 +48,10 @@ class StateImpairments:
     """The state impairments of a run, period by period (by signal name, as
     clutch_sim.run.signals names them).
 
-    Each period `impair(tick)` draws every stream once and gives the value chains' impaired
-    values (`chains` order; the exact ones in `exact`); then `send()` takes each message
-    link's message of the period (`links` order: whatever the caller queues, a dict of
-    values or a message's bytes) and gives what it publishes, None where it drops.
+    Each period `impair(tick)` gives the value chains' impaired values of the period
+    (`chains` order; the exact ones in `exact`), then `send()` puts each linked topic's
+    message through its link (whatever the caller queues, a dict of values or a message's
+    bytes: what it publishes, or nothing where it drops).
     `period(tick)` does both on the signals' values, for the CSV and a headless controller;
     the node does both on its encoded messages (msg_adapters.messages.impaired_states)."""
 
@@ -67,7 +68,8 @@ class StateImpairments:
                                                      strict=True)]
         self.links = [MessageLink(item) for item in items if item.has_message_effects]
         self.link_topics = tuple(link.impairment.topic for link in self.links)
-        self._link_streams = [streams[link.impairment] for link in self.links]
+        self._link_plan = [(link.impairment.topic, link, streams[link.impairment])
+                           for link in self.links]
         self._link_signals = [topic_signals(params, topic) for topic in self.link_topics]
         linked = [signal for names in self._link_signals for signal in names]
         # The linked signals' readers (a chain's exact value is read by `impair`).
@@ -75,10 +77,11 @@ class StateImpairments:
                               if signal not in self.chain_signals}
         self.exact: list[float] = []  # each chain's exact value this period
         self.stuck_now: list[str] = []  # the impairments whose sensor stuck this period
+        self._stuck_chains = self._chains_with_stuck_at()
         self._last_sent: dict[str, dict[str, float]] = {}
         self.dropped_topics: set[str] = set()  # the topics the last period dropped
         self.stamps_ns: dict[str, int] = {}  # the stamp each delayed topic published last
-        self._period = 0
+        self._period = -1  # the current period's index (0 at t = 0)
         # The signals with value effects, then every signal whose message is delayed or
         # dropped: those whose published value may differ from the exact one.
         self.signals = tuple(dict.fromkeys((*self.chain_signals, *linked)))
@@ -96,47 +99,55 @@ class StateImpairments:
         if tick.events and any(event.action == RESET for event in tick.events):
             # At the plant's reset: before the advance of a triggered tick.
             self.reset(tick.time_s if tick.applied_s is None else tick.applied_s)
-        for stream in self._streams:
-            stream.next_period()
-        sample, actuators, time_s, period = tick.sample, tick.actuators, tick.time_s, self._period
+        time_s = tick.time_s
+        self._period = period = self._period + 1
         self.exact = exact = []
         values = []
         for chain, stream, read in self._chain_plan:
-            value = read(sample, actuators)
+            value = read(tick)
             exact.append(value)
-            # The normal only where it is used (the stream moved on regardless).
-            normal = stream.normal() if chain.impairment.noise_std else 0.0
+            # The normal only where it is used (the period's draws are its own regardless).
+            normal = stream.normal(period) if chain.impairment.noise_std else 0.0
             values.append(chain.impair(period, time_s, value, normal))
-        self.stuck_now = [chain.impairment.name for chain in self.chains
-                          if chain.stuck_period == period]
-        self._period = period + 1
+        if self._stuck_chains or self.stuck_now:
+            self.stuck_now = [chain.impairment.name for chain in self._stuck_chains
+                              if chain.stuck_period == period]
         return values
 
-    def send(self, messages: list) -> list:
-        """What each message link publishes this period, given this period's messages
-        (after `impair`): the message, a delayed one, or None for a dropped slot."""
-        return [link.send(message, stream.uniform())
-                for link, stream, message in zip(self.links, self._link_streams, messages,
-                                                 strict=True)]
+    def send(self, messages: dict) -> list[MessageLink]:
+        """This period's message links on `messages` (topic -> the period's message of each
+        linked topic, at least; after `impair`), in place: a topic keeps what its link
+        publishes (the message or a delayed one) or is removed where the link drops its
+        slot. Gives the links that dropped."""
+        period, dropped = self._period, []
+        for topic, link, stream in self._link_plan:
+            sent = link.send(messages[topic], stream, period)
+            if sent is None:
+                del messages[topic]
+                dropped.append(link)
+            else:
+                messages[topic] = sent
+        return dropped
 
     def period(self, tick: Tick) -> dict[str, Published]:
         """The impaired signals of this tick's period, as values."""
-        exact = {signal: read(tick.sample, tick.actuators)
-                 for signal, read in self._link_readers.items()}
+        exact = {signal: read(tick) for signal, read in self._link_readers.items()}
         values = dict(exact)
         values.update(zip(self.chain_signals, self.impair(tick), strict=True))
         exact.update(zip(self.chain_signals, self.exact, strict=True))
         stamp_ns = to_ns(tick.time_s)
         # A delayed message keeps its sample's stamp.
-        messages = [{STAMP: stamp_ns, **{name: values[name] for name in names}}
-                    for names in self._link_signals]
+        messages = {topic: {STAMP: stamp_ns, **{name: values[name] for name in names}}
+                    for topic, names in zip(self.link_topics, self._link_signals, strict=True)}
+        unsent = dict(messages)
+        self.send(messages)
         dropped, self.dropped_topics = set(), set()
-        for topic, names, message, sent in zip(self.link_topics, self._link_signals, messages,
-                                               self.send(messages), strict=True):
+        for topic, names in zip(self.link_topics, self._link_signals, strict=True):
+            sent = messages.get(topic)
             if sent is None:
                 dropped.update(names)
                 self.dropped_topics.add(topic)
-                sent = self._last_sent.get(topic, message)
+                sent = self._last_sent.get(topic, unsent[topic])
             self._last_sent[topic] = sent
             self.stamps_ns[topic] = sent[STAMP]
             values.update({name: sent[name] for name in names})
@@ -153,6 +164,11 @@ class StateImpairments:
         by_name = {item.name: item for item in impairments.items}
         for effect in (*self.chains, *self.links):
             effect.update(by_name[effect.impairment.name])
+        self._stuck_chains = self._chains_with_stuck_at()
+
+    def _chains_with_stuck_at(self) -> list[ValueChain]:
+        """The chains whose sensor can stick (the others need no look each period)."""
+        return [chain for chain in self.chains if chain.impairment.stuck_at_s is not None]
 
     def reset(self, time_s: float) -> None:
         """~/reset at simulated time `time_s` (ValueChain.reset, MessageLink.reset)."""
@@ -165,10 +181,10 @@ class StateImpairments:
 
 
 def signal_reader(params, signal: str):
-    """A function (sample, actuators) -> the exact value of one signal of a tick, as
+    """A function of a Tick -> the exact value of one signal of it, as
     clutch_sim.run.signals.signals() gives it, and the single clutch's joint efforts (its
     clutch torque on each shaft) as `base_effort` and `follower_effort`: one signal read
-    alone, every period."""
+    alone, every period (a plain field through operator.attrgetter, no Python call)."""
     owner, slash, name = signal.rpartition("/")
     driveline = params.driveline
     if not slash:
@@ -176,33 +192,33 @@ def signal_reader(params, signal: str):
             role, _, what = name.partition("_")
             if what == "effort":
                 sign = -1.0 if role == "base" else 1.0
-                return lambda sample, actuators: sign * sample.clutch_torque_nm
+                return lambda tick: sign * tick.sample.clutch_torque_nm
             if what in ("angle", "speed"):
-                field = f"{role}_{SHAFT_STATE_FIELDS[what]}"
-                return lambda sample, actuators: getattr(sample, field)
+                return attrgetter(f"sample.{role}_{SHAFT_STATE_FIELDS[what]}")
         else:
             shaft, _, what = signal.rpartition(".")
             index = [s.name for s in driveline.shafts].index(shaft)
             field = SHAFT_STATE_FIELDS[what]
-            return lambda sample, actuators: getattr(sample.shafts[index], field)
+            return lambda tick: getattr(tick.sample.shafts[index], field)
     springs = [] if driveline is None else [s.name for s in driveline.springs]
     if owner in springs:
         index, field = springs.index(owner), SPRING_TOPICS[name]
-        return lambda sample, actuators: getattr(sample.springs[index], field)
+        return lambda tick: getattr(tick.sample.springs[index], field)
     clutch = 0 if driveline is None else [c.name for c in driveline.clutches].index(owner)
     if name in ACTUATOR_SIGNALS:
         field = ACTUATOR_SIGNALS[name]
-        return lambda sample, actuators: getattr(actuators[clutch], field)
-
-    def clutch_of(sample):
-        return sample if driveline is None else sample.clutches[clutch]
+        return lambda tick: getattr(tick.actuators[clutch], field)
+    clutch_of = (attrgetter("sample") if driveline is None
+                 else lambda tick: tick.sample.clutches[clutch])
     if name == "temperature_c":
-        return lambda sample, actuators: temperature_c(clutch_of(sample))
+        return lambda tick: temperature_c(clutch_of(tick))
     if name in BOOL_TOPICS:
         field = BOOL_TOPICS[name]
-        return lambda sample, actuators: float(getattr(clutch_of(sample), field))
+        return lambda tick: float(getattr(clutch_of(tick), field))
     field = FLOAT_TOPICS[name]
-    return lambda sample, actuators: getattr(clutch_of(sample), field)
+    if driveline is None:
+        return attrgetter(f"sample.{field}")
+    return lambda tick: getattr(clutch_of(tick), field)
 
 
 def signal_of(params, item: Impairment) -> str:
@@ -267,19 +283,19 @@ class CommandImpairments:
         has that period's draws: one message a period, as a controller sends, is judged
         alone."""
         applied, self.dropped = [], []
+        period = self._period
         for item, stream, chain, link in zip(self._items, self._streams, self._chains,
                                              self.links, strict=True):
-            stream.next_period()  # used or not
             arrived, self._arrived[item.topic] = self._arrived[item.topic], []
             for value in arrived:
                 # A non-finite command passes the value effects as it is (their finite
                 # fallback is for published values): the plant rejects and counts it.
                 if chain is not None and math.isfinite(value):
-                    value = chain.impair(self._period, time_s, value, stream.normal())
-                if link.receive(value, self._period, stream.uniform()):
+                    value = chain.impair(period, time_s, value, stream.normal(period))
+                if link.receive(value, stream, period):
                     self.dropped.append(item.name)
-            applied += [(item.topic, value) for value in link.due(self._period)]
-        self._period += 1
+            applied += [(item.topic, value) for value in link.due(period)]
+        self._period = period + 1
         return applied
 
     def update(self, impairments) -> None:

@@ -30,9 +30,11 @@ COMMAND_REJECTED_ACTION = "command_rejected"
 # Impairments (docs/impairments.md): a sensor stuck, a received command dropped by its link.
 SENSOR_STUCK_ACTION = "sensor_stuck"
 COMMAND_DROPPED_ACTION = "command_dropped"
-# The exact value of each impaired state field (std_msgs/Float64), and each period the state
-# topics it dropped (diagnostic_msgs/DiagnosticArray), the node's own topics.
+# The exact value of each impaired state field (std_msgs/Float64), the exact message of each
+# state topic a link delays or drops (its own type), and each period the state topics it
+# dropped (diagnostic_msgs/DiagnosticArray), the node's own topics.
 IMPAIRMENT_TRUTH_PREFIX = f"{TRUTH_PREFIX}impairments/"
+STATE_TRUTH_PREFIX = f"{TRUTH_PREFIX}states/"
 IMPAIRMENTS_DROPPED = "impairments/dropped"
 STATE_TOPICS = ("joint_states", "temperature", *FLOAT_TOPICS, *BOOL_TOPICS)
 CLUTCH_STATE_TOPICS = tuple(topic for topic in STATE_TOPICS if topic != "joint_states")
@@ -67,12 +69,25 @@ def impairment_truth_roles(params) -> tuple[str, ...]:
                  if item.field and item.topic not in commands)
 
 
+def linked_state_roles(params) -> tuple[str, ...]:
+    """The state topics whose messages an impairment delays or drops, in `names` order."""
+    commands = command_defaults(params)
+    return tuple(item.topic for item in params.impairments.items
+                 if item.has_message_effects and item.topic not in commands)
+
+
+def state_truth_roles(params) -> tuple[str, ...]:
+    """`truth/states/<role>` of each state topic an impairment delays or drops: every
+    period's exact message, for review (linked_state_roles' order)."""
+    return tuple(STATE_TRUTH_PREFIX + role for role in linked_state_roles(params))
+
+
 def impairment_roles(params) -> tuple[str, ...]:
     """The topics an impaired run adds (none without impairments): each impaired state
-    field's truth, then `impairments/dropped`."""
+    field's truth, each delayed or dropping state topic's, then `impairments/dropped`."""
     if not params.impairments:
         return ()
-    return (*impairment_truth_roles(params), IMPAIRMENTS_DROPPED)
+    return (*impairment_truth_roles(params), *state_truth_roles(params), IMPAIRMENTS_DROPPED)
 
 
 def run_topic_names(namespace: str, node_name: str, params=None) -> dict[str, str]:

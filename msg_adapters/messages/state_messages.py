@@ -6,6 +6,7 @@ bench/node_tick.py), and the recorder records the same bytes: a tick encodes its
 for both.
 """
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Bool, Float64
@@ -16,7 +17,13 @@ from clutch_sim.config.joints import actuator_joints, shaft_joints
 from clutch_sim.config.parameters import Params
 from clutch_sim.model.driveline import DrivelineSample
 from clutch_sim.model.plant import Sample
-from clutch_sim.run.recording_names import state_roles
+from clutch_sim.run.recording_names import (
+    IMPAIRMENTS_DROPPED,
+    STATE_TRUTH_PREFIX,
+    impairment_truth_roles,
+    linked_state_roles,
+    state_roles,
+)
 from clutch_sim.run.signals import (
     ACTUATOR_SIGNALS,
     BOOL_TOPICS,
@@ -42,6 +49,16 @@ def state_types(params: Params) -> dict[str, type]:
                                   if role not in STATE_TYPES}}
     return {role: STATE_TYPES.get(role.rsplit("/", 1)[-1], Float64)
             for role in state_roles(params)}
+
+
+def impairment_types(params: Params) -> dict[str, type]:
+    """The topics an impaired run adds (recording_names.impairment_roles) with their message
+    types: a truth value Float64, a state topic's exact copy its own type, the dropped
+    topics DiagnosticArray."""
+    states = state_types(params)
+    types = {role: Float64 for role in impairment_truth_roles(params)}
+    types.update({STATE_TRUTH_PREFIX + role: states[role] for role in linked_state_roles(params)})
+    return {**types, IMPAIRMENTS_DROPPED: DiagnosticArray} if params.impairments else {}
 
 
 def state_qos(mode: str) -> QoSProfile:
@@ -153,6 +170,15 @@ class StateEncoder:
                        else dict(self._clutches)[owner])
             return encoder.temperature_offset, "<d"
         return len(cdr.HEADER), "<?" if topic in BOOL_TOPICS else "<d"
+
+    @staticmethod
+    def value_encoder(role: str):
+        """value -> the role's whole message, for a message that is one numeric field (a
+        Float64's or Bool's `data`: field_layout's last case); None for the others."""
+        topic = role.rpartition("/")[2]
+        if role == "joint_states" or topic == "temperature":
+            return None
+        return cdr.encode_bool if topic in BOOL_TOPICS else cdr.encode_float64
 
     @staticmethod
     def _encode_clutch(states: dict[str, bytes], prefix: str, clutch, temperature_encoder,

@@ -18,6 +18,7 @@ from sensor_msgs.msg import JointState
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.resimulate import resimulate
+from clutch_sim.analysis.review import review
 from clutch_sim.bag.reader import read_bag
 from clutch_sim.config.params_file import load_params
 from clutch_sim.sim_time import to_ns
@@ -44,7 +45,7 @@ IMPAIRMENTS = """\
 """
 SCENARIO = """\
 duration: 0.2
-initial: {base_speed: 200.0, follower_speed: 0.0, locked: false}
+initial: {base_speed: 20.0, follower_speed: 0.0, locked: false}
 inputs:
   normal_force: [[0.0, 0.0], [0.02, 0.0], [0.12, 1500.0]]
 events:
@@ -65,7 +66,7 @@ from msg_adapters.node import ClutchSimNode
 params, scenario, bag = sys.argv[1:]
 ramp = load_scenario(scenario).profiles["normal_force"]
 rclpy.init(args=["node", "--ros-args", "--params-file", params, "-r", "__ns:={NS}",
-                 "-p", "sim.mode:=lockstep", "-p", "initial.base_speed:=200.0",
+                 "-p", "sim.mode:=lockstep", "-p", "initial.base_speed:=20.0",
                  "-p", "record.enabled:=true", "-p", "record.path:=" + bag])
 node = ClutchSimNode()
 node.start()
@@ -150,6 +151,26 @@ def test_the_bag_holds_the_states_as_published_with_truth_drops_and_events(recor
         stamp = message.message.header.stamp
         assert stamp.sec * 10**9 + stamp.nanosec == PERIOD_NS * sample_tick(
             message.log_time_ns // PERIOD_NS, DELAYS["temperature"])
+    # Each delayed or dropping topic's exact message of every tick, in its own type: a
+    # published message's bytes are its sample tick's exact ones (joint_states: but for
+    # the impaired velocity, which the exact copy holds as its truth).
+    for topic in (*DELAYS, "clutch_torque"):
+        assert times(recorded, f"{NODE}/truth/states/{topic}") == every_tick, topic
+    exact = {topic: dict(recorded.raw[f"{NODE}/truth/states/{topic}"]) for topic in DELAYS}
+    for topic, delay in DELAYS.items():
+        published = recorded.raw[f"{NS}/{topic}"]
+        assert published
+        for log_time_ns, data in published:
+            sampled = exact[topic][sample_tick(log_time_ns // PERIOD_NS, delay) * PERIOD_NS]
+            if topic == "joint_states":
+                data, sampled = (deserialize_message(b, JointState) for b in (data, sampled))
+                assert sampled.velocity[0] == truth[stamp_ns(sampled)]
+                assert (stamp_ns(data), data.position.tolist(), data.velocity[1:].tolist(),
+                        data.effort.tolist()) == (stamp_ns(sampled), sampled.position.tolist(),
+                                                  sampled.velocity[1:].tolist(),
+                                                  sampled.effort.tolist())
+            else:
+                assert data == sampled, (topic, log_time_ns)
     events = [json.loads(m.message.data) for m in recorded.messages(f"{NODE}/events")]
     dropped = [e for e in events if e["action"] == "command_dropped"]
     assert dropped and all(e == {"action": "command_dropped", "impairment": "force_link"}
@@ -175,48 +196,41 @@ def test_rosbags_reads_the_same_messages(node_bag, recorded):
         m.message.data for m in recorded.messages(f"{NODE}/truth/impairments/torque_estimate")]
 
 
-def exact_ticks(recorded) -> set[int]:
-    """The ticks whose every exact value the bag holds, by the rule of
-    docs/recording_and_review.md (derived here from the bag as the mcap library reads it)."""
-    present = {topic: {t // PERIOD_NS for t in times(recorded, f"{NS}/{topic}")}
-               for topic in DELAYS}
-    exact = set()
-    for tick in range(TICKS):
-        later = {topic: tick + delay for topic, delay in DELAYS.items()}
-        if all(later[topic] in present[topic] and not tick < RESET_TICK <= later[topic]
-               for topic in DELAYS):
-            exact.add(tick)
-    return exact
+def stamp_ns(message) -> int:
+    return message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
 
 
-def test_a_loaded_run_has_a_tick_every_period_and_exact_samples(files, node_bag, recorded):
-    run = load_run(node_bag)
-    ticks = run.ticks
-    assert [t.time_ns for t in ticks] == [k * PERIOD_NS for k in range(TICKS)]
-    complete = {k for k, tick in enumerate(ticks) if tick.signals}
-    assert complete == exact_ticks(recorded) and len(complete) > TICKS // 2
-    # The same applied commands through a plant without impairments: the same states.
-    plain = load_params(files / "plain.yaml").replace({"initial.base_speed": 200.0})
-    exact = {}  # time (ns) -> the plant's sample
+def plain_samples(files, run) -> dict[int, object]:
+    """The run's applied commands through a plant without impairments: its sample by time
+    (ns)."""
+    plain = load_params(files / "plain.yaml").replace({"initial.base_speed": 20.0})
+    exact = {}
 
     def keep(tick):
         exact[to_ns(tick.time_s)] = tick.sample
     comparison = resimulate(run, plain, keep)
-    assert comparison.largest == 0.0 and comparison.ticks == len(complete)
+    assert comparison.largest == 0.0 and comparison.ticks == TICKS
+    return exact
+
+
+def test_a_loaded_run_has_an_exact_sample_every_period_despite_drops(files, node_bag):
+    run = load_run(node_bag)
+    ticks = run.ticks
+    assert [t.time_ns for t in ticks] == [k * PERIOD_NS for k in range(TICKS)]
+    assert all(tick.signals for tick in ticks)  # dropped, delayed to past the end: exact
+    exact = plain_samples(files, run)
     samples = run.samples()
-    assert len(samples) == len(complete)
+    assert len(samples) == TICKS
     for sample in samples:
         expected = exact[to_ns(sample.time_s)]
-        assert sample.base_speed_rad_s == expected.base_speed_rad_s  # from its truth
-        assert sample.clutch_torque_nm == expected.clutch_torque_nm  # from its truth
-        assert sample.base_angle_rad == expected.base_angle_rad  # delayed: shifted back
-        assert sample.temperature_k == expected.temperature_k
-        assert sample.power_w == expected.power_w
+        assert sample.base_speed_rad_s == expected.base_speed_rad_s  # impaired, dropped
+        assert sample.clutch_torque_nm == expected.clutch_torque_nm  # held and delayed
+        assert sample.base_angle_rad == expected.base_angle_rad  # delayed, dropped
+        assert sample.temperature_k == expected.temperature_k  # delayed
+        assert sample.power_w == expected.power_w  # delayed, dropped
 
 
-def test_a_delayed_topic_is_rebuilt_across_batches(node_bag, tmp_path, monkeypatch):
-    # Small chunks, a batch every few ticks: a delayed topic's exact values at a batch's
-    # end come from the next one.
+def test_a_run_read_in_small_batches_gives_the_same_ticks(node_bag, tmp_path, monkeypatch):
     whole = load_run(node_bag).ticks
     bag = copy_bag(node_bag, tmp_path / "chunked", lambda topic, time_ns, data: data,
                    chunk_size=2000)
@@ -226,7 +240,14 @@ def test_a_delayed_topic_is_rebuilt_across_batches(node_bag, tmp_path, monkeypat
     assert run.ticks == whole
 
 
-def test_review_of_an_impaired_bag_summarises_the_exact_run(node_bag, tmp_path):
+def test_review_of_an_impaired_bag_summarises_the_exact_run(files, node_bag, tmp_path):
+    # The lock times of the exact run, though joint_states and power drop and lag.
+    exact = plain_samples(files, load_run(node_bag))
+    locked = [exact[k * PERIOD_NS].locked for k in range(TICKS)]
+    lock_times_s = [k * PERIOD_NS * 1e-9 for k in range(1, TICKS)
+                    if locked[k] and not locked[k - 1]]
+    assert lock_times_s
+    assert review(load_run(node_bag)).summary.lock_times_s == lock_times_s
     result = run_cli("review", str(node_bag), "--plot", str(tmp_path / "review.png"),
                      timeout_s=120)
     assert result.returncode == 0, result.stderr
@@ -312,7 +333,8 @@ def test_simulate_record_equals_the_node_bag_message_for_message(files, node_bag
     headless = read_bag(bag, keep_raw=True)
     topics = [f"{NS}/{topic}" for topic in STATE_AND_IMPAIRMENT_TOPICS] + [
         f"{NODE}/impairments/dropped", f"{NODE}/truth/impairments/speed_sensor",
-        f"{NODE}/truth/impairments/torque_estimate"]
+        f"{NODE}/truth/impairments/torque_estimate"] + [
+        f"{NODE}/truth/states/{topic}" for topic in (*DELAYS, "clutch_torque")]
     for topic in topics:
         assert headless.raw[topic] == recorded.raw[topic], topic
     # The commands as applied and the commands dropped, from the first period a node
@@ -338,10 +360,13 @@ def message_digest(bag: Path) -> str:
 
 
 def test_an_unimpaired_bag_has_the_messages_it_had_before_impairments(files, tmp_path):
-    # The digest of this recording made before bags held impairments (commit aa9a270).
+    # The digest of this recording made before bags held impairments (commit aa9a270), of
+    # the scenario at the 200 rad/s it had then.
+    scenario = tmp_path / "scenario.yaml"
+    scenario.write_text(SCENARIO.replace("base_speed: 20.0", "base_speed: 200.0"))
     bag = tmp_path / "plain"
-    result = run_cli("simulate", "--scenario", str(files / "scenario.yaml"), "--record",
-                     str(bag), timeout_s=120)
+    result = run_cli("simulate", "--scenario", str(scenario), "--record", str(bag),
+                     timeout_s=120)
     assert result.returncode == 0, result.stderr
     assert message_digest(bag) == UNIMPAIRED_DIGEST
 

@@ -165,7 +165,7 @@ def test_a_first_period_that_drops_joint_states_says_so_and_the_next_shows_a_sta
         clutch_plant):
     def draws(seed: int) -> list[float]:
         stream = ImpairmentStream(seed, "joint_link")
-        return [stream.draw()[1] for _ in range(3)]
+        return [stream.uniform(k) for k in range(3)]
     # Period 0 (t = 0, not published in lockstep) any, period 1 dropped, period 2 not.
     seed = next(seed for seed in range(1000) if draws(seed)[1] < 0.2 <= draws(seed)[2])
     plant = clutch_plant(overrides=overrides(

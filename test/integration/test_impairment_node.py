@@ -52,10 +52,13 @@ IMPAIRMENTS = {
 START = {"initial.base_speed": 200.0, "initial.follower_speed": 0.0}
 DROPPED = "clutch_sim/impairments/dropped"
 TRUTH = "clutch_sim/truth/impairments/"
+EXACT = "clutch_sim/truth/states/"  # the exact messages of the delayed or dropping topics
 TOPICS = {"joint_states": JointState, "clutch_torque": Float64, "temperature": Temperature,
           "applied_normal_force": Float64, DROPPED: DiagnosticArray,
           **{TRUTH + name: Float64 for name in ("speed_sensor", "torque_estimate",
-                                                "oil_temperature")}}
+                                                "oil_temperature")},
+          EXACT + "joint_states": JointState, EXACT + "clutch_torque": Float64,
+          EXACT + "temperature": Temperature}
 
 
 def ros_args(values: dict) -> list[str]:
@@ -170,6 +173,14 @@ def test_a_lockstep_node_publishes_the_headless_runs_impaired_values(lockstep_no
     assert 0 < sum("joint_states" not in p for p in recorder.periods) < periods
     stuck = [p["temperature"].temperature for p in recorder.periods[15:] if "temperature" in p]
     assert len(set(stuck)) == 1 and len(stuck) > 5
+    # With publish_truth, each linked topic's exact message of every period, on time.
+    for k, period in enumerate(recorder.periods, start=1):
+        exact_joints = period[EXACT + "joint_states"]
+        assert stamp_ns(exact_joints) == stamp_ns(period[EXACT + "temperature"]) == k * 1_000_000
+        assert exact_joints.velocity[0] == period[TRUTH + "speed_sensor"].data
+        assert period[EXACT + "clutch_torque"].data == period[TRUTH + "torque_estimate"].data
+        assert (period[EXACT + "temperature"].temperature
+                == period[TRUTH + "oil_temperature"].data)
 
 
 def test_reset_and_a_tick_of_several_periods_publish_what_period_by_period_runs_do(
@@ -214,7 +225,7 @@ def test_reset_and_a_tick_of_several_periods_publish_what_period_by_period_runs_
 def dropped_periods(seed: int, name: str, rate: float, periods: int) -> list[bool]:
     """Whether the command link drops what it received in each of its periods."""
     stream = ImpairmentStream(seed, name)
-    return [stream.draw()[1] < rate for _ in range(periods)]
+    return [stream.uniform(k) < rate for k in range(periods)]
 
 
 FORCE_LINK = {"impairments.names": ["force_link"], "impairments.force_link.topic": "normal_force",
@@ -282,7 +293,7 @@ def test_live_settings_apply_from_the_next_period_and_fixed_ones_are_refused(loc
     after = steps(5)
     # The same noise draws (period 0's at the start): only the bias moved.
     stream = ImpairmentStream(1, "speed_sensor")
-    normals = [stream.draw()[0] for _ in range(11)][1:]
+    normals = [stream.normal(k) for k in range(1, 11)]
     assert [value for value, _ in before] == [
         exact + 0.2 + 0.5 * z for (_, exact), z in zip(before, normals[:5], strict=True)]
     assert [value for value, _ in after] == [

@@ -282,7 +282,7 @@ def test_an_impaired_sweep_keeps_bags_with_their_dropped_commands(tmp_path):
               for topic, _, _, data in kept if topic.endswith("/events")]
     dropped = [event for event in events if event["action"] == "command_dropped"]
     stream = ImpairmentStream(5, "force_link")
-    expected = sum(stream.draw()[1] < 0.2 for _ in range(201))  # one command every period
+    expected = sum(stream.uniform(k) < 0.2 for k in range(201))  # one command every period
     assert len(dropped) == expected > 10
     assert {event["impairment"] for event in dropped} == {"force_link"}
     assert any(topic.endswith("/truth/impairments/speed") for topic, *_ in kept)

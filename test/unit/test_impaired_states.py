@@ -104,8 +104,14 @@ def test_the_messages_carry_the_values_the_headless_run_publishes(case):
                 session.receive(command, default + 300.0)
         tick = session.tick()
         states = encoder.encode(tick.sample, tick.actuator_speeds_m_s, tick.actuators)
+        exact = dict(states)
         published = messages.period(tick, states, with_truth=True)
         expected = values.period(tick)
+        # Each delayed or dropping topic's exact message of the period, as encoded; no other.
+        linked = {item.topic for item in params.impairments.items if item.has_message_effects}
+        copies = {role.removeprefix("truth/states/"): data for role, data in published.items()
+                  if role.startswith("truth/states/")}
+        assert copies == {topic: exact[topic] for topic in linked}
         dropped = {s.name: s.hardware_id
                    for s in deserialize_message(published["impairments/dropped"],
                                                 DiagnosticArray).status}

@@ -21,7 +21,17 @@ def impairment(**settings) -> Impairment:
 
 def draws(seed: int, name: str, periods: int = PERIODS) -> list[tuple[float, float]]:
     stream = ImpairmentStream(seed, name)
-    return [stream.draw() for _ in range(periods)]
+    return [(stream.normal(k), stream.uniform(k)) for k in range(periods)]
+
+
+class FixedUniform:
+    """A stand-in stream whose every period's uniform is `uniform`."""
+
+    def __init__(self, uniform: float):
+        self._uniform = uniform
+
+    def uniform(self, period: int) -> float:
+        return self._uniform
 
 
 def test_stream_is_the_hand_derived_recipe_on_pcg64_raw_outputs():
@@ -46,6 +56,16 @@ def test_stream_takes_three_raw_outputs_every_period_across_its_blocks():
     raws = np.random.PCG64(sequence).random_raw(3 * 1000).tolist()
     assert [uniform for _, uniform in draws(5, "force_link", 1000)] == [
         (raw >> 11) * 2.0**-53 for raw in raws[2::3]]
+
+
+def test_stream_looked_up_in_some_periods_only_gives_those_periods_draws():
+    every = draws(5, "force_link", 2000)
+    stream = ImpairmentStream(5, "force_link")
+    # Periods skipped within a block, across a block, and past several blocks.
+    for k in (0, 3, 4, 250, 600, 601, 1999):
+        assert (stream.normal(k), stream.uniform(k)) == every[k]
+    with pytest.raises(ValueError, match=r"'force_link': period 1000 is before period 1999"):
+        stream.uniform(1000)
 
 
 def test_noise_has_its_standard_deviation_and_no_mean():
@@ -143,8 +163,8 @@ def test_fixed_settings_cannot_change_live():
 def test_drop_rate_within_a_four_sigma_binomial_band_decided_by_the_uniform():
     drop_rate = 0.1
     link = MessageLink(impairment(field="", drop_rate=drop_rate))
-    period_draws = draws(3, "force_link")
-    published = [link.send(k, uniform) for k, (_, uniform) in enumerate(period_draws)]
+    period_draws, stream = draws(3, "force_link"), ImpairmentStream(3, "force_link")
+    published = [link.send(k, stream, k) for k in range(PERIODS)]
     assert published == [None if uniform < drop_rate else k
                          for k, (_, uniform) in enumerate(period_draws)]
     expected = PERIODS * drop_rate
@@ -153,13 +173,14 @@ def test_drop_rate_within_a_four_sigma_binomial_band_decided_by_the_uniform():
 
 def test_delay_in_periods_from_a_queue_full_of_the_first_sample():
     link = MessageLink(impairment(field="", delay_periods=3, drop_rate=0.2))
-    period_draws = draws(4, "torque_estimate", 1000)
-    published = [link.send(k + 100, uniform) for k, (_, uniform) in enumerate(period_draws)]
+    period_draws, stream = draws(4, "torque_estimate", 1000), ImpairmentStream(4, "torque_estimate")
+    published = [link.send(k + 100, stream, k) for k in range(1000)]
     dropped = [uniform < 0.2 for _, uniform in period_draws]
     assert published == [100] * 3 + [None if dropped[k - 3] else k + 97 for k in range(3, 1000)]
     assert link.queue_length == 3
     link.reset()  # refills with the next sample
-    assert [link.send(sample, 0.5) for sample in ("a", "b", "c", "d", "e")] == [
+    assert [link.send(sample, FixedUniform(0.5), 1000 + k)
+            for k, sample in enumerate(("a", "b", "c", "d", "e"))] == [
         "a", "a", "a", "a", "b"]
 
 
@@ -167,14 +188,15 @@ def test_command_link_fed_a_ramp_every_period_against_its_closed_form():
     delay_periods, drop_rate = 2, 0.05
     link = CommandLink(impairment(field="", delay_periods=delay_periods, drop_rate=drop_rate))
     uniforms = [uniform for _, uniform in draws(9, "force_link")]
+    stream = ImpairmentStream(9, "force_link")
     applied = []
     for k, uniform in enumerate(uniforms):
-        assert link.receive(float(k), k, uniform) == (uniform < drop_rate)
+        assert link.receive(float(k), stream, k) == (uniform < drop_rate)
         applied.append(link.due(k))
     assert applied == [[] if k < delay_periods or uniforms[k - delay_periods] < drop_rate
                        else [float(k - delay_periods)] for k in range(PERIODS)]
     assert link.dropped_count == sum(uniform < drop_rate for uniform in uniforms)
-    link.receive(1.0, PERIODS, 1.0)
+    link.receive(1.0, FixedUniform(1.0), PERIODS)
     link.reset()
     assert link.queue_length == 0 and link.due(PERIODS + 10) == []
 
@@ -182,7 +204,7 @@ def test_command_link_fed_a_ramp_every_period_against_its_closed_form():
 def test_commands_received_in_one_period_keep_their_order():
     link = CommandLink(impairment(field="", delay_periods=1))
     for value in (1.0, 2.0):
-        link.receive(value, 5, 0.5)
+        link.receive(value, FixedUniform(0.5), 5)
     assert link.due(5) == [] and link.due(6) == [1.0, 2.0]
 
 
@@ -190,9 +212,9 @@ def test_streams_are_independent_and_do_not_depend_on_the_settings():
     alone = draws(1, "speed_sensor", 1000)
     first, second = ImpairmentStream(1, "speed_sensor"), ImpairmentStream(2, "torque_estimate")
     interleaved = []
-    for _ in range(1000):
-        second.draw()
-        interleaved.append(first.draw())
+    for k in range(1000):
+        second.normal(k), second.uniform(k)
+        interleaved.append((first.normal(k), first.uniform(k)))
     assert interleaved == alone
     # A live change of noise_std scales the same draws: nothing shifts.
     chain = ValueChain(impairment(noise_std=0.5))

@@ -111,7 +111,7 @@ def test_a_dropped_message_repeats_the_last_published_value_and_is_marked():
     name, seed, rate = "link", 5, 0.3
     _, rows = csv_rows(impaired(name, "slip", drop_rate=rate, seed=seed))
     stream = ImpairmentStream(seed, name)
-    expected_drops = [stream.draw()[1] < rate for _ in range(PERIODS)]
+    expected_drops = [stream.uniform(k) < rate for k in range(PERIODS)]
     assert [bool(row["slip.dropped"]) for row in rows] == expected_drops
     assert 0.2 * PERIODS < sum(expected_drops) < 0.4 * PERIODS
     last = None
@@ -167,7 +167,7 @@ def test_a_command_link_delays_and_drops_a_ramp_sent_every_period():
     scenario = parse_scenario(ramp)
     run_scenario(params, scenario, observe)
     stream = ImpairmentStream(seed, name)
-    dropped = [stream.draw()[1] < rate for _ in range(301)]
+    dropped = [stream.uniform(k) < rate for k in range(301)]
     expected = {n + delay: scenario.inputs_at(times_s[n], {"normal_force": 0.0})["normal_force"]
                 for n in range(301 - delay) if not dropped[n]}
     assert applied == expected
@@ -236,7 +236,7 @@ def test_a_dropped_joint_states_reaches_no_controller():
     name, seed, rate = "bus", 6, 0.25
     states, _ = closed_loop_states(impaired(name, "joint_states", drop_rate=rate, seed=seed))
     stream = ImpairmentStream(seed, name)
-    delivered = [n for n in range(200) if not stream.draw()[1] < rate]
+    delivered = [n for n in range(200) if not stream.uniform(n) < rate]
     assert [state.stamp_ns // 1_000_000 for state in states] == delivered
     assert 100 < len(delivered) < 200
 
@@ -305,7 +305,7 @@ def test_each_signal_is_read_alone_as_every_signal_is_together(params_file):
             every["base_effort"] = -tick.sample.clutch_torque_nm
             every["follower_effort"] = tick.sample.clutch_torque_nm
         for signal, value in every.items():
-            read = signal_reader(params, signal)(tick.sample, tick.actuators)
+            read = signal_reader(params, signal)(tick)
             assert read == value and type(read) is type(value), signal
 
 
