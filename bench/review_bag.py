@@ -4,11 +4,14 @@ bag, and `simulate --record` of the run that made it; wall time and peak RSS of 
 separate process, the cases interleaved so machine noise hits them alike.
 
 Run: python bench/review_bag.py [--durations 60 300] [--repeats 3] [--replay]
-     [--dct 600] [--memory-only]
+     [--dct 600] [--impaired 60 300] [--memory-only]
 Bags: a single clutch engaging, locking, breaking away and releasing every 3 s (the
 shipped lock_and_breakaway scenario, repeated, a reset before each), and with --dct a DCT
-launch and upshift every 1.5 s (dct_upshift.yaml on config/drivelines/dct.yaml); made once
-per duration with `clutch-sim simulate --record`.
+launch and upshift every 1.5 s (dct_upshift.yaml on config/drivelines/dct.yaml); with
+--impaired the single clutch's bag with config/impairments/realistic_sensors.yaml and a
+joint_states link delaying 2 periods and dropping 1 % (so review reads every tick's exact
+states from `truth/states/joint_states`); made once per duration with
+`clutch-sim simulate --record`.
 
 Targets (issue 22): review >= 5 x faster than rosbags iterating and deserializing the same
 bag; resimulate <= 1.5 x simulate --record; peak RSS <= 400 MB for a one-hour single-clutch
@@ -33,6 +36,7 @@ SINGLE_CYCLE = ROOT / "config" / "scenarios" / "lock_and_breakaway.yaml"
 CYCLE_S = 3.0
 DCT_CYCLE = ROOT / "config" / "drivelines" / "scenarios" / "dct_upshift.yaml"
 DCT_CYCLE_S = 1.5
+REALISTIC = ROOT / "config" / "impairments" / "realistic_sensors.yaml"
 
 ROSBAGS_READ = """
 import sys
@@ -81,6 +85,18 @@ def dct_scenario(duration_s: float) -> dict:
     document = yaml.safe_load(DCT_CYCLE.read_text())
     document.pop("params", None)  # given on the command line
     return cycles_of(document, duration_s, DCT_CYCLE_S)
+
+
+def impaired_params(work: Path) -> list[str]:
+    """--params of realistic_sensors.yaml with a joint_states link (delay and drops) added."""
+    document = yaml.safe_load(REALISTIC.read_text())
+    impairments = document["/**"]["ros__parameters"]["impairments"]
+    impairments["names"].append("joint_link")
+    impairments["joint_link"] = {"topic": "joint_states", "delay": 0.002, "drop_rate": 0.01,
+                                 "seed": 5}
+    path = work / "impaired_params.yaml"
+    path.write_text(yaml.safe_dump(document))
+    return ["--params", str(path)]
 
 
 def measured(command: list[str], env: dict | None = None) -> tuple[float, float]:
@@ -147,6 +163,8 @@ def main() -> None:
                         help="single-clutch bag lengths, s")
     parser.add_argument("--dct", type=float, nargs="*", default=[],
                         help="DCT bag lengths, s")
+    parser.add_argument("--impaired", type=float, nargs="*", default=[],
+                        help="impaired single-clutch bag lengths, s")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--replay", action="store_true", help="also time replay")
     parser.add_argument("--memory-only", action="store_true",
@@ -164,6 +182,9 @@ def main() -> None:
                 for d in args.durations]
         bags += [(*make_bag(f"dct_{d:g}s", dct_scenario(d), dct_params, work), dct_params)
                  for d in args.dct]
+        impaired = impaired_params(work) if args.impaired else []
+        bags += [(*make_bag(f"impaired_{d:g}s", single_clutch_scenario(d), impaired, work),
+                  impaired) for d in args.impaired]
         for bag, scenario, params in bags:
             runs = cases(bag, scenario, params, work, args.replay, args.memory_only)
             results = {name: [] for name in runs}

@@ -5,10 +5,9 @@ impaired field's value into its message's bytes (Temperature: its variance too,
 noise_std^2), and each message link publishes, delays (the queued bytes keep their sample's
 stamp) or drops its topic's message. Beside the states: each impaired field's exact value on
 `truth/impairments/<name>` (Float64), each linked topic's exact message of the period on
-`truth/states/<role>` (what review reads where the published one is late or missing),
-and `impairments/dropped` (DiagnosticArray: the
-period's stamp, a WARN status per dropped topic, named by the topic, its impairment as
-hardware_id), which is never impaired.
+`truth/states/<role>` (what review reads where the published one is late or missing), and
+`impairments/dropped` (DiagnosticArray: the period's stamp, a WARN status per dropped
+topic, named by the topic, its impairment as hardware_id), which is never impaired.
 """
 
 from struct import Struct
@@ -105,10 +104,13 @@ class ImpairedStates:
         for role, encode, index in self._encoded:
             states[role] = encode(values[index])
         dropped = impairments.send(states) if topics else ()
-        states[IMPAIRMENTS_DROPPED] = (cdr.encode_diagnostic_array(
-            *_STAMP.unpack(stamp), [(WARN, link.impairment.topic, "dropped", link.impairment.name)
-                                    for link in dropped]) if dropped
-            else cdr.HEADER + stamp + _NO_DROPS_TAIL)
+        if dropped:
+            statuses = [(WARN, link.impairment.topic, "dropped", link.impairment.name)
+                        for link in dropped]
+            states[IMPAIRMENTS_DROPPED] = cdr.encode_diagnostic_array(*_STAMP.unpack(stamp),
+                                                                      statuses)
+        else:
+            states[IMPAIRMENTS_DROPPED] = cdr.HEADER + stamp + _NO_DROPS_TAIL
         if with_truth:
             for role, exact in zip(self.truth_roles, impairments.exact, strict=True):
                 states[role] = cdr.encode_float64(exact)
