@@ -72,9 +72,12 @@ this (s; Python's default is 5 ms) when a message is due."""
 MATCH_POLL_S = 0.01
 """Poll period (s) while waiting for subscribers to match."""
 SETTLE_S = 0.1
-"""After every publisher has matched, wait this long (s) before the first message, so the
-subscribers' side of each reliable connection has matched too (a sample sent before that is
-dropped by the subscriber and may be gone before it asks again)."""
+"""After every publisher has matched, wait at least this long (s), and as long again as the
+matching took, at most MAX_SETTLE_S, before the first message, so the subscribers' side of
+each reliable connection has matched too (a sample sent before that is dropped by the
+subscriber and may be gone before it asks again; on a loaded machine both sides' discovery
+is slow alike: 0.1 s lost the only message of a topic in a CI run)."""
+MAX_SETTLE_S = 1.0
 WARM_UP_TOPIC = "~/_warm_up"
 """A hidden topic (ignored by `ros2 topic list` and `ros2 bag record -a`) on which the
 publish path runs before playback: a process's first publishes cost 0.1-0.5 ms more than
@@ -327,15 +330,15 @@ class Player:
 
     def wait_for_subscribers(self, timeout_s: float) -> bool:
         """Wait until every topic's publisher has a matched subscriber (not /clock), at
-        most `timeout_s` seconds, then `SETTLE_S` more; returns whether all matched."""
+        most `timeout_s` seconds, then settle (SETTLE_S); returns whether all matched."""
         if timeout_s <= 0:
             return False
-        deadline = time.monotonic() + timeout_s
+        start = time.monotonic()
         while not all(publisher.get_subscription_count() for publisher in self.publishers):
-            if time.monotonic() >= deadline:
+            if time.monotonic() >= start + timeout_s:
                 return False
             time.sleep(MATCH_POLL_S)
-        time.sleep(SETTLE_S)
+        time.sleep(min(MAX_SETTLE_S, max(SETTLE_S, time.monotonic() - start)))
         return True
 
     def flush(self, timeout_s: float) -> bool:
