@@ -27,6 +27,7 @@ from clutch_sim.config.joints import foreign_command_joints
 from clutch_sim.config.parameters import ParameterError, unknown_parameter, validate
 from clutch_sim.config.schema import PARAMETERS_BY_NAME
 from clutch_sim.model.stop import PlantStop
+from clutch_sim.run.commands import state_impairment_items
 from clutch_sim.run.headless import settle_heap
 from clutch_sim.run.impairment_run import CommandImpairments
 from clutch_sim.run.impairment_topics import check_impairments
@@ -92,8 +93,9 @@ Publishes joint_states, clutch_torque, slip, applied_normal_force, power, shift_
   locked, engaged, faulted, temperature, /diagnostics; /clock with sim.publish_clock.
 Services (std_srvs/Trigger): ~/step (lockstep), ~/reset, ~/reset_fault, ~/trigger_fault.
 A driveline's or an actuator's parameters add topics of their own; impairments add
-~/impairments/dropped and ~/truth/impairments/<name> (docs/impairments.md). SIGINT or
-SIGTERM stops the node, closing its recording (record.enabled). Reference: docs/node.md."""
+~/impairments/dropped, ~/truth/impairments/<name> and ~/truth/states/<topic>
+(docs/impairments.md). SIGINT or SIGTERM stops the node, closing its recording
+(record.enabled). Reference: docs/node.md."""
 
 
 class ClutchSimNode(Node):
@@ -381,9 +383,8 @@ class ClutchSimNode(Node):
         drop_rate then: a live drop_rate elsewhere would drop nothing (ParameterError)."""
         linked = ({link.impairment.name for link in self._impaired_states.impairments.links}
                   if self._impaired_states is not None else set())
-        commands = self.command_impairments.names
-        for item in params.impairments.items:
-            if item.drop_rate and item.topic not in commands and item.name not in linked:
+        for item in state_impairment_items(params):
+            if item.drop_rate and item.name not in linked:
                 raise ParameterError(f"impairments.{item.name}.drop_rate", item.drop_rate,
                                      "is live only on an impairment that had a delay or a "
                                      "drop_rate at start (its message link is made then): "

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from clutch_sim.config.joints import shaft_joints
+from clutch_sim.run.commands import state_impairment_items
 from clutch_sim.run.impairment_run import JOINT_FIELD_SIGNALS
 from clutch_sim.run.impairment_topics import JOINT_STATES, TEMPERATURE_TOPIC
 from clutch_sim.run.recording_names import (
@@ -27,7 +28,6 @@ from clutch_sim.run.recording_names import (
     IMPAIRMENTS_DROPPED,
     STATE_TRUTH_PREFIX,
     linked_state_roles,
-    state_roles,
 )
 
 _JOINT_FIELDS = {suffix: field for field, suffix in JOINT_FIELD_SIGNALS.items()}
@@ -79,11 +79,10 @@ class ExactStates:
     truth topics to read beside the states, `exact()` joins them with what was published."""
 
     def __init__(self, params, names: dict[str, str], bag_topics):
-        roles = set(state_roles(params))
         # truth topic -> (impairment name, role, column)
         self.truth = {names[IMPAIRMENT_TRUTH_PREFIX + item.name]:
                       (item.name, item.topic, impairment_column(item))
-                      for item in params.impairments.items if item.field and item.topic in roles}
+                      for item in state_impairment_items(params) if item.field}
         # exact copy's topic -> role, of each topic a link delays or drops
         self.copies = {names[STATE_TRUTH_PREFIX + role]: role
                        for role in linked_state_roles(params)}

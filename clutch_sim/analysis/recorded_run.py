@@ -18,7 +18,7 @@ import yaml
 
 from clutch_sim.analysis.exact_states import ExactStates, PublishedStates
 from clutch_sim.bag import BagError
-from clutch_sim.bag.columns import decode_columns, decodes, header_stamps_ns
+from clutch_sim.bag.columns import STAMPED_TYPES, decode_columns, decodes, header_stamps_ns
 from clutch_sim.bag.stream import BagStream, TopicMessages
 from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import ParameterError, Params, validate
@@ -334,11 +334,11 @@ class _BlockReader:
 
     def _published(self, batch, log_ticks: np.ndarray, present: dict[str, np.ndarray],
                    columns: dict[str, dict[str, np.ndarray]]) -> PublishedStates:
-        """What the ticks published (ExactStates rebuilds the exact values from it)."""
+        """What the ticks published (ExactStates joins the exact values to it)."""
         stamps = {}
         for topic, role in self._roles.items():
             messages = batch.get(topic)
-            if messages is not None and self._run.stream.topics[topic] in _STAMPED_TYPES:
+            if messages is not None and self._run.stream.topics[topic] in STAMPED_TYPES:
                 stamps[role] = np.full(len(log_ticks), -1, np.int64)
                 index, on_tick = _positions(log_ticks, messages.log_time_ns)
                 stamps[role][index[on_tick]] = header_stamps_ns(
@@ -439,9 +439,6 @@ class _BlockReader:
                 continue  # a rejected command changed nothing
             block.events.setdefault(tick, []).append(
                 Event(event["action"], event.get("changes", {}), event.get("clutch", "")))
-
-
-_STAMPED_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/msg/Temperature")
 
 
 def _at_ticks(log_ticks: np.ndarray, messages: TopicMessages | None,

@@ -10,6 +10,7 @@ import numpy as np
 
 from clutch_sim.analysis.exact_states import published_field
 from clutch_sim.analysis.recorded_run import RecordedRun, TickBlock
+from clutch_sim.bag.columns import STAMPED_TYPES
 from clutch_sim.config.impairments import is_impairment_name
 from clutch_sim.config.parameters import ParameterError, Params
 from clutch_sim.run.impairment_run import StateImpairments
@@ -147,8 +148,7 @@ class _Published:
         self.impairments = impairments = StateImpairments(params)
         self._fields = {signal: published_field(params, signal) for signal in impairments.signals}
         self._stamped = [topic for topic in impairments.link_topics
-                         if run.stream.topics.get(run.topic_names[topic], "").startswith(
-                             "sensor_msgs/")]
+                         if run.stream.topics.get(run.topic_names[topic]) in STAMPED_TYPES]
         self._truths = [chain.impairment.name for chain in impairments.chains]
         self.names = (*(f"{signal} published" for signal in impairments.signals),
                       *(f"{topic} dropped" for topic in impairments.link_topics),

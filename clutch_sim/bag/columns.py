@@ -128,9 +128,13 @@ def _values(type_name: str, rows: np.ndarray, offset: int) -> np.ndarray:
     return rows[:, offset:offset + 8].copy().view("<f8").ravel()
 
 
+# The state types with a std_msgs/Header first, whose stamps header_stamps_ns reads.
+STAMPED_TYPES = ("sensor_msgs/msg/JointState", "sensor_msgs/msg/Temperature")
+
+
 def header_stamps_ns(rows: np.ndarray | None, payloads: list[bytes]) -> np.ndarray:
     """The header stamp (int32 s, uint32 ns after the 4-byte encapsulation header) of each
-    little-endian CDR message with a std_msgs/Header first (JointState, Temperature), ns."""
+    little-endian CDR message with a std_msgs/Header first (STAMPED_TYPES), ns."""
     if rows is not None:
         stamps = rows[:, _HEADER_SIZE:_HEADER_SIZE + _STAMP_SIZE].copy()
     else:

@@ -50,6 +50,19 @@ def command_defaults(params: Mapping[str, object]) -> dict[str, float]:
     return {name: torques.get(name, 0.0) for name in driveline_command_names(params)}
 
 
+def state_impairment_items(params) -> tuple:
+    """The impairments (config.impairments.Impairment) of a state topic the plant
+    publishes, in `names` order: those not on one of its commands."""
+    commands = command_defaults(params)
+    return tuple(item for item in params.impairments.items if item.topic not in commands)
+
+
+def command_impairment_items(params) -> tuple:
+    """The impairments of a command the plant takes, in `names` order."""
+    commands = command_defaults(params)
+    return tuple(item for item in params.impairments.items if item.topic in commands)
+
+
 def command_refusals(params: Mapping[str, object]) -> dict[str, str]:
     """Commands the plant refuses whatever their value: the normal force of a clutch whose
     actuator model takes a pressure or a travel instead."""

@@ -13,7 +13,7 @@ from operator import attrgetter
 
 from clutch_sim.config.impairments import Impairment
 from clutch_sim.config.joints import shaft_joints
-from clutch_sim.run.commands import command_defaults
+from clutch_sim.run.commands import command_impairment_items, state_impairment_items
 from clutch_sim.run.impairment_effects import CommandLink, MessageLink, ValueChain
 from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.impairment_topics import JOINT_STATES, TEMPERATURE_TOPIC
@@ -56,8 +56,7 @@ class StateImpairments:
     the node does both on its encoded messages (msg_adapters.messages.impaired_states)."""
 
     def __init__(self, params):
-        commands = command_topic_names(params)
-        items = [item for item in params.impairments.items if item.topic not in commands]
+        items = state_impairment_items(params)
         self._streams = [ImpairmentStream(item.seed, item.name) for item in items]
         streams = dict(zip(items, self._streams, strict=True))
         self.chains = [ValueChain(item) for item in items if item.has_value_effects]
@@ -248,10 +247,6 @@ def topic_signals(params, topic: str) -> tuple[str, ...]:
     return (f"{owner}{slash}temperature_c" if name == TEMPERATURE_TOPIC else topic,)
 
 
-def command_topic_names(params) -> set[str]:
-    return set(command_defaults(params))
-
-
 class CommandImpairments:
     """The command impairments of a run: the impaired commands received in a period (the
     node's, as they arrive; headless, the scenario's or a controller's value, sent every
@@ -259,8 +254,7 @@ class CommandImpairments:
     queued by their link with its uniform; what the links deliver is applied."""
 
     def __init__(self, params):
-        commands = command_topic_names(params)
-        self._items = [item for item in params.impairments.items if item.topic in commands]
+        self._items = command_impairment_items(params)
         self._streams = [ImpairmentStream(item.seed, item.name) for item in self._items]
         self._chains = [ValueChain(item) if item.has_value_effects else None
                         for item in self._items]

@@ -2,7 +2,7 @@
 records. The recorder writes them, the recorded-run reader finds them again."""
 
 from clutch_sim.config.driveline import clutch_prefixes
-from clutch_sim.run.commands import COMMAND_NAMES, command_defaults
+from clutch_sim.run.commands import COMMAND_NAMES, command_defaults, state_impairment_items
 from clutch_sim.run.signals import (
     BOOL_TOPICS,
     FLOAT_TOPICS,
@@ -64,16 +64,14 @@ def is_node_role(role: str) -> bool:
 
 def impairment_truth_roles(params) -> tuple[str, ...]:
     """`truth/impairments/<name>` of each impairment of a state field, in `names` order."""
-    commands = command_defaults(params)
-    return tuple(IMPAIRMENT_TRUTH_PREFIX + item.name for item in params.impairments.items
-                 if item.field and item.topic not in commands)
+    return tuple(IMPAIRMENT_TRUTH_PREFIX + item.name for item in state_impairment_items(params)
+                 if item.field)
 
 
 def linked_state_roles(params) -> tuple[str, ...]:
     """The state topics whose messages an impairment delays or drops, in `names` order."""
-    commands = command_defaults(params)
-    return tuple(item.topic for item in params.impairments.items
-                 if item.has_message_effects and item.topic not in commands)
+    return tuple(item.topic for item in state_impairment_items(params)
+                 if item.has_message_effects)
 
 
 def state_truth_roles(params) -> tuple[str, ...]:

@@ -27,6 +27,7 @@ from clutch_sim.run.commands import (
     command_limits,
     command_refusals,
     inputs_factory,
+    state_impairment_items,
 )
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, JointCommands, joint_inputs
 from clutch_sim.sim_time import time_at_step_s
@@ -300,8 +301,7 @@ class Session:
 
 def has_state_impairments(params: Params) -> bool:
     """Whether an impairment acts on a state topic (not on a command the plant takes)."""
-    commands = command_defaults(params)
-    return any(item.topic not in commands for item in params.impairments.items)
+    return bool(state_impairment_items(params))
 
 
 def has_actuator_model(params: Params) -> bool:

@@ -138,9 +138,12 @@ class PlantLink:
         rclpy.try_shutdown(context=self.context)
 
     # Receiving ----------------------------------------------------------------------------
-    def _dropping_target(self, role: str) -> int:
-        """The sequence number a topic that drops messages has reached by the drop log's
-        newest known period (every other topic's: the pace topic's)."""
+    def _target(self, role: str, newest: int) -> int:
+        """The sequence number a topic has reached when the pace topic has reached `newest`:
+        the same, or for a topic that drops messages where it is by the drop log's newest
+        known period."""
+        if role not in self._droppable:
+            return newest
         return self.drops.published_by(role, self.drops.known) or 0
 
     def wait(self, timeout_ns: int, services=None) -> bool:
@@ -155,8 +158,7 @@ class PlantLink:
         wait_set.add_subscription(self._pace[0])
         wait_set.add_subscription(self._diagnostics_reader[0])
         for handle, _, records, role in self._others:
-            if records.last_seq < (newest if role not in self._droppable
-                                   else self._dropping_target(role)):
+            if records.last_seq < self._target(role, newest):
                 wait_set.add_subscription(handle)
         for name in self.clients if services is None else services:
             wait_set.add_client(self.clients[name].handle)
@@ -172,8 +174,7 @@ class PlantLink:
         self._take_messages(*self._diagnostics_reader)
         newest = self._pace[2].last_seq
         for handle, kind, records, role in self._others:
-            target = (newest if role not in self._droppable
-                      else self._dropping_target(role))
+            target = self._target(role, newest)
             while records.last_seq < target:
                 taken = handle.take_message(kind, True)
                 if taken is None:

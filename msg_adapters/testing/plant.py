@@ -19,8 +19,7 @@ from std_srvs.srv import Trigger
 from clutch_sim.config.impairments import PUBLISH_TRUTH
 from clutch_sim.config.joints import shaft_joints
 from clutch_sim.config.params_file import load_params
-from clutch_sim.run.commands import command_defaults
-from clutch_sim.run.impairment_run import StateImpairments
+from clutch_sim.run.commands import command_defaults, state_impairment_items
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.plant_state import History, PlantState
 from clutch_sim.run.recording_names import IMPAIRMENT_TRUTH_PREFIX, impairment_truth_roles
@@ -121,8 +120,8 @@ class SimulatedPlant:
         truth_roles = ({role.removeprefix(IMPAIRMENT_TRUTH_PREFIX): role
                         for role in impairment_truth_roles(self.params)}
                        if self.params[PUBLISH_TRUTH] else {})
-        drops = (DropLog(link.impairment.topic for link in StateImpairments(self.params).links
-                         if link.impairment.drop_rate > 0.0)
+        drops = (DropLog(item.topic for item in state_impairment_items(self.params)
+                         if item.drop_rate > 0.0)
                  if self.params.impairments else None)
         if self.mode == "realtime" and drops is not None and drops.droppable:
             # A realtime node publishes before the fixture's readers match: the periods of a
