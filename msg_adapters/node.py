@@ -31,7 +31,12 @@ from clutch_sim.run.commands import state_impairment_items
 from clutch_sim.run.headless import settle_heap
 from clutch_sim.run.impairment_run import CommandImpairments
 from clutch_sim.run.impairment_topics import check_impairments
-from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, joint_inputs, read_joint_commands
+from clutch_sim.run.joint_commands import (
+    JOINT_COMMANDS_TOPIC,
+    JointCommands,
+    joint_inputs,
+    read_joint_commands,
+)
 from clutch_sim.run.loop_health import LoopHealth
 from clutch_sim.run.recording_names import (
     EVENTS_TOPIC,
@@ -258,11 +263,18 @@ class ClutchSimNode(Node):
                             f"joint_commands: ignoring '{name}', no joint of this plant")
         if commands.refusal:
             self._warn_once("refusal", f"joint_commands: message refused: {commands.refusal}")
+        if JOINT_COMMANDS_TOPIC in self.command_impairments.names:
+            # Through its link: the values judged when the link delivers the message.
+            self.command_impairments.receive(JOINT_COMMANDS_TOPIC, commands)
+        else:
+            self._receive_joint_commands(commands)
+        if self._trigger_topic == JOINT_COMMANDS_TOPIC:
+            self.tick(commands_first=True)
+
+    def _receive_joint_commands(self, commands: JointCommands) -> None:
         for name, value in joint_inputs(self.params, self.session.plant, commands.values):
             self._warn_if_rejected(name, value)
         self.session.receive_joint_commands(commands)
-        if self._trigger_topic == JOINT_COMMANDS_TOPIC:
-            self.tick(commands_first=True)
 
     def _warn_once(self, key: str, text: str) -> None:
         if key not in self._warned:
@@ -303,9 +315,12 @@ class ClutchSimNode(Node):
         times_s = [session.time_s] if commands_first else session.boundary_times_s(periods)
         notes = []
         for time_s in times_s:
-            for name, value in self.command_impairments.period(time_s):
-                session.receive(name, value)
-                self._warn_if_rejected(name, value)
+            for topic, command in self.command_impairments.period(time_s):
+                if topic == JOINT_COMMANDS_TOPIC:
+                    self._receive_joint_commands(command)
+                else:
+                    session.receive(topic, command)
+                    self._warn_if_rejected(topic, command)
             notes += command_dropped_notes(self.command_impairments.dropped)
         return notes
 

@@ -8,6 +8,7 @@ from clutch_sim.config.actuator_commands import COMMAND_LIMITS, COMMAND_UNITS, a
 from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.model.driveline import command_names as driveline_command_names
 from clutch_sim.model.plant import Inputs
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 
 FORCE_COMMANDS = ("normal_force", "shift_force")
 TORQUE_COMMANDS = ("drive_torque", "load_torque")
@@ -52,15 +53,21 @@ def command_defaults(params: Mapping[str, object]) -> dict[str, float]:
 
 def state_impairment_items(params) -> tuple:
     """The impairments (config.impairments.Impairment) of a state topic the plant
-    publishes, in `names` order: those not on one of its commands."""
-    commands = command_defaults(params)
-    return tuple(item for item in params.impairments.items if item.topic not in commands)
+    publishes, in `names` order: those not on one of its command topics."""
+    topics = command_topics(params)
+    return tuple(item for item in params.impairments.items if item.topic not in topics)
 
 
 def command_impairment_items(params) -> tuple:
-    """The impairments of a command the plant takes, in `names` order."""
-    commands = command_defaults(params)
-    return tuple(item for item in params.impairments.items if item.topic in commands)
+    """The impairments of a command topic the plant takes, in `names` order."""
+    topics = command_topics(params)
+    return tuple(item for item in params.impairments.items if item.topic in topics)
+
+
+def command_topics(params) -> tuple[str, ...]:
+    """The topics the plant takes commands on: each command's (Float64), then
+    ros2_control's joint_commands (JointState)."""
+    return (*command_defaults(params), JOINT_COMMANDS_TOPIC)
 
 
 def command_refusals(params: Mapping[str, object]) -> dict[str, str]:

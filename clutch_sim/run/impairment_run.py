@@ -9,6 +9,7 @@ only the published copy and the received commands are impaired.
 
 import math
 from dataclasses import dataclass, replace
+from functools import partial
 from operator import attrgetter
 
 from clutch_sim.config.impairments import Impairment
@@ -17,6 +18,7 @@ from clutch_sim.run.commands import command_impairment_items, state_impairment_i
 from clutch_sim.run.impairment_effects import CommandLink, MessageLink, ValueChain
 from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.impairment_topics import JOINT_STATES, TEMPERATURE_TOPIC
+from clutch_sim.run.joint_commands import JointCommands
 from clutch_sim.run.plant_state import CLUTCH_FIELDS, SINGLE_CLUTCH, PlantState, kelvin
 from clutch_sim.run.session import Tick
 from clutch_sim.run.signals import (
@@ -248,67 +250,101 @@ def topic_signals(params, topic: str) -> tuple[str, ...]:
 
 
 class CommandImpairments:
-    """The command impairments of a run: the impaired commands received in a period (the
-    node's, as they arrive; headless, the scenario's or a controller's value, sent every
-    period) go through their value effects with the period's normal draw and are dropped or
-    queued by their link with its uniform; what the links deliver is applied."""
+    """The command impairments of a run: the commands received in a period on an impaired
+    topic (the node's, as they arrive; headless, the scenario's or a controller's value,
+    sent every period) go through the value effects of the topic's impairments, in `names`
+    order, each with its period's normal, then through their links, each with its uniform
+    (at most one of them delays or drops: check_impairments; the others pass a command on
+    in the same period); what the last link delivers is applied. A command is a Float64's
+    value or joint_commands' JointCommands, whose impaired field is one joint's effort or
+    position."""
 
     def __init__(self, params):
-        self._items = command_impairment_items(params)
-        self._streams = [ImpairmentStream(item.seed, item.name) for item in self._items]
-        self._chains = [ValueChain(item) if item.has_value_effects else None
-                        for item in self._items]
-        self.links = [CommandLink(item) for item in self._items]
-        self.names = frozenset(item.topic for item in self._items)
-        self._arrived: dict[str, list[float]] = {item.topic: [] for item in self._items}
+        items = command_impairment_items(params)
+        streams = {item.name: ImpairmentStream(item.seed, item.name) for item in items}
+        # Every impairment has a link, so that a drop_rate set live drops on any of them.
+        self.links = [CommandLink(item) for item in items]
+        self.names = frozenset(item.topic for item in items)
+        # By topic, in `names` order: (topic, its value chains with their streams, its
+        # links with theirs).
+        self._topics = [
+            (topic,
+             [(ValueChain(item), streams[item.name]) for item in items
+              if item.topic == topic and item.has_value_effects],
+             [(link, streams[link.impairment.name]) for link in self.links
+              if link.impairment.topic == topic])
+            for topic in dict.fromkeys(item.topic for item in items)]
+        self._arrived: dict[str, list] = {topic: [] for topic in self.names}
         self._period = 0
         self.dropped: list[str] = []  # the impairments that dropped a command last period
 
     def __bool__(self) -> bool:
-        return bool(self._items)
+        return bool(self.links)
 
-    def receive(self, name: str, value: float) -> None:
-        """A command of an impaired topic, received in the current period."""
-        self._arrived[name].append(value)
+    def receive(self, topic: str, command) -> None:
+        """A command of an impaired topic (a Float64's value, joint_commands'
+        JointCommands), received in the current period."""
+        self._arrived[topic].append(command)
 
-    def period(self, time_s: float) -> list[tuple[str, float]]:
-        """End the current period (at simulated time `time_s`): the (command, value) pairs
+    def period(self, time_s: float) -> list[tuple[str, object]]:
+        """End the current period (at simulated time `time_s`): the (topic, command) pairs
         its links deliver now, in the order received. Every command received in one period
         has that period's draws: one message a period, as a controller sends, is judged
         alone."""
         applied, self.dropped = [], []
         period = self._period
-        for item, stream, chain, link in zip(self._items, self._streams, self._chains,
-                                             self.links, strict=True):
-            arrived, self._arrived[item.topic] = self._arrived[item.topic], []
-            for value in arrived:
-                # A non-finite command passes the value effects as it is (their finite
-                # fallback is for published values): the plant rejects and counts it.
-                if chain is not None and math.isfinite(value):
-                    value = chain.impair(period, time_s, value, stream.normal(period))
-                if link.receive(value, stream, period):
-                    self.dropped.append(item.name)
-            applied += [(item.topic, value) for value in link.due(period)]
+        for topic, chains, links in self._topics:
+            commands, self._arrived[topic] = self._arrived[topic], []
+            for chain, stream in chains if commands else ():
+                impair = partial(_impaired_command, chain, period, time_s,
+                                 stream.normal(period))
+                commands = [with_field_impaired(command, chain.impairment, impair)
+                            for command in commands]
+            for link, stream in links:
+                for command in commands:
+                    if link.receive(command, stream, period):
+                        self.dropped.append(link.impairment.name)
+                commands = link.due(period)
+            applied += [(topic, command) for command in commands]
         self._period = period + 1
         return applied
 
     def update(self, impairments) -> None:
         """New live settings (Params.impairments after a parameter change)."""
         by_name = {item.name: item for item in impairments.items}
-        for chain, link in zip(self._chains, self.links, strict=True):
-            link.update(by_name[link.impairment.name])
-            if chain is not None:
-                chain.update(by_name[chain.impairment.name])
+        for _, chains, links in self._topics:
+            for effect in (*(chain for chain, _ in chains), *(link for link, _ in links)):
+                effect.update(by_name[effect.impairment.name])
 
     def reset(self, time_s: float) -> None:
         """~/reset: the commands waiting in the links are discarded (those received since
         the last period too)."""
         for arrived in self._arrived.values():
             arrived.clear()
-        for chain, link in zip(self._chains, self.links, strict=True):
-            if chain is not None:
+        for _, chains, links in self._topics:
+            for chain, _ in chains:
                 chain.reset(time_s)
-            link.reset()
+            for link, _ in links:
+                link.reset()
+
+
+def _impaired_command(chain: ValueChain, period: int, time_s: float, normal: float,
+                      value: float) -> float:
+    """A command's value through its value effects; a non-finite one passes as it is (their
+    finite fallback is for published values): the plant rejects and counts it."""
+    return chain.impair(period, time_s, value, normal) if math.isfinite(value) else value
+
+
+def with_field_impaired(command, item: Impairment, impair):
+    """A command with the field `item` impairs changed by `impair`: a Float64's value, or in
+    joint_commands' JointCommands the effort or position of `item.joint` (unchanged where
+    the message commands none)."""
+    if not isinstance(command, JointCommands):
+        return impair(command)
+    field = "efforts" if item.field == "effort" else "positions"
+    pairs = tuple((joint, impair(value) if joint == item.joint else value)
+                  for joint, value in getattr(command, field))
+    return replace(command, **{field: pairs})
 
 
 # A signal's field of the PlantState classes: a shaft's (a driveline's `<shaft>.<what>`,

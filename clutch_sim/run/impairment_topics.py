@@ -2,9 +2,15 @@
 set's impairments against its plant: topics, fields and joints by name (issue 25)."""
 
 from clutch_sim.config.impairments import JOINT_STATE_FIELDS, VALUE_EFFECTS, value_effects
-from clutch_sim.config.joints import shaft_joints
+from clutch_sim.config.joints import (
+    EFFORT_COMMAND_JOINTS,
+    POSITION_COMMAND_JOINTS,
+    actuator_joints,
+    shaft_joints,
+)
 from clutch_sim.config.values import ParameterError
 from clutch_sim.run.commands import accepted_commands
+from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.recording_names import is_node_role, state_roles
 from clutch_sim.run.signals import BOOL_TOPICS
 
@@ -38,10 +44,23 @@ def _message_type(role: str) -> str:
 def impairable_topics(params) -> dict[str, str]:
     """The topics an impairment may name, with their message types: the state topics
     (without the node's own ground truth, ~/truth/...), then the commands the plant takes
-    (Float64)."""
+    (Float64) and ros2_control's joint_commands (JointState)."""
     states = {role: kind for role, kind in state_topic_types(params).items()
               if not is_node_role(role)}
-    return {**states, **dict.fromkeys(accepted_commands(params), FLOAT64)}
+    return {**states, **dict.fromkeys(accepted_commands(params), FLOAT64),
+            JOINT_COMMANDS_TOPIC: JOINT_STATE}
+
+
+def field_joints(params, topic: str, field: str) -> tuple[str, ...]:
+    """The joints whose `field` a JointState topic's impairment may change: joint_states'
+    shafts; joint_commands' joints of the plant with that command (in
+    joints.effort_command_joints, joints.position_command_joints; none takes a velocity)."""
+    if topic != JOINT_COMMANDS_TOPIC:
+        return shaft_joints(params)
+    listed = {"effort": EFFORT_COMMAND_JOINTS, "position": POSITION_COMMAND_JOINTS}
+    plant_joints = (*shaft_joints(params), *actuator_joints(params))
+    return tuple(joint for joint in params[listed[field]] if joint in plant_joints
+                 ) if field in listed else ()
 
 
 def check_impairments(params) -> None:
@@ -51,7 +70,6 @@ def check_impairments(params) -> None:
     topic no other impairment delays or drops; in triggered mode no drops on joint_states
     (the controller answers it). Raises ParameterError naming the impairment's parameter."""
     topics = impairable_topics(params)
-    joints = shaft_joints(params)
     field_owners: dict[tuple[str, str, str], str] = {}
     message_owners: dict[str, str] = {}
     for impairment in params.impairments.items:
@@ -62,7 +80,7 @@ def check_impairments(params) -> None:
                                  "is no state or command topic of this plant ("
                                  + ", ".join(topics) + ")")
         if impairment.field:
-            _check_field(prefix, impairment, kind, joints)
+            _check_field(prefix, impairment, kind, params)
             key = (impairment.topic, impairment.field, impairment.joint)
             if key in field_owners:
                 raise ParameterError(f"{prefix}.field", impairment.field,
@@ -84,16 +102,19 @@ def check_impairments(params) -> None:
                                  "controller answers every joint_states message")
 
 
-def _check_field(prefix: str, impairment, kind: str, joints: tuple[str, ...]) -> None:
+def _check_field(prefix: str, impairment, kind: str, params) -> None:
     fields = MESSAGE_FIELDS[kind]
     if impairment.field not in fields:
         raise ParameterError(f"{prefix}.field", impairment.field,
                              f"is no numeric field of {impairment.topic} ({kind}: "
                              + ", ".join(fields) + ")")
+    joints = field_joints(params, impairment.topic, impairment.field) if kind == JOINT_STATE else ()
     if kind == JOINT_STATE and impairment.joint not in joints:
+        needs = ("a JointState field needs one of the plant's joints"
+                 if impairment.topic != JOINT_COMMANDS_TOPIC else
+                 f"joint_commands' {impairment.field} needs a joint with that command")
         raise ParameterError(f"{prefix}.joint", impairment.joint or "(not set)",
-                             "a JointState field needs one of the plant's joints ("
-                             + ", ".join(joints) + ")")
+                             f"{needs} (" + (", ".join(joints) or "none") + ")")
     if kind == BOOL:
         others = [key for key in value_effects(impairment) if key != "stuck_at"]
         if others:

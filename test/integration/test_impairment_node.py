@@ -5,6 +5,7 @@ value effects, delays with their stamps, drops with ~/impairments/dropped naming
 Temperature variance, truth, ~/reset, a tick of several periods; the command link against
 its closed form, lockstep and triggered; live settings and refusals; diagnostics."""
 
+import json
 import math
 
 import pytest
@@ -13,6 +14,9 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from sensor_msgs.msg import JointState, Temperature
 from std_msgs.msg import Float64
 
+from clutch_sim.analysis.recorded_run import load_run
+from clutch_sim.analysis.resimulate import resimulate
+from clutch_sim.bag.reader import read_bag
 from clutch_sim.config.params_file import load_params
 from clutch_sim.run.headless import run_scenario
 from clutch_sim.run.impairment_run import StateImpairments
@@ -251,16 +255,69 @@ def test_a_delayed_dropping_command_link_applies_a_ramp_as_its_closed_form(locks
         assert force_n == (10.0 * delivered[-1] if delivered else 0.0), n
 
 
-def test_a_dropped_trigger_still_advances_a_triggered_node_one_period(lockstep_node):
+JOINTS = ("base_shaft", "follower_shaft", "clutch_actuator")  # ros2_control's layout
+JOINT_LINK = {"impairments.names": ["joint_link", "force_sensor"],
+              "impairments.joint_link.topic": "joint_commands",
+              "impairments.joint_link.delay": 0.003, "impairments.joint_link.drop_rate": 0.25,
+              "impairments.joint_link.seed": 7,
+              "impairments.force_sensor.topic": "joint_commands",
+              "impairments.force_sensor.field": "effort",
+              "impairments.force_sensor.joint": "clutch_actuator",
+              "impairments.force_sensor.noise_std": 2.0, "impairments.force_sensor.seed": 9,
+              "joints.effort_command_joints": ["base_shaft", "clutch_actuator"]}
+
+
+def test_joint_commands_go_through_their_value_effects_then_their_link(lockstep_node,
+                                                                      tmp_path):
+    """ros2_control's message, fed the actuator effort 10 k N and the base torque k N m before
+    step k: at period n the node applies the newest message received at a period
+    j <= n - d that the link kept, its actuator effort with the noise of period j (the
+    force sensor's own stream), its torque as sent; the bag holds the messages as applied
+    and a command_dropped event per drop, and re-simulates bit for bit."""
+    periods, delay, bag = 40, 3, tmp_path / "bag"
+    controller, process = lockstep_node(
+        *ros_args(JOINT_LINK), "-p", "record.enabled:=true", "-p", f"record.path:={bag}",
+        state_topics={"applied_normal_force": Float64, DROPPED: DiagnosticArray})
+    applied = []
+    for k in range(1, periods + 1):
+        controller.publish_joint_commands(JOINTS, (float(k), 10.0 * k))
+        applied.append(controller.step()["applied_normal_force"].data)
+    controller.close()
+    process.stop()
+    dropped = dropped_periods(7, "joint_link", 0.25, periods + 1)
+    noise = ImpairmentStream(9, "force_sensor")
+    assert 3 < sum(dropped[1:]) < 25
+    sent = {j: 10.0 * j + 2.0 * noise.normal(j) for j in range(1, periods + 1)}
+    for n, force_n in enumerate(applied, start=1):
+        delivered = [j for j in range(1, n - delay + 1) if not dropped[j]]
+        assert force_n == (sent[delivered[-1]] if delivered else 0.0), n
+    recorded = read_bag(bag)
+    messages = recorded.messages("/clutch/joint_commands")
+    kept = [j for j in range(1, periods - delay + 1) if not dropped[j]]
+    assert [list(m.message.effort) for m in messages] == [[float(j), sent[j]] for j in kept]
+    assert [m.log_time_ns for m in messages] == [to_ns((j + delay) * PERIOD_S) for j in kept]
+    events = [json.loads(m.message.data) for m in recorded.messages("/clutch/clutch_sim/events")]
+    assert events.count({"action": "command_dropped", "impairment": "joint_link"}) == sum(
+        dropped[1:periods + 1])
+    comparison = resimulate(load_run(bag))
+    assert comparison.largest == 0.0, comparison.format()
+
+
+@pytest.mark.parametrize("trigger", ["normal_force", "joint_commands"])
+def test_a_dropped_trigger_still_advances_a_triggered_node_one_period(lockstep_node, trigger):
     periods, delay = 40, 2
-    link = {**FORCE_LINK, "impairments.force_link.delay": 0.002}
+    link = {**FORCE_LINK, "impairments.force_link.delay": 0.002,
+            "impairments.force_link.topic": trigger, "sim.trigger_topic": trigger}
     controller, _ = lockstep_node(*ros_args(link), mode="triggered", state_topics={
         "joint_states": JointState, "applied_normal_force": Float64})
     received = controller.received
     controller.spin_until(lambda: received["joint_states"], 20.0, "the state at t = 0")
     applied = []
     for k in range(1, periods + 1):
-        controller.publish("normal_force", 10.0 * k)
+        if trigger == "joint_commands":  # the actuator's effort alone (the default layout)
+            controller.publish_joint_commands(JOINTS, (10.0 * k,))
+        else:
+            controller.publish("normal_force", 10.0 * k)
         controller.spin_until(lambda count=k: all(len(received[topic]) > count
                                                   for topic in received), 20.0, "a period")
         applied.append(received["applied_normal_force"][-1].data)

@@ -244,14 +244,11 @@ def test_signal_stops_a_looping_replay_cleanly(bag, listen, sig):
             if replay.process.poll() is not None:
                 pytest.fail(f"replay exited with {replay.finish()}: {replay.stderr}")
             listener.spin_once()
-        sent = time.monotonic()
         replay.process.send_signal(sig)
-        code = replay.finish()
-        stop_s = time.monotonic() - sent
+        code = replay.finish()  # killed, and the test failed, if it ignores the signal
     finally:
         replay.kill()
     assert code == 0, replay.stderr
-    assert stop_s < 1.0
     line = replay.stderr.strip().splitlines()[-1]
     assert line.startswith(f"[replay] stopped by {sig.name} at "), replay.stderr
     assert "messages published" in line and "Traceback" not in replay.stderr

@@ -318,7 +318,8 @@ def test_the_topics_an_impairment_may_name_by_message_type():
                          "shift_position"), "Float64"),
         **dict.fromkeys(("locked", "engaged", "faulted"), "Bool"),
         **dict.fromkeys(("normal_force", "shift_force", "drive_torque", "load_torque"),
-                        "Float64")}
+                        "Float64"),
+        "joint_commands": "JointState"}
 
 
 def test_an_actuator_model_adds_its_signals_and_command_not_its_truth():
@@ -381,6 +382,24 @@ def test_springs_topics_may_be_impaired():
      "impairments.late.delay", "impairment 'torque_estimate' delays or drops clutch_torque"),
     ({**changed(speed_sensor__drop_rate=0.01), "sim.mode": "triggered"}, None,
      f"{SPEED}.drop_rate", "must be 0 on joint_states in sim.mode triggered"),
+    # joint_commands: a joint's effort where the plant takes one, a position likewise.
+    (only("j", topic="joint_commands", field="velocity", joint="clutch_actuator", bias=1.0),
+     None, "impairments.j.joint", "joint_commands' velocity needs a joint with that command "
+     "(none)"),
+    (only("j", topic="joint_commands", field="effort", joint="base_shaft", bias=1.0), None,
+     "impairments.j.joint",
+     "joint_commands' effort needs a joint with that command (clutch_actuator)"),
+    (only("j", topic="joint_commands", field="position", joint="clutch_actuator", bias=1.0),
+     None, "impairments.j.joint", "joint_commands' position needs a joint with that command "
+     "(none)"),
+    (only("j", topic="joint_commands", field="effort", bias=1.0), None, "impairments.j.joint",
+     "joint_commands' effort needs a joint with that command"),
+    (only("j", topic="joint_commands", field="data", bias=1.0), None, "impairments.j.field",
+     "is no numeric field of joint_commands (JointState: position, velocity, effort)"),
+    ({"impairments.names": ["a", "b"], "impairments.a.topic": "joint_commands",
+      "impairments.a.delay": 0.001, "impairments.b.topic": "joint_commands",
+      "impairments.b.drop_rate": 0.1}, None, "impairments.b.drop_rate",
+     "impairment 'a' delays or drops joint_commands already"),
 ])
 def test_a_plant_refusal_names_its_parameter(values, path, name, says):
     error = plant_refusal(values, path)
@@ -397,6 +416,25 @@ def test_a_field_and_message_effects_on_other_topics_are_independent():
     check_impairments(validate({**changed(speed_sensor__delay=0.001), "sim.mode": "triggered"}))
     check_impairments(validate(changed(force_link__topic="drive_torque", force_link__field="data",
                                        force_link__noise_std=0.5)))
+
+
+def test_joint_commands_takes_message_effects_and_each_commanded_joints_value_effects():
+    """ros2_control's commands: the whole message delayed or dropped, a commanded joint's
+    effort (or an electromechanical actuator's position) changed."""
+    message = only("link", topic="joint_commands", delay=0.002, drop_rate=0.01)
+    check_impairments(validate(message))
+    check_impairments(validate({
+        **message, "impairments.names": ["link", "force", "torque"],
+        "joints.effort_command_joints": ["base_shaft", "clutch_actuator"],
+        **{f"impairments.force.{key}": value for key, value in (
+            ("topic", "joint_commands"), ("field", "effort"), ("joint", "clutch_actuator"),
+            ("noise_std", 5.0))},
+        **{f"impairments.torque.{key}": value for key, value in (
+            ("topic", "joint_commands"), ("field", "effort"), ("joint", "base_shaft"),
+            ("bias", 1.0))}}))
+    check_impairments(load_params(CONFIG / "actuators/electromechanical_dry_clutch.yaml", only(
+        "travel", topic="joint_commands", field="position", joint="clutch_actuator",
+        quantization=1e-5)))
 
 
 

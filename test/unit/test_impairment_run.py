@@ -21,6 +21,8 @@ from clutch_sim.run.impairment_run import (
     signal_reader,
 )
 from clutch_sim.run.impairment_streams import ImpairmentStream
+from clutch_sim.run.impairment_topics import check_impairments
+from clutch_sim.run.joint_commands import JointCommands
 from clutch_sim.run.scenario import parse_scenario
 from clutch_sim.run.session import Event, Session
 from clutch_sim.run.signals import signals
@@ -279,6 +281,56 @@ def test_a_non_finite_command_passes_its_value_effects_to_be_rejected_and_counte
         session.tick()
     assert session.last_sample.normal_force_n == 105.0  # the biased 100 N, kept
     assert session.commands.health.rejected == {"normal_force": 2}
+
+
+def test_value_effects_and_another_impairments_link_on_one_command_both_act():
+    """One impairment changes a command's value, another delays and drops it (one per field,
+    one with message effects per topic): period n applies the value sent at n - 2 with the
+    noise of its own period and stream, unless the link's uniform of that period dropped
+    it."""
+    params = load_params(None, {
+        "impairments.names": ["force_noise", "force_link"],
+        **{f"impairments.force_noise.{key}": value for key, value in (
+            ("topic", "normal_force"), ("field", "data"), ("noise_std", 3.0), ("seed", 5))},
+        **{f"impairments.force_link.{key}": value for key, value in (
+            ("topic", "normal_force"), ("delay", 0.002), ("drop_rate", 0.3), ("seed", 6))}})
+    check_impairments(params)
+    links = CommandImpairments(params)
+    applied, dropped = [], []
+    for k in range(300):
+        links.receive("normal_force", 10.0 * k)
+        applied.append(links.period(k * 1e-3))
+        dropped.append(links.dropped)
+    noise, link = ImpairmentStream(5, "force_noise"), ImpairmentStream(6, "force_link")
+    kept = [link.uniform(k) >= 0.3 for k in range(300)]
+    assert dropped == [[] if keep else ["force_link"] for keep in kept]
+    assert 50 < kept.count(False) < 130
+    for n, delivered in enumerate(applied):
+        j = n - 2
+        assert delivered == ([("normal_force", 10.0 * j + 3.0 * noise.normal(j))]
+                             if j >= 0 and kept[j] else []), n
+
+
+def test_joint_commands_value_effects_change_their_joint_only():
+    """An effort impairment changes its joint's effort in each message, leaves the other
+    joints' and a refused message as they are, and passes a non-finite effort on for the
+    plant to reject."""
+    params = load_params(None, {
+        "joints.effort_command_joints": ["base_shaft", "clutch_actuator"],
+        "impairments.names": ["force_bias"], "impairments.force_bias.topic": "joint_commands",
+        "impairments.force_bias.field": "effort", "impairments.force_bias.joint":
+        "clutch_actuator", "impairments.force_bias.bias": 5.0})
+    check_impairments(params)
+    links = CommandImpairments(params)
+    refused = JointCommands(refusal="names a joint twice")
+    for actuator_n in (100.0, math.nan):
+        links.receive("joint_commands", JointCommands(
+            efforts=(("base_shaft", 1.0), ("clutch_actuator", actuator_n))))
+    links.receive("joint_commands", refused)
+    (_, biased), (_, not_finite), (_, as_refused) = links.period(0.0)
+    assert biased == JointCommands(efforts=(("base_shaft", 1.0), ("clutch_actuator", 105.0)))
+    assert not_finite.efforts[0] == ("base_shaft", 1.0) and math.isnan(not_finite.efforts[1][1])
+    assert as_refused == refused
 
 
 @pytest.mark.parametrize("params_file", [
