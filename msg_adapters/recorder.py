@@ -11,6 +11,7 @@ import json
 import shutil
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import yaml
 from rclpy.serialization import serialize_message
@@ -43,6 +44,9 @@ from msg_adapters.messages import cdr
 from msg_adapters.messages.definitions import message_definition, type_description_hash
 from msg_adapters.messages.impaired_states import ImpairedStates
 from msg_adapters.messages.state_messages import StateEncoder, impairment_types, state_types
+
+if TYPE_CHECKING:  # a type only: the node does not load re-simulation
+    from clutch_sim.analysis.resimulate import RecordedDrops
 
 
 def type_name(message_class) -> str:
@@ -177,10 +181,12 @@ class Recorder:
         for role, data in states.items():
             queue.append((channels[role], data, time_ns, time_ns))
 
-    def headless_observer(self, links: CommandImpairments | None = None) -> TickObserver:
+    def headless_observer(self, links: "CommandImpairments | RecordedDrops | None" = None
+                          ) -> TickObserver:
         """A tick observer for runs without a node: record each tick and write it at once;
         an impaired run's as a node records it (its states as published, with their truth;
-        `links`, the run's command impairments, tell each tick's dropped commands)."""
+        `links` tell each tick's dropped commands: the run's command impairments, or a
+        re-simulation's RecordedDrops)."""
         encoder = StateEncoder(self._params, self._frame_id,
                                with_clock="clock" in self._channels,
                                stamp_offset_ns=self.time_offset_ns)

@@ -83,6 +83,8 @@ class TickBlock:
     commands: dict[int, list[tuple[str, object]]] = field(default_factory=dict)
     events: dict[int, list[Event]] = field(default_factory=dict)
     rejected: dict[int, list[str]] = field(default_factory=dict)
+    # The impairments whose links dropped a command, by tick (command_dropped events).
+    dropped_commands: dict[int, list[str]] = field(default_factory=dict)
     published: PublishedStates | None = None  # an impaired run's, as published
 
     def __len__(self) -> int:
@@ -429,11 +431,12 @@ class _BlockReader:
         ticks = _tick_indices(log_ticks, messages.log_time_ns, self._run)
         for tick, payload in zip(ticks, messages.payloads, strict=True):
             event = json.loads(self._run.stream.decode(self._events, payload).data)
-            if event["action"] in (PLANT_STOPPED_ACTION, SENSOR_STUCK_ACTION,
-                                   COMMAND_DROPPED_ACTION):
-                # What the plant or an impairment did, not a request: re-simulation stops
-                # and sticks by itself, and the commands are recorded as applied.
+            if event["action"] == COMMAND_DROPPED_ACTION:
+                # Not a request: the commands are recorded as applied, after their links.
+                block.dropped_commands.setdefault(tick, []).append(event["impairment"])
                 continue
+            if event["action"] in (PLANT_STOPPED_ACTION, SENSOR_STUCK_ACTION):
+                continue  # what the plant or an impairment did: re-simulation does it too
             if event["action"] == COMMAND_REJECTED_ACTION:
                 block.rejected.setdefault(tick, []).append(event["command"])
                 continue  # a rejected command changed nothing

@@ -3,7 +3,7 @@
 import argparse
 
 from clutch_sim.analysis.recorded_run import load_run
-from clutch_sim.analysis.resimulate import resimulate
+from clutch_sim.analysis.resimulate import RecordedDrops, resimulate
 from clutch_sim.config.params_file import parameter_values, read_yaml
 from msg_adapters.cli.interrupt import StopBetweenTicks
 from msg_adapters.cli.progress import ProgressBar
@@ -26,17 +26,18 @@ def run(args: argparse.Namespace) -> int:
     if args.params:
         params = params.replace(parameter_values(read_yaml(args.params, "parameters file"),
                                                  args.params))
-    observers, recorder = [], None
+    observers, recorder, drops = [], None, RecordedDrops()
     if args.record:
         recorder = _start_recorder(args, recorded, params)
-        observers.append(recorder.headless_observer())
+        observers.append(recorder.headless_observer(drops))  # the recorded command drops
     start_s, end_s = recorded.span_s
     try:
         with ProgressBar(end_s - start_s, unit="s", quiet=args.quiet,
                          description=f"resimulate {recorded.bag_dir.name}") as bar, \
                 StopBetweenTicks() as interrupt:
             comparison = resimulate(recorded, params, *observers, interrupt.observe,
-                                    progress=lambda time_s: bar.advance_to(time_s - start_s))
+                                    progress=lambda time_s: bar.advance_to(time_s - start_s),
+                                    drops=drops)
     except KeyboardInterrupt:
         if recorder:  # closed below, before the line is printed
             raise KeyboardInterrupt(f"the bag {recorder.bag_dir} holds the re-simulated run "

@@ -263,6 +263,24 @@ def test_resimulate_passes_bit_for_bit(node_bag):
         assert name in result.stdout
 
 
+def test_resimulate_record_repeats_the_recorded_runs_messages_and_command_drops(
+        node_bag, recorded, tmp_path):
+    """Fed the commands as applied, the re-simulated bag holds what the node's does: the
+    state topics as published, their truth, and each command_dropped event at its tick."""
+    again = tmp_path / "again"
+    result = run_cli("resimulate", str(node_bag), "--record", str(again), timeout_s=120)
+    assert result.returncode == 0 and "bit-identical" in result.stdout, result.stdout
+    resimulated = read_bag(again, keep_raw=True)
+    for topic in (*(f"{NS}/{t}" for t in STATE_AND_IMPAIRMENT_TOPICS),
+                  f"{NODE}/impairments/dropped", f"{NODE}/truth/impairments/speed_sensor"):
+        assert resimulated.raw[topic] == recorded.raw[topic], topic
+
+    def drops(bag_read):
+        return [(m.log_time_ns, m.message.data) for m in bag_read.messages(f"{NODE}/events")
+                if json.loads(m.message.data)["action"] == "command_dropped"]
+    assert drops(recorded) and drops(resimulated) == drops(recorded)
+
+
 def copy_bag(source: Path, out_dir: Path, change, chunk_size: int = 1024 * 1024) -> Path:
     """The bag written again by the mcap library's writer, each message's bytes through
     `change(topic, log_time_ns, data)` (None: left out)."""
