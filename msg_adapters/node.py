@@ -57,7 +57,7 @@ from msg_adapters.messages.state_messages import (
     state_types,
 )
 from msg_adapters.realtime_loop import RealtimeLoop
-from msg_adapters.recorder import Recorder, command_dropped_notes, sensor_stuck_notes
+from msg_adapters.recorder import Recorder, command_link_notes, sensor_stuck_notes
 from msg_adapters.ros_parameters import (
     current_values,
     declare_all,
@@ -307,7 +307,7 @@ class ClutchSimNode(Node):
     def _deliver_commands(self, periods: int, commands_first: bool) -> list[dict]:
         """End the command links' periods this tick passes (one per period; a triggered
         tick's, applied before its advance, once) and hand what they deliver to the session;
-        the bag's `command_dropped` notes."""
+        the bag's `command_dropped` and `sensor_stuck` notes."""
         session = self.session
         if self.mode == "triggered" and not commands_first:
             return []  # the state a triggered controller answers: no command period
@@ -321,7 +321,7 @@ class ClutchSimNode(Node):
                 else:
                     session.receive(topic, command)
                     self._warn_if_rejected(topic, command)
-            notes += command_dropped_notes(self.command_impairments.dropped)
+            notes += command_link_notes(self.command_impairments)
         return notes
 
     # Services: requests take effect at the next tick, like commands ----------------------
@@ -347,7 +347,11 @@ class ClutchSimNode(Node):
 
     def _on_reset(self, request, response):
         self.session.request(Event("reset"))
-        self.command_impairments.reset(self.session.time_s)  # what waits is discarded
+        # What waits is discarded now; a stuck_at is judged against the time the reset
+        # applies at, as the state impairments and the headless run do: a triggered tick's
+        # before its advance, else the next tick's.
+        self.command_impairments.reset(self.session.time_s if self.mode == "triggered"
+                                       else self.session.next_tick_time_s())
         response.success = True
         response.message = "initial state and no fault from the next tick; time goes on"
         return response
@@ -394,16 +398,18 @@ class ClutchSimNode(Node):
         return SetParametersResult(successful=True)
 
     def _check_links(self, params) -> None:
-        """A state impairment's message link is made at start, for one with a delay or a
-        drop_rate then: a live drop_rate elsewhere would drop nothing (ParameterError)."""
+        """A state impairment's message link is made at start (Impairment.has_link): a live
+        drop_rate on one without would drop nothing (ParameterError)."""
         linked = ({link.impairment.name for link in self._impaired_states.impairments.links}
                   if self._impaired_states is not None else set())
         for item in state_impairment_items(params):
             if item.drop_rate and item.name not in linked:
                 raise ParameterError(f"impairments.{item.name}.drop_rate", item.drop_rate,
                                      "is live only on an impairment that had a delay or a "
-                                     "drop_rate at start (its message link is made then): "
-                                     "restart with it")
+                                     "drop_rate at start, or has no field (its message link "
+                                     "is made then): restart with it, or drop with a "
+                                     f"message impairment on {item.topic}, "
+                                     "{topic: ..., drop_rate: 0.0}")
 
     # Diagnostics --------------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:

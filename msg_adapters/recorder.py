@@ -46,7 +46,7 @@ from msg_adapters.messages.impaired_states import ImpairedStates
 from msg_adapters.messages.state_messages import StateEncoder, impairment_types, state_types
 
 if TYPE_CHECKING:  # a type only: the node does not load re-simulation
-    from clutch_sim.analysis.resimulate import RecordedDrops
+    from clutch_sim.analysis.resimulate import RecordedCommandLinks
 
 
 def type_name(message_class) -> str:
@@ -181,12 +181,12 @@ class Recorder:
         for role, data in states.items():
             queue.append((channels[role], data, time_ns, time_ns))
 
-    def headless_observer(self, links: "CommandImpairments | RecordedDrops | None" = None
+    def headless_observer(self, links: "CommandImpairments | RecordedCommandLinks | None" = None
                           ) -> TickObserver:
         """A tick observer for runs without a node: record each tick and write it at once;
         an impaired run's as a node records it (its states as published, with their truth;
-        `links` tell each tick's dropped commands: the run's command impairments, or a
-        re-simulation's RecordedDrops)."""
+        `links` tell each tick's dropped and stuck commands: the run's command impairments,
+        or a re-simulation's RecordedCommandLinks)."""
         encoder = StateEncoder(self._params, self._frame_id,
                                with_clock="clock" in self._channels,
                                stamp_offset_ns=self.time_offset_ns)
@@ -195,7 +195,7 @@ class Recorder:
 
         def record(tick: Tick) -> None:
             states = encoder.encode(tick.sample, tick.actuator_speeds_m_s, tick.actuators)
-            notes = command_dropped_notes(links.dropped) if links else []
+            notes = command_link_notes(links) if links else []
             if impaired is not None:
                 states = impaired.tick(tick, states, with_truth=True)
                 notes += sensor_stuck_notes(impaired.stuck_now)
@@ -235,9 +235,12 @@ class Recorder:
             self.error = self.error or f"closing {self.writer.bag_dir} failed: {error}"
 
 
-def command_dropped_notes(impairments: list[str]) -> list[dict]:
-    """The events payloads of the commands the named impairments dropped in a period."""
-    return [{"action": COMMAND_DROPPED_ACTION, "impairment": name} for name in impairments]
+def command_link_notes(links) -> list[dict]:
+    """The events payloads of a command period (CommandImpairments, or a re-simulation's
+    RecordedCommandLinks): each command a link dropped, each impairment whose command value
+    stuck then."""
+    return ([{"action": COMMAND_DROPPED_ACTION, "impairment": name} for name in links.dropped]
+            + sensor_stuck_notes(links.stuck_now))
 
 
 def sensor_stuck_notes(impairments: list[str]) -> list[dict]:

@@ -57,22 +57,24 @@ def applies_command_timeout(run: RecordedRun) -> bool:
     return run.info.get("command_timeout", "applies") == "applies"
 
 
-class RecordedDrops:
-    """The impairments whose links dropped a command in the recorded tick being re-simulated
-    (`dropped`, as a run's CommandImpairments tells its own): re-simulation applies the
-    commands as recorded, after their links, so a bag of it repeats the recorded drops."""
+class RecordedCommandLinks:
+    """What the command impairments did in the recorded tick being re-simulated, as a run's
+    CommandImpairments tells its own: `dropped` (the impairments whose links dropped a
+    command), `stuck_now` (those whose command value stuck). Re-simulation applies the
+    commands as recorded, after their links, so a bag of it repeats these as recorded."""
 
     def __init__(self):
         self.dropped: list[str] = []
+        self.stuck_now: list[str] = []
 
 
 def resimulate(run: RecordedRun, params: Params | None = None, *observers: TickObserver,
                progress: Callable[[float], None] | None = None,
-               drops: RecordedDrops | None = None) -> Comparison:
+               command_links: RecordedCommandLinks | None = None) -> Comparison:
     """Re-run the recorded commands and events, tick by tick at the recorded instants, with
     the recorded parameters (or `params`), comparing each output with the recorded one.
-    Streamed: a block of the bag at a time. `progress(simulated_s)`; `drops`, set to each
-    tick's recorded drops before the observers see the tick."""
+    Streamed: a block of the bag at a time. `progress(simulated_s)`; `command_links`, set
+    to each tick's recorded command drops and stuck commands before the observers see it."""
     params = params or run.params
     if params["sim.publish_rate"] != run.params["sim.publish_rate"]:
         raise ParameterError("sim.publish_rate", params["sim.publish_rate"],
@@ -108,8 +110,9 @@ def resimulate(run: RecordedRun, params: Params | None = None, *observers: TickO
                     session.receive_joint_commands(value)
                 else:
                     session.receive(topic, value)
-            if drops is not None:
-                drops.dropped = block.dropped_commands.get(index, [])
+            if command_links is not None:
+                command_links.dropped = block.dropped_commands.get(index, [])
+                command_links.stuck_now = block.stuck_commands.get(index, [])
             tick = session.tick(periods, commands_first=triggered)
             values = signals(tick.sample, actuators=tick.actuators, **names)
             for name, series in replayed.items():

@@ -67,7 +67,7 @@ class StateImpairments:
         self._chain_plan = [(chain, streams[chain.impairment], signal_reader(params, signal))
                             for chain, signal in zip(self.chains, self.chain_signals,
                                                      strict=True)]
-        self.links = [MessageLink(item) for item in items if item.has_message_effects]
+        self.links = [MessageLink(item) for item in items if item.has_link]
         self.link_topics = tuple(link.impairment.topic for link in self.links)
         self._link_plan = [(link.impairment.topic, link, streams[link.impairment])
                            for link in self.links]
@@ -277,6 +277,7 @@ class CommandImpairments:
         self._arrived: dict[str, list] = {topic: [] for topic in self.names}
         self._period = 0
         self.dropped: list[str] = []  # the impairments that dropped a command last period
+        self.stuck_now: list[str] = []  # those whose command stuck last period (stuck_at)
 
     def __bool__(self) -> bool:
         return bool(self.links)
@@ -291,7 +292,7 @@ class CommandImpairments:
         its links deliver now, in the order received. Every command received in one period
         has that period's draws: one message a period, as a controller sends, is judged
         alone."""
-        applied, self.dropped = [], []
+        applied, self.dropped, self.stuck_now = [], [], []
         period = self._period
         for topic, chains, links in self._topics:
             commands, self._arrived[topic] = self._arrived[topic], []
@@ -300,6 +301,8 @@ class CommandImpairments:
                                  stream.normal(period))
                 commands = [with_field_impaired(command, chain.impairment, impair)
                             for command in commands]
+                if chain.stuck_period == period:
+                    self.stuck_now.append(chain.impairment.name)
             for link, stream in links:
                 for command in commands:
                     if link.receive(command, stream, period):

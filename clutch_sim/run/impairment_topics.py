@@ -87,8 +87,9 @@ def check_impairments(params) -> None:
                                      f"impairment '{field_owners[key]}' changes this field "
                                      "already: one impairment per field")
             field_owners[key] = impairment.name
-        if impairment.has_message_effects:
-            effect = "delay" if impairment.delay_periods else "drop_rate"
+        if impairment.has_link:
+            effect = ("delay" if impairment.delay_periods or f"{prefix}.drop_rate" not in params
+                      else "drop_rate")
             if impairment.topic in message_owners:
                 raise ParameterError(f"{prefix}.{effect}", params[f"{prefix}.{effect}"],
                                      f"impairment '{message_owners[impairment.topic]}' "
@@ -110,11 +111,16 @@ def _check_field(prefix: str, impairment, kind: str, params) -> None:
                              + ", ".join(fields) + ")")
     joints = field_joints(params, impairment.topic, impairment.field) if kind == JOINT_STATE else ()
     if kind == JOINT_STATE and impairment.joint not in joints:
-        needs = ("a JointState field needs one of the plant's joints"
+        needs = ("a JointState field needs one of the plant's shaft joints"
                  if impairment.topic != JOINT_COMMANDS_TOPIC else
                  f"joint_commands' {impairment.field} needs a joint with that command")
+        actuator = (impairment.topic != JOINT_COMMANDS_TOPIC
+                    and impairment.joint in actuator_joints(params))
         raise ParameterError(f"{prefix}.joint", impairment.joint or "(not set)",
-                             f"{needs} (" + (", ".join(joints) or "none") + ")")
+                             f"{needs} (" + (", ".join(joints) or "none") + ")" + (
+                                 ": an actuator joint's values are impaired on their own "
+                                 "topics (shift_position, applied_normal_force, an actuator "
+                                 "model's)" if actuator else ""))
     if kind == BOOL:
         others = [key for key in value_effects(impairment) if key != "stuck_at"]
         if others:

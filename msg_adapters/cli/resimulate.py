@@ -3,7 +3,7 @@
 import argparse
 
 from clutch_sim.analysis.recorded_run import load_run
-from clutch_sim.analysis.resimulate import RecordedDrops, resimulate
+from clutch_sim.analysis.resimulate import RecordedCommandLinks, resimulate
 from clutch_sim.config.params_file import parameter_values, read_yaml
 from msg_adapters.cli.interrupt import StopBetweenTicks
 from msg_adapters.cli.progress import ProgressBar
@@ -26,10 +26,10 @@ def run(args: argparse.Namespace) -> int:
     if args.params:
         params = params.replace(parameter_values(read_yaml(args.params, "parameters file"),
                                                  args.params))
-    observers, recorder, drops = [], None, RecordedDrops()
+    observers, recorder, command_links = [], None, RecordedCommandLinks()
     if args.record:
         recorder = _start_recorder(args, recorded, params)
-        observers.append(recorder.headless_observer(drops))  # the recorded command drops
+        observers.append(recorder.headless_observer(command_links))  # as recorded
     start_s, end_s = recorded.span_s
     try:
         with ProgressBar(end_s - start_s, unit="s", quiet=args.quiet,
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
                 StopBetweenTicks() as interrupt:
             comparison = resimulate(recorded, params, *observers, interrupt.observe,
                                     progress=lambda time_s: bar.advance_to(time_s - start_s),
-                                    drops=drops)
+                                    command_links=command_links)
     except KeyboardInterrupt:
         if recorder:  # closed below, before the line is printed
             raise KeyboardInterrupt(f"the bag {recorder.bag_dir} holds the re-simulated run "

@@ -120,15 +120,20 @@ class SimulatedPlant:
         truth_roles = ({role.removeprefix(IMPAIRMENT_TRUTH_PREFIX): role
                         for role in impairment_truth_roles(self.params)}
                        if self.params[PUBLISH_TRUTH] else {})
-        drops = (DropLog(item.topic for item in state_impairment_items(self.params)
-                         if item.drop_rate > 0.0)
-                 if self.params.impairments else None)
-        if self.mode == "realtime" and drops is not None and drops.droppable:
+        linked = [item for item in state_impairment_items(self.params) if item.has_link]
+        dropping = sorted(item.topic for item in linked if item.drop_rate > 0.0)
+        if self.mode == "realtime" and dropping:
             # A realtime node publishes before the fixture's readers match: the periods of a
             # dropping topic cannot be placed without every drop log from the first.
-            raise ValueError(f"mode 'realtime': {', '.join(sorted(drops.droppable))} drop "
-                             "messages (impairments drop_rate): the fixture pairs the "
-                             "periods of such a run in lockstep or triggered mode only")
+            raise ValueError(f"mode 'realtime': {', '.join(dropping)} drop messages "
+                             "(impairments drop_rate): the fixture pairs the periods of such "
+                             "a run in lockstep or triggered mode only")
+        # In lockstep, which misses no period, every linked topic's periods are counted from
+        # the first, so that a drop_rate set live on its link is paired too; otherwise those
+        # dropping from the start (counting needs every ~/impairments/dropped since).
+        drops = (DropLog([item.topic for item in linked] if self.mode == "lockstep"
+                         else dropping)
+                 if self.params.impairments else None)
         services = ["step", "reset", "reset_fault", "trigger_fault",
                     *(f"{c}/{s}" for c in self.clutch_names for s in ("trigger_fault",
                                                                        "reset_fault"))]

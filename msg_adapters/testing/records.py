@@ -57,9 +57,10 @@ class TopicRecords:
 
 class DropLog:
     """An impaired run's `~/impairments/dropped`, one message a period: its stamp and the
-    topics (roles) it dropped; and for each topic that drops (`droppable`: those with a
-    drop_rate at start) how many messages it had published by each period, for as long as
-    no message of the log is missing (after a gap a drop might be unknown)."""
+    topics (roles) it dropped; and for each topic that may drop (`droppable`: in lockstep
+    those with a message link, else those dropping from the start) how many messages it had
+    published by each period, for as long as no message of the log is missing (after a gap
+    a drop might be unknown)."""
 
     __slots__ = ("droppable", "dropped", "last_seq", "published", "seqs", "stamps_ns")
 
@@ -76,9 +77,9 @@ class DropLog:
         dropped = frozenset(status.name for status in message.status)
         if not dropped <= self.droppable:  # its earlier messages would be misplaced
             raise ValueError(f"~/impairments/dropped of period {seq} names "
-                             f"{', '.join(sorted(dropped - self.droppable))}, which had no "
-                             "drop_rate at start: the fixture pairs periods across drops of "
-                             "topics that drop from the start only")
+                             f"{', '.join(sorted(dropped - self.droppable))}, which the "
+                             "fixture did not count from the first period: it pairs the "
+                             "periods of a drop_rate set live in lockstep mode only")
         if seq == 1 + self.known:  # no message missing before it: its counts are known
             for role, counts in self.published.items():
                 counts.append((counts[-1] if counts else 0) + (role not in dropped))

@@ -5,6 +5,7 @@ float what the headless run (clutch_sim.run.impairment_run, itself tested agains
 effects' definitions) publishes; a triggered run with the shipped impairments repeats
 itself bit for bit."""
 
+import itertools
 import sys
 
 import pytest
@@ -111,6 +112,40 @@ def test_lockstep_periods_pair_across_drops_and_delays_as_the_headless_run(clutc
                                       for k, topics in enumerate(dropped)}
     if case == "delays":  # joint_states' stamp is its sample's: 3 periods late, the first
         assert [state.stamp_ns for state in states[:5]] == [0, 0, 0, 1_000_000, 2_000_000]
+
+
+def test_a_drop_rate_set_live_on_a_link_is_paired_from_the_next_period(clutch_plant):
+    """A delayed topic and a message impairment declared without drops both drop once a
+    drop_rate is set live: from the next period each sample whose uniform is below it
+    leaves its slot empty (the delayed one, its delay later), and the kit pairs every
+    period across those drops."""
+    links = {"torque_link": {"topic": "clutch_torque", "delay": 0.002, "seed": 5},
+             "slip_link": {"topic": "slip", "drop_rate": 0.0, "seed": 6}}
+    plant = clutch_plant(overrides=overrides(links))
+    plant.publish("normal_force", FORCE_N)
+    before, after = 5, 40
+    for _ in range(before):
+        plant.step()
+    plant.set_parameters({"impairments.torque_link.drop_rate": 0.5,
+                          "impairments.slip_link.drop_rate": 0.5})
+    states = [plant.step() for _ in range(after)]
+    torque, slip = (ImpairmentStream(seed, name) for name, seed in (("torque_link", 5),
+                                                                   ("slip_link", 6)))
+    periods = range(1, before + after + 1)
+    live = before + 1  # the first period with the new drop_rate
+    expected = {to_ns(k * PERIOD_S): frozenset(
+        {*(("slip",) if k >= live and slip.uniform(k) < 0.5 else ()),
+         *(("clutch_torque",) if k - 2 >= live and torque.uniform(k - 2) < 0.5 else ())})
+        for k in periods}
+    assert plant.dropped_topics() == expected
+    assert all(5 <= sum(topic in topics for topics in expected.values()) <= 30
+               for topic in ("slip", "clutch_torque"))
+    history = plant.history()
+    assert len(history) == len(periods) and history.missed_periods == 0
+    assert [state.dropped for state in states] == list(expected.values())[before:]
+    for previous, state in itertools.pairwise(states):  # a dropped value: the last received
+        if "slip" in state.dropped:
+            assert state.slip_rad_s == previous.slip_rad_s
 
 
 def test_a_lone_publish_truth_changes_nothing():

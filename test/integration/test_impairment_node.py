@@ -23,6 +23,7 @@ from clutch_sim.run.impairment_run import StateImpairments
 from clutch_sim.run.impairment_streams import ImpairmentStream
 from clutch_sim.run.scenario import parse_scenario
 from clutch_sim.sim_time import time_at_step_s, to_ns
+from support import run_cli
 
 PERIOD_S = 1e-3
 SPEED_QUANTUM = 2 * math.pi / 60  # 1 rpm
@@ -329,6 +330,43 @@ def test_a_dropped_trigger_still_advances_a_triggered_node_one_period(lockstep_n
     for n, force_n in enumerate(applied, start=1):
         delivered = [k for k in range(1, n - delay + 1) if not dropped[k - 1]]
         assert force_n == (10.0 * delivered[-1] if delivered else 0.0), n
+
+
+@pytest.mark.parametrize("reset", [False, True])
+def test_a_stuck_command_fires_at_its_time_unless_a_reset_applies_then(lockstep_node, reset,
+                                                                       tmp_path):
+    """A command stuck_at 5 ms keeps the value of that period from then on, a sensor_stuck
+    event in the bag at that tick; a ~/reset that applies at that very tick (called before
+    the 5th step) disarms it, as the headless run's reset at 5 ms does (only a stuck_at
+    later than the reset fires again). Re-simulated, the bag gives its events again."""
+    stuck = {"impairments.names": ["force_sensor"],
+             "impairments.force_sensor.topic": "normal_force",
+             "impairments.force_sensor.field": "data",
+             "impairments.force_sensor.stuck_at": 0.005}
+    bag = tmp_path / "bag"
+    controller, process = lockstep_node(
+        *ros_args(stuck), "-p", "record.enabled:=true", "-p", f"record.path:={bag}",
+        state_topics={"applied_normal_force": Float64})
+    applied = []
+    for k in range(1, 11):
+        if reset and k == 5:
+            controller.call("reset")
+        controller.publish("normal_force", 10.0 * k)
+        applied.append(controller.step()["applied_normal_force"].data)
+    controller.close()
+    process.stop()
+    assert applied == [10.0 * k if reset or k <= 5 else 50.0 for k in range(1, 11)]
+
+    def stuck_events(bag_dir):
+        return [(m.log_time_ns, json.loads(m.message.data))
+                for m in read_bag(bag_dir).messages("/clutch/clutch_sim/events")
+                if json.loads(m.message.data)["action"] == "sensor_stuck"]
+    assert stuck_events(bag) == ([] if reset else [
+        (to_ns(0.005), {"action": "sensor_stuck", "impairment": "force_sensor"})])
+    again = tmp_path / "again"
+    result = run_cli("resimulate", str(bag), "--record", str(again), timeout_s=120)
+    assert result.returncode == 0 and "bit-identical" in result.stdout, result.stdout
+    assert stuck_events(again) == stuck_events(bag)
 
 
 def test_live_settings_apply_from_the_next_period_and_fixed_ones_are_refused(lockstep_node):

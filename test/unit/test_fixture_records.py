@@ -105,9 +105,9 @@ def test_a_drop_log_received_from_a_later_period_on_is_refused():
         impaired({}, periods=4, first_log=3)
 
 
-def test_a_drop_of_a_topic_without_a_drop_rate_at_start_is_refused():
+def test_a_drop_of_a_topic_the_log_does_not_count_is_refused():
     drops = DropLog(droppable=("slip",))
     with pytest.raises(ValueError, match="~/impairments/dropped of period 1 names locked, which "
-                                         "had no drop_rate at start"):
+                                         "the fixture did not count from the first period"):
         drops.append(cdr.encode_diagnostic_array(0, 1_000_000, [(1, "locked", "dropped", "l")]),
                      1)

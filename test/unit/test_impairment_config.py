@@ -359,9 +359,10 @@ def test_springs_topics_may_be_impaired():
     (only("n", topic="normal_force", field="effort", joint="base_shaft", bias=1.0), None,
      "impairments.n.field", "(Float64: data)"),
     (changed(speed_sensor__joint=None), None, f"{SPEED}.joint",
-     "a JointState field needs one of the plant's joints (base_shaft, follower_shaft)"),
+     "a JointState field needs one of the plant's shaft joints (base_shaft, follower_shaft)"),
     (changed(speed_sensor__joint="clutch_actuator"), None, f"{SPEED}.joint",
-     "needs one of the plant's joints"),
+     "needs one of the plant's shaft joints (base_shaft, follower_shaft): an actuator joint's "
+     "values are impaired on their own topics"),
     (changed(speed_sensor__joint=""), None, f"{SPEED}.joint", "needs one of the plant's"),
     (only("s", topic="joint_states", field="velocity", joint="base_shaft", bias=1.0), DCT,
      "impairments.s.joint", "(engine, odd, even, output)"),
