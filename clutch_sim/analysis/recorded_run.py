@@ -23,7 +23,7 @@ from clutch_sim.bag.stream import BagStream, TopicMessages
 from clutch_sim.config.driveline import clutch_prefixes
 from clutch_sim.config.parameters import ParameterError, Params, validate
 from clutch_sim.model.plant import Sample
-from clutch_sim.run.commands import command_defaults, command_impairment_items
+from clutch_sim.run.commands import command_defaults
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC, read_joint_commands
 from clutch_sim.run.recording_names import (
     COMMAND_DROPPED_ACTION,
@@ -84,9 +84,9 @@ class TickBlock:
     events: dict[int, list[Event]] = field(default_factory=dict)
     rejected: dict[int, list[str]] = field(default_factory=dict)
     # By tick: the impairments whose links dropped a command (command_dropped events), and
-    # those whose command value stuck (a command impairment's sensor_stuck).
+    # those whose sensor or command value stuck (sensor_stuck events).
     dropped_commands: dict[int, list[str]] = field(default_factory=dict)
-    stuck_commands: dict[int, list[str]] = field(default_factory=dict)
+    sensors_stuck: dict[int, list[str]] = field(default_factory=dict)
     published: PublishedStates | None = None  # an impaired run's, as published
 
     def __len__(self) -> int:
@@ -304,7 +304,6 @@ class _BlockReader:
         self._commands = {names[name]: name for name in command_defaults(self._params)}
         self._joint_commands = names.get(JOINT_COMMANDS_TOPIC, "")
         self._events = names[EVENTS_TOPIC]
-        self._command_impairments = {item.name for item in command_impairment_items(self._params)}
         self._exact = (ExactStates(self._params, names, run.stream.topics)
                        if self._params.impairments else None)
         impaired = self._exact.topics if self._exact else []
@@ -438,12 +437,11 @@ class _BlockReader:
                 # Not a request: the commands are recorded as applied, after their links.
                 block.dropped_commands.setdefault(tick, []).append(event["impairment"])
                 continue
-            if event["action"] == SENSOR_STUCK_ACTION and (
-                    event["impairment"] in self._command_impairments):
-                block.stuck_commands.setdefault(tick, []).append(event["impairment"])
+            if event["action"] == SENSOR_STUCK_ACTION:
+                block.sensors_stuck.setdefault(tick, []).append(event["impairment"])
                 continue
-            if event["action"] in (PLANT_STOPPED_ACTION, SENSOR_STUCK_ACTION):
-                continue  # what the plant or a state impairment did: re-simulation does it
+            if event["action"] == PLANT_STOPPED_ACTION:
+                continue  # what the plant did: re-simulation does it too
             if event["action"] == COMMAND_REJECTED_ACTION:
                 block.rejected.setdefault(tick, []).append(event["command"])
                 continue  # a rejected command changed nothing

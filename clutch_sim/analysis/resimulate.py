@@ -13,6 +13,7 @@ from clutch_sim.analysis.recorded_run import RecordedRun, TickBlock
 from clutch_sim.bag.columns import STAMPED_TYPES
 from clutch_sim.config.impairments import is_impairment_name
 from clutch_sim.config.parameters import ParameterError, Params
+from clutch_sim.run.commands import command_impairment_items
 from clutch_sim.run.impairment_run import StateImpairments
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.recording_names import IMPAIRMENTS_DROPPED
@@ -81,6 +82,9 @@ def resimulate(run: RecordedRun, params: Params | None = None, *observers: TickO
                              f"must stay at the recorded {run.params['sim.publish_rate']:g} Hz "
                              "to re-simulate the recorded ticks")
     session = Session(params, command_timeout_s=None if applies_command_timeout(run) else 0.0)
+    # The state impairments' stuck sensors stick again by themselves; the commands' are
+    # recorded as applied.
+    command_impairments = {item.name for item in command_impairment_items(params)}
     session.observers.extend(observers)
     period_ns = to_ns(session.period_s)
     # What an impaired run published, where the recording has it to compare with.
@@ -112,7 +116,8 @@ def resimulate(run: RecordedRun, params: Params | None = None, *observers: TickO
                     session.receive(topic, value)
             if command_links is not None:
                 command_links.dropped = block.dropped_commands.get(index, [])
-                command_links.stuck_now = block.stuck_commands.get(index, [])
+                command_links.stuck_now = [name for name in block.sensors_stuck.get(index, ())
+                                           if name in command_impairments]
             tick = session.tick(periods, commands_first=triggered)
             values = signals(tick.sample, actuators=tick.actuators, **names)
             for name, series in replayed.items():

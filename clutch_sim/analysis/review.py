@@ -9,6 +9,7 @@ import numpy as np
 
 from clutch_sim.analysis.decimate import MinMaxDecimator
 from clutch_sim.analysis.figure_data import ActuatorMarks, FigureRun
+from clutch_sim.analysis.impairment_tally import ImpairmentTally
 from clutch_sim.analysis.recorded_run import HeatTrack, RecordedRun, TickBlock, count_rejected
 from clutch_sim.analysis.resimulate import applies_command_timeout
 from clutch_sim.analysis.summary import (
@@ -67,6 +68,7 @@ class Review:
     driveline: DrivelineSummaryBuilder | None = None
     missing_topics: list[str] = field(default_factory=list)  # state topics not in the bag
     figure: FigureRun | None = None  # what the figure draws, when asked for
+    impairments: ImpairmentTally | None = None  # an impaired run's
 
     def to_dict(self) -> dict:
         if self.driveline is None:
@@ -82,8 +84,11 @@ class Review:
                      "springs": {name: asdict(summary) for name, summary
                                  in self.driveline.spring_summaries.items()}}
         missing = {"missing_topics": self.missing_topics} if self.missing_topics else {}
+        impaired = {} if self.impairments is None else {"impairments": {
+            name: {"dropped": dropped, "stuck_at_s": self.impairments.stuck_at_s[name]}
+            for name, dropped in self.impairments.dropped.items()}}
         return {**plant, **self.health, "rejected_commands": self.rejected_commands,
-                "source": self.source, "mode": self.mode, **missing}
+                "source": self.source, "mode": self.mode, **missing, **impaired}
 
     def format(self, bag: str) -> str:
         """The summary at a glance, for the terminal."""
@@ -100,7 +105,22 @@ class Review:
             plant,
             f"rejected inputs     {rejected or 'none'}",
             f"command timeouts    {timeouts or 'none'}",
-            f"loop overruns       {overruns}"])
+            f"loop overruns       {overruns}", *self._impairment_lines()])
+
+    def _impairment_lines(self) -> list[str]:
+        """An impaired run's: the summary above is of the exact run; what its links dropped
+        and when its sensors stuck."""
+        tally = self.impairments
+        if tally is None:
+            return []
+        dropped = ", ".join(f"{name}: {count}" for name, count in tally.dropped.items()
+                            if count)
+        stuck = ", ".join(f"{name}: " + ", ".join(f"{t:.4f}" for t in times) + " s"
+                          for name, times in tally.stuck_at_s.items() if times)
+        return [f"impaired run        {', '.join(tally.dropped)} (the summary above is of "
+                "the exact run)",
+                f"dropped messages    {dropped or 'none'}",
+                f"stuck sensors       {stuck or 'none'}"]
 
 
 def review(run: RecordedRun, *, figure: bool = False,
@@ -112,15 +132,19 @@ def review(run: RecordedRun, *, figure: bool = False,
     summaries = _Summaries(run)
     rejected: dict[str, int] = {}
     drawing = _FigureBuilder(run) if figure else None
+    tally = ImpairmentTally(run) if params.impairments else None
     for block in run.blocks(progress):
         summaries.add(block)
         count_rejected(block, rejected)
         if drawing:
             drawing.add(block)
+        if tally is not None:
+            tally.add(block)
     review_ = Review(None if driveline else summaries.single.summary,
                      loop_and_input_health(run), rejected, run.info.get("source", ""),
                      run.info.get("mode", ""),
-                     driveline=summaries.driveline, missing_topics=run.missing_topics)
+                     driveline=summaries.driveline, missing_topics=run.missing_topics,
+                     impairments=tally)
     if drawing:
         review_.figure = drawing.finish(summaries)
     return review_

@@ -254,6 +254,29 @@ def test_review_of_an_impaired_bag_summarises_the_exact_run(files, node_bag, tmp
     assert "lock at" in result.stdout and (tmp_path / "review.png").stat().st_size > 0
 
 
+def test_review_counts_each_impairments_drops_as_the_bag_records_them(node_bag, recorded):
+    """Counted independently from the messages the mcap library reads: each state link's
+    drops as `impairments/dropped` names them (by hardware_id), each command link's as its
+    command_dropped events."""
+    counted = dict.fromkeys(("speed_sensor", "joint_link", "temperature_link", "power_link",
+                             "torque_estimate", "force_link"), 0)
+    for message in recorded.messages(f"{NODE}/impairments/dropped"):
+        for status in message.message.status:
+            counted[status.hardware_id] += 1
+    for message in recorded.messages(f"{NODE}/events"):
+        event = json.loads(message.message.data)
+        if event["action"] == "command_dropped":
+            counted[event["impairment"]] += 1
+    assert counted["joint_link"] and counted["power_link"] and counted["force_link"]
+    summary = review(load_run(node_bag)).to_dict()
+    assert summary["impairments"] == {name: {"dropped": count, "stuck_at_s": []}
+                                      for name, count in counted.items()}
+    result = run_cli("review", str(node_bag), timeout_s=120)
+    assert result.returncode == 0, result.stderr
+    assert (f"dropped messages    joint_link: {counted['joint_link']}, power_link: "
+            f"{counted['power_link']}, force_link: {counted['force_link']}") in result.stdout
+
+
 def test_resimulate_passes_bit_for_bit(node_bag):
     result = run_cli("resimulate", str(node_bag), timeout_s=120)
     assert result.returncode == 0, result.stdout + result.stderr
@@ -387,6 +410,10 @@ def test_an_unimpaired_bag_has_the_messages_it_had_before_impairments(files, tmp
                      timeout_s=120)
     assert result.returncode == 0, result.stderr
     assert message_digest(bag) == UNIMPAIRED_DIGEST
+    reviewed = run_cli("review", str(bag), timeout_s=120)  # without an impairments part
+    assert reviewed.returncode == 0 and "impaired run" not in reviewed.stdout
+    assert reviewed.stdout.rstrip().splitlines()[-1].startswith("loop overruns ")
+    assert "impairments" not in review(load_run(bag)).to_dict()
 
 
 UNIMPAIRED_DIGEST = "678f36f8c0ce37e1314e32d313599c8fff7ebe43095c95bd4e13d5ab0603d4c8"

@@ -16,6 +16,7 @@ from std_msgs.msg import Float64
 
 from clutch_sim.analysis.recorded_run import load_run
 from clutch_sim.analysis.resimulate import resimulate
+from clutch_sim.analysis.review import review
 from clutch_sim.bag.reader import read_bag
 from clutch_sim.config.params_file import load_params
 from clutch_sim.run.headless import run_scenario
@@ -367,6 +368,8 @@ def test_a_stuck_command_fires_at_its_time_unless_a_reset_applies_then(lockstep_
     result = run_cli("resimulate", str(bag), "--record", str(again), timeout_s=120)
     assert result.returncode == 0 and "bit-identical" in result.stdout, result.stdout
     assert stuck_events(again) == stuck_events(bag)
+    tally = review(load_run(bag)).to_dict()["impairments"]
+    assert tally == {"force_sensor": {"dropped": 0, "stuck_at_s": [] if reset else [0.005]}}
 
 
 def test_live_settings_apply_from_the_next_period_and_fixed_ones_are_refused(lockstep_node):
