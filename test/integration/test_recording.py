@@ -341,11 +341,19 @@ def test_a_realtime_node_stamps_with_its_ros_clock_unless_it_publishes_clock(
         JointState, "/clutch/joint_states", lambda m: arrivals_ns.append(
             (time.time_ns(), m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)), 100)
     controller.spin_until(lambda: len(arrivals_ns) > 200, 20.0, "200 states")
+    controller.diagnostics.clear()  # the node's own account of how far it fell behind
+    controller.spin_until(lambda: any(status.name.endswith(": loop")
+                                      for message in controller.diagnostics
+                                      for status in message.status), 10.0, "diagnostics")
+    behind_ns = max(1e6 * float(value.value) for message in controller.diagnostics
+                    for status in message.status if status.name.endswith(": loop")
+                    for value in status.values if value.key == "behind_wall_time_ms")
     controller.close()
     process.stop()
     stamps = [s.header.stamp.sec * 10**9 + s.header.stamp.nanosec for s in seen]
-    if not publish_clock:  # a state is as old as its delivery, not the node's start-up
-        assert min(arrival - stamp for arrival, stamp in arrivals_ns) < 50_000_000
+    if not publish_clock:  # a state is as old as its delivery (and the periods the node
+        # reports it lost to a starved CPU), not the node's start-up
+        assert min(arrival - stamp for arrival, stamp in arrivals_ns) < 50_000_000 + behind_ns
     # One stamp per period (a loop that fell behind catches up by whole periods).
     assert all(b > a and (b - a) % 1_000_000 == 0 for a, b in itertools.pairwise(stamps))
     run = load_run(bag)
