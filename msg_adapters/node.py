@@ -398,18 +398,16 @@ class ClutchSimNode(Node):
         return SetParametersResult(successful=True)
 
     def _check_links(self, params) -> None:
-        """A state impairment's message link is made at start (Impairment.has_link): a live
-        drop_rate on one without would drop nothing (ParameterError)."""
+        """A state impairment's message link is made at start, for one with a delay or a
+        drop_rate then: a live drop_rate elsewhere would drop nothing (ParameterError)."""
         linked = ({link.impairment.name for link in self._impaired_states.impairments.links}
                   if self._impaired_states is not None else set())
         for item in state_impairment_items(params):
             if item.drop_rate and item.name not in linked:
                 raise ParameterError(f"impairments.{item.name}.drop_rate", item.drop_rate,
                                      "is live only on an impairment that had a delay or a "
-                                     "drop_rate at start, or has no field (its message link "
-                                     "is made then): restart with it, or drop with a "
-                                     f"message impairment on {item.topic}, "
-                                     "{topic: ..., drop_rate: 0.0}")
+                                     "drop_rate at start (its message link is made then): "
+                                     "restart with it")
 
     # Diagnostics --------------------------------------------------------------------------
     def _publish_diagnostics(self) -> None:

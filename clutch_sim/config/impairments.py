@@ -51,13 +51,6 @@ class Impairment:
     def has_message_effects(self) -> bool:
         return self.delay_periods > 0 or self.drop_rate > 0.0
 
-    @property
-    def has_link(self) -> bool:
-        """Whether its topic's messages pass its link, made at start: one with message effects
-        then, or one without a field (message effects only: a drop_rate of 0 at start may be
-        set live)."""
-        return self.has_message_effects or not self.field
-
 
 @dataclass(frozen=True)
 class Impairments:

@@ -67,7 +67,7 @@ class StateImpairments:
         self._chain_plan = [(chain, streams[chain.impairment], signal_reader(params, signal))
                             for chain, signal in zip(self.chains, self.chain_signals,
                                                      strict=True)]
-        self.links = [MessageLink(item) for item in items if item.has_link]
+        self.links = [MessageLink(item) for item in items if item.has_message_effects]
         self.link_topics = tuple(link.impairment.topic for link in self.links)
         self._link_plan = [(link.impairment.topic, link, streams[link.impairment])
                            for link in self.links]

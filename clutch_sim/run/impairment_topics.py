@@ -87,9 +87,8 @@ def check_impairments(params) -> None:
                                      f"impairment '{field_owners[key]}' changes this field "
                                      "already: one impairment per field")
             field_owners[key] = impairment.name
-        if impairment.has_link:
-            effect = ("delay" if impairment.delay_periods or f"{prefix}.drop_rate" not in params
-                      else "drop_rate")
+        if impairment.has_message_effects:
+            effect = "delay" if impairment.delay_periods else "drop_rate"
             if impairment.topic in message_owners:
                 raise ParameterError(f"{prefix}.{effect}", params[f"{prefix}.{effect}"],
                                      f"impairment '{message_owners[impairment.topic]}' "

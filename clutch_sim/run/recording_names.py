@@ -69,9 +69,9 @@ def impairment_truth_roles(params) -> tuple[str, ...]:
 
 
 def linked_state_roles(params) -> tuple[str, ...]:
-    """The state topics whose messages an impairment's link delays or drops (Impairment.has_link),
-    in `names` order."""
-    return tuple(item.topic for item in state_impairment_items(params) if item.has_link)
+    """The state topics whose messages an impairment delays or drops, in `names` order."""
+    return tuple(item.topic for item in state_impairment_items(params)
+                 if item.has_message_effects)
 
 
 def state_truth_roles(params) -> tuple[str, ...]:

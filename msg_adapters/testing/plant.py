@@ -120,7 +120,8 @@ class SimulatedPlant:
         truth_roles = ({role.removeprefix(IMPAIRMENT_TRUTH_PREFIX): role
                         for role in impairment_truth_roles(self.params)}
                        if self.params[PUBLISH_TRUTH] else {})
-        linked = [item for item in state_impairment_items(self.params) if item.has_link]
+        linked = [item for item in state_impairment_items(self.params)
+                  if item.has_message_effects]
         dropping = sorted(item.topic for item in linked if item.drop_rate > 0.0)
         if self.mode == "realtime" and dropping:
             # A realtime node publishes before the fixture's readers match: the periods of a

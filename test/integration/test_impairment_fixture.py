@@ -115,12 +115,11 @@ def test_lockstep_periods_pair_across_drops_and_delays_as_the_headless_run(clutc
 
 
 def test_a_drop_rate_set_live_on_a_link_is_paired_from_the_next_period(clutch_plant):
-    """A delayed topic and a message impairment declared without drops both drop once a
-    drop_rate is set live: from the next period each sample whose uniform is below it
-    leaves its slot empty (the delayed one, its delay later), and the kit pairs every
-    period across those drops."""
+    """Two delayed topics drop once a drop_rate is set live: from the next period each
+    sample whose uniform is below it leaves its slot empty, published its delay later, and
+    the kit pairs every period across those drops."""
     links = {"torque_link": {"topic": "clutch_torque", "delay": 0.002, "seed": 5},
-             "slip_link": {"topic": "slip", "drop_rate": 0.0, "seed": 6}}
+             "slip_link": {"topic": "slip", "delay": 0.001, "seed": 6}}
     plant = clutch_plant(overrides=overrides(links))
     plant.publish("normal_force", FORCE_N)
     before, after = 5, 40
@@ -129,14 +128,16 @@ def test_a_drop_rate_set_live_on_a_link_is_paired_from_the_next_period(clutch_pl
     plant.set_parameters({"impairments.torque_link.drop_rate": 0.5,
                           "impairments.slip_link.drop_rate": 0.5})
     states = [plant.step() for _ in range(after)]
-    torque, slip = (ImpairmentStream(seed, name) for name, seed in (("torque_link", 5),
-                                                                   ("slip_link", 6)))
-    periods = range(1, before + after + 1)
+    streams = {name: ImpairmentStream(seed, name) for name, seed in (("torque_link", 5),
+                                                                   ("slip_link", 6))}
     live = before + 1  # the first period with the new drop_rate
+
+    def drops(name: str, delay: int, k: int) -> bool:
+        return k - delay >= live and streams[name].uniform(k - delay) < 0.5
+    periods = range(1, before + after + 1)
     expected = {to_ns(k * PERIOD_S): frozenset(
-        {*(("slip",) if k >= live and slip.uniform(k) < 0.5 else ()),
-         *(("clutch_torque",) if k - 2 >= live and torque.uniform(k - 2) < 0.5 else ())})
-        for k in periods}
+        {*(("slip",) if drops("slip_link", 1, k) else ()),
+         *(("clutch_torque",) if drops("torque_link", 2, k) else ())}) for k in periods}
     assert plant.dropped_topics() == expected
     assert all(5 <= sum(topic in topics for topics in expected.values()) <= 30
                for topic in ("slip", "clutch_torque"))
