@@ -31,6 +31,11 @@ def actuator_joints(params: Mapping[str, object]) -> tuple[str, ...]:
     return tuple(clutch.name for clutch in driveline.clutches)
 
 
+def plant_joints(params: Mapping[str, object]) -> tuple[str, ...]:
+    """Every joint of the plant: the shafts, then the actuators."""
+    return (*shaft_joints(params), *actuator_joints(params))
+
+
 def servo_joints(params: Mapping[str, object]) -> tuple[str, ...]:
     """The actuator joints of electromechanical clutches: commanded by a position."""
     driveline = getattr(params, "driveline", None)
@@ -88,7 +93,7 @@ def implied_position_command_joints(values: Mapping[str, object]) -> list[str]:
 
 def check_joints(params) -> None:
     """The plant's joint names are distinct; only a servo takes a position command."""
-    joints = (*shaft_joints(params), *actuator_joints(params))
+    joints = plant_joints(params)
     if params.driveline is None and len(set(joints)) < len(joints):
         raise ParameterError("joints.actuator_name", params["joints.actuator_name"],
                              "must differ from joints.base_name and joints.follower_name")
@@ -113,6 +118,6 @@ def check_joints(params) -> None:
 def foreign_command_joints(params) -> list[str]:
     """The listed effort and position command joints that are none of the plant's: another
     system's in the same ros2_control block (or a typo), their values skipped."""
-    joints = (*shaft_joints(params), *actuator_joints(params))
+    joints = plant_joints(params)
     return [name for name in (*params[EFFORT_COMMAND_JOINTS], *params[POSITION_COMMAND_JOINTS])
             if name not in joints]

@@ -6,6 +6,7 @@ from clutch_sim.config.joints import (
     EFFORT_COMMAND_JOINTS,
     POSITION_COMMAND_JOINTS,
     actuator_joints,
+    plant_joints,
     shaft_joints,
 )
 from clutch_sim.config.values import ParameterError
@@ -57,10 +58,11 @@ def field_joints(params, topic: str, field: str) -> tuple[str, ...]:
     joints.effort_command_joints, joints.position_command_joints; none takes a velocity)."""
     if topic != JOINT_COMMANDS_TOPIC:
         return shaft_joints(params)
-    listed = {"effort": EFFORT_COMMAND_JOINTS, "position": POSITION_COMMAND_JOINTS}
-    plant_joints = (*shaft_joints(params), *actuator_joints(params))
-    return tuple(joint for joint in params[listed[field]] if joint in plant_joints
-                 ) if field in listed else ()
+    listed = {"effort": EFFORT_COMMAND_JOINTS, "position": POSITION_COMMAND_JOINTS}.get(field)
+    if listed is None:
+        return ()
+    joints = plant_joints(params)
+    return tuple(joint for joint in params[listed] if joint in joints)
 
 
 def check_impairments(params) -> None:

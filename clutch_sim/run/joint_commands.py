@@ -20,7 +20,7 @@ an electromechanical actuator's travel command (m).
 
 from dataclasses import dataclass
 
-from clutch_sim.config.joints import actuator_joints, shaft_joints
+from clutch_sim.config.joints import actuator_joints, plant_joints
 
 JOINT_COMMANDS_TOPIC = "joint_commands"
 
@@ -44,8 +44,8 @@ class JointCommands:
 def read_joint_commands(params, names, positions, velocities, efforts) -> JointCommands:
     """A JointState message's fields, laid out as JointStateTopicSystem writes them. Joints
     of another system in the message are skipped, their efforts too when listed."""
-    plant_joints = (*shaft_joints(params), *actuator_joints(params))
-    unknown = tuple(name for name in names if name not in plant_joints)
+    own = plant_joints(params)
+    unknown = tuple(name for name in names if name not in own)
     if len(set(names)) < len(names):
         return JointCommands(refusal="names a joint twice", unknown=unknown)
     position_listed = set(params["joints.position_command_joints"])
@@ -68,15 +68,15 @@ def read_joint_commands(params, names, positions, velocities, efforts) -> JointC
             refusal=f"has {len(efforts)} effort values for the {len(commanded)} joints of "
                     "joints.effort_command_joints it names "
                     f"({', '.join(commanded) or 'none'})", unknown=unknown)
-    return JointCommands(_own(commanded, efforts, plant_joints), unknown=unknown,
-                         positions=_own(positioned, positions, plant_joints)
+    return JointCommands(_own(commanded, efforts, own), unknown=unknown,
+                         positions=_own(positioned, positions, own)
                          if position_listed else ())
 
 
-def _own(joints, values, plant_joints) -> tuple[tuple[str, float], ...]:
-    """(joint, value) of the plant's joints among `joints` with their `values`."""
+def _own(joints, values, own) -> tuple[tuple[str, float], ...]:
+    """(joint, value) of the plant's joints (`own`) among `joints` with their `values`."""
     return tuple((name, float(value)) for name, value in zip(joints, values, strict=True)
-                 if name in plant_joints)
+                 if name in own)
 
 
 def joint_inputs(params, plant, efforts) -> list[tuple[str, float]]:
