@@ -22,7 +22,11 @@ from clutch_sim.config.params_file import load_params
 from clutch_sim.run.commands import command_defaults, state_impairment_items
 from clutch_sim.run.joint_commands import JOINT_COMMANDS_TOPIC
 from clutch_sim.run.plant_state import History, PlantState
-from clutch_sim.run.recording_names import IMPAIRMENT_TRUTH_PREFIX, impairment_truth_roles
+from clutch_sim.run.recording_names import (
+    IMPAIRMENT_TRUTH_PREFIX,
+    impairment_truth_roles,
+    linked_state_roles,
+)
 from msg_adapters.messages.state_messages import state_types
 from msg_adapters.ros_parameters import override_argument
 from msg_adapters.testing.decoding import StateDecoder
@@ -120,9 +124,8 @@ class SimulatedPlant:
         truth_roles = ({role.removeprefix(IMPAIRMENT_TRUTH_PREFIX): role
                         for role in impairment_truth_roles(self.params)}
                        if self.params[PUBLISH_TRUTH] else {})
-        linked = [item for item in state_impairment_items(self.params)
-                  if item.has_message_effects]
-        dropping = sorted(item.topic for item in linked if item.drop_rate > 0.0)
+        dropping = sorted(item.topic for item in state_impairment_items(self.params)
+                          if item.drop_rate > 0.0)
         if self.mode == "realtime" and dropping:
             # A realtime node publishes before the fixture's readers match: the periods of a
             # dropping topic cannot be placed without every drop log from the first.
@@ -132,7 +135,7 @@ class SimulatedPlant:
         # In lockstep, which misses no period, every linked topic's periods are counted from
         # the first, so that a drop_rate set live on its link is paired too; otherwise those
         # dropping from the start (counting needs every ~/impairments/dropped since).
-        drops = (DropLog([item.topic for item in linked] if self.mode == "lockstep"
+        drops = (DropLog(linked_state_roles(self.params) if self.mode == "lockstep"
                          else dropping)
                  if self.params.impairments else None)
         services = ["step", "reset", "reset_fault", "trigger_fault",
